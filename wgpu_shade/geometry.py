@@ -1,0 +1,209 @@
+"""Triangle meshes in float64 from a scene's Mesh: primitives, inline arrays or files (trimesh),
+with vertex normals from the source or from face normals (the lecture's normalised sum, or area-
+or angle-weighted).  Both the GPU path and the reference renderer start from these arrays."""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Mesh, SceneError
+
+
+@dataclass(frozen=True, eq=False)
+class MeshData:
+    positions: np.ndarray  # (V, 3) float64, model space
+    normals: np.ndarray  # (V, 3) float64, unit or zero
+    faces: np.ndarray  # (F, 3) int64
+    colors: np.ndarray | None  # (V, 4) float64 or None
+
+    @property
+    def n_triangles(self) -> int:
+        return len(self.faces)
+
+
+def face_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Un-normalised face normals (length = twice the area); zero for degenerate faces."""
+    p = positions[faces]
+    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """Normalise rows; zero rows stay zero (never NaN)."""
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def vertex_normals(positions: np.ndarray, faces: np.ndarray, mode: str = "face_sum"):
+    """N_v = Σ w_i N_i / |Σ w_i N_i| over the faces around each vertex.
+
+    ``face_sum``: w_i = 1 on unit face normals (the lecture's formula); ``area``: area-weighted;
+    ``angle``: weighted by the face's corner angle at the vertex."""
+    fn = face_normals(positions, faces)
+    un = unit(fn)
+    acc = np.zeros_like(positions)
+    if mode == "face_sum":
+        for k in range(3):
+            np.add.at(acc, faces[:, k], un)
+    elif mode == "area":
+        for k in range(3):
+            np.add.at(acc, faces[:, k], fn)
+    elif mode == "angle":
+        p = positions[faces]
+        for k in range(3):
+            a = unit(p[:, (k + 1) % 3] - p[:, k])
+            b = unit(p[:, (k + 2) % 3] - p[:, k])
+            ang = np.arccos(np.clip((a * b).sum(1), -1, 1))
+            np.add.at(acc, faces[:, k], un * ang[:, None])
+    else:
+        raise ValueError(f"unknown normal mode {mode!r}")
+    return unit(acc)
+
+
+# -- primitives ---------------------------------------------------------------------------
+
+@functools.lru_cache(maxsize=32)
+def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    v = np.asarray(m.vertices, np.float64)
+    return v / np.linalg.norm(v, axis=1, keepdims=True), np.asarray(m.faces, np.int64)
+
+
+def _grid(nu: int, nv: int) -> np.ndarray:
+    """Faces of an (nu+1)×(nv+1) vertex grid, counter-clockwise seen from +normal."""
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a = (i * (nv + 1) + j).ravel()
+    b, c, d = a + (nv + 1), a + (nv + 2), a + 1
+    return np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+
+
+def _plane(size: float, cells: int):
+    t = np.linspace(-size / 2, size / 2, cells + 1)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    pos = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    nrm = np.tile([0.0, 0.0, 1.0], (len(pos), 1))
+    return pos, nrm, _grid(cells, cells)
+
+
+def _cube(size: float):
+    """24 vertices (4 per face) so each face keeps its own normal, 12 triangles."""
+    pos, nrm, faces = [], [], []
+    h = size / 2
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            u = np.zeros(3)
+            u[(axis + 1) % 3] = 1.0
+            w = np.cross(n, u)
+            base = len(pos)
+            for du, dw in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                pos.append((n + du * u + dw * w) * h)
+                nrm.append(n)
+            faces += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
+    return np.array(pos), np.array(nrm), np.array(faces, np.int64)
+
+
+def _torus(radius: float, tube: float, subdivisions: int):
+    nu, nv = 12 * 2 ** min(subdivisions, 5) // 2, 6 * 2 ** min(subdivisions, 5) // 2
+    nu, nv = max(nu, 6), max(nv, 3)
+    u = np.linspace(0, 2 * math.pi, nu + 1)
+    v = np.linspace(0, 2 * math.pi, nv + 1)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    ring = np.stack([np.cos(uu), np.sin(uu), np.zeros_like(uu)], -1)
+    nrm = ring * np.cos(vv)[..., None] + np.array([0, 0, 1.0]) * np.sin(vv)[..., None]
+    pos = ring * radius + nrm * tube
+    return pos.reshape(-1, 3), nrm.reshape(-1, 3), _grid(nu, nv)
+
+
+def _primitive(mesh: Mesh):
+    s = mesh.subdivisions
+    if mesh.primitive == "sphere":
+        v, f = _icosphere(3 if s is None else s)
+        return v * mesh.radius, v.copy(), f
+    if mesh.primitive == "cube":
+        return _cube(mesh.size)
+    if mesh.primitive == "plane":
+        return _plane(mesh.size, 1 if s is None else 2**s)
+    return _torus(mesh.radius, mesh.tube_radius, 3 if s is None else s)
+
+
+# -- files --------------------------------------------------------------------------------
+
+def _load_file(path: Path):
+    import trimesh
+
+    if not path.is_file():
+        raise SceneError(f"mesh file not found: {path}")
+    try:
+        loaded = trimesh.load(str(path), process=False, force="mesh")
+    except Exception as e:  # trimesh raises many kinds
+        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
+    v = np.asarray(loaded.vertices, np.float64)
+    f = np.asarray(loaded.faces, np.int64)
+    cached = loaded._cache.cache.get("vertex_normals")  # set only if the file carried normals
+    normals = None if cached is None or len(cached) != len(v) else np.asarray(cached, np.float64)
+    colors = None
+    vc = getattr(loaded.visual, "vertex_colors", None)
+    if getattr(loaded.visual, "kind", None) == "vertex" and vc is not None and len(vc) == len(v):
+        colors = np.asarray(vc, np.float64) / 255.0
+    return v, normals, f, colors
+
+
+def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh") -> MeshData:
+    """The mesh's arrays in model space. Raises SceneError naming ``where`` on bad data."""
+    colors = None
+    if mesh.primitive is not None:
+        pos, nrm, faces = _primitive(mesh)
+    elif mesh.vertices is not None:
+        pos = np.asarray(mesh.vertices, np.float64)
+        faces = np.asarray(mesh.faces, np.int64)
+        nrm = None if mesh.normals is None else np.asarray(mesh.normals, np.float64)
+        if mesh.colors is not None:
+            colors = np.asarray(mesh.colors, np.float64)
+    else:
+        p = Path(mesh.file)
+        if not p.is_absolute() and base_dir is not None:
+            p = Path(base_dir) / p
+        pos, nrm, faces, colors = _load_file(p)
+        where = f"{where} ({p.name})"
+    return finish(pos, nrm, faces, colors, mesh.normal_mode, where)
+
+
+def finish(pos, nrm, faces, colors, normal_mode: str, where: str) -> MeshData:
+    if len(faces) == 0:
+        raise SceneError(f"{where}: mesh has no faces")
+    if faces.min() < 0 or faces.max() >= len(pos):
+        raise SceneError(f"{where}: face indices outside 0..{len(pos) - 1}")
+    for name, arr in (("vertices", pos), ("normals", nrm), ("colors", colors)):
+        if arr is not None and not np.isfinite(arr).all():
+            bad = int(np.argmax(~np.isfinite(arr).all(axis=1)))
+            raise SceneError(f"{where}: {name}[{bad}] = {arr[bad].tolist()} is not finite")
+    if normal_mode != "auto" or nrm is None:
+        nrm = vertex_normals(pos, faces, "face_sum" if normal_mode == "auto" else normal_mode)
+    else:
+        nrm = unit(nrm)
+    return MeshData(pos, nrm, faces, colors)
+
+
+def flat_arrays(md: MeshData, gl_provoking: bool):
+    """De-indexed triangles for flat shading: (positions, shade_points, shade_normals, colors),
+    each (3F, k).  Every corner of a face carries the same shade point and normal, so the colour
+    is one per primitive.  ``gl_provoking``: OpenGL's rule, the last vertex's position, normal and
+    colour; otherwise the face centroid and unit face normal (colour: the corners' mean)."""
+    tri = md.faces
+    pos = md.positions[tri]  # (F, 3, 3)
+    if gl_provoking:
+        sp, sn = pos[:, 2], md.normals[tri[:, 2]]
+        col = None if md.colors is None else md.colors[tri[:, 2]]
+    else:
+        sp, sn = pos.mean(1), unit(face_normals(md.positions, tri))
+        col = None if md.colors is None else md.colors[tri].mean(1)
+    rep = lambda a: None if a is None else np.repeat(a, 3, axis=0)  # noqa: E731
+    return pos.reshape(-1, 3), rep(sp), rep(sn), rep(col)

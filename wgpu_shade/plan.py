@@ -1,0 +1,129 @@
+"""What a scene needs from the GPU: the shader variant (override constants) and the packed
+light, material, frame and per-draw arrays.  Nothing here knows about wgpu."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import transforms
+from .layout import wgsl_constants, zeros
+from .scene import Material, Scene
+
+_ATT_BIT = {"gl": "ATT_GL", "clamped": "ATT_CLAMPED", "inverse_square": "ATT_INVERSE_SQUARE"}
+_FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
+
+
+@dataclass(frozen=True)
+class Plan:
+    constants: dict[str, float]  # override constants shared by every draw of the scene
+    frame: np.ndarray  # Frame
+    lights: np.ndarray  # Light[n]
+    materials: np.ndarray  # Material[m]
+    material_index: dict  # Material -> row in ``materials``
+    view: np.ndarray  # float64 world -> eye
+    projection: np.ndarray  # float64 eye -> clip
+
+    def draw(self, model: np.ndarray, front: Material, back: Material) -> np.ndarray:
+        d = zeros("Draw")
+        mv = self.view @ model
+        d["modelview"] = mv.T
+        nm = np.eye(4)
+        nm[:3, :3] = transforms.normal_matrix(mv)
+        d["normal_matrix"] = nm.T
+        d["material_front"] = self.material_index[front]
+        d["material_back"] = self.material_index[back]
+        return d
+
+
+def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
+    """Each light's position (4-vector) and unit spot direction in eye space, float64."""
+    out = []
+    for light in scene.lights:
+        m = view if light.space == "world" else np.eye(4)
+        pos = m @ np.asarray(light.position, np.float64)
+        sd = m[:3, :3] @ np.asarray(light.spot_direction, np.float64)  # GL: upper 3x3, not inv-T
+        n = np.linalg.norm(sd)
+        out.append({"position": pos, "spot_direction": sd / n if n > 0 else sd})
+    return out
+
+
+def scene_materials(scene: Scene) -> list[Material]:
+    """Row 0 is the default material; then named ones; then inline ones, each once."""
+    rows = [Material(), *scene.materials.values()]
+    for mesh in scene.meshes:
+        for ref in (mesh.material, mesh.back_material):
+            if isinstance(ref, Material) and ref not in rows:
+                rows.append(ref)
+    return rows
+
+
+def make_plan(scene: Scene) -> Plan:
+    c = wgsl_constants()
+    r = scene.render
+    view = transforms.view_matrix(scene.camera)
+    proj = transforms.projection_matrix(scene.camera, r.width / r.height)
+
+    lights = zeros("Light", max(len(scene.lights), 1))
+    forms = 0
+    for i, (light, eye) in enumerate(zip(scene.lights, eye_lights(scene, view), strict=True)):
+        row = lights[i]
+        row["position"] = eye["position"]
+        row["ambient"] = light.ambient
+        row["diffuse"] = scene.light_diffuse(i)
+        row["specular"] = scene.light_specular(i)
+        row["spot_direction"] = eye["spot_direction"]
+        row["spot_exponent"] = light.spot_exponent
+        row["spot_cos_cutoff"] = math.cos(math.radians(light.spot_cutoff))
+        row["attenuation"] = (
+            light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation
+        )
+        row["flags"] = (0 if light.directional else c["LIGHT_POSITIONAL"]) | (
+            c["LIGHT_SPOT"] if light.is_spot else 0
+        )
+        row["attenuation_form"] = c[_ATT_BIT[light.attenuation]]
+        if not light.directional:
+            forms |= 1 << c[_ATT_BIT[light.attenuation]]
+
+    mats = scene_materials(scene)
+    mat_arr = zeros("Material", len(mats))
+    for i, m in enumerate(mats):
+        mat_arr[i]["ambient"] = m.ambient
+        mat_arr[i]["diffuse"] = m.diffuse
+        mat_arr[i]["specular"] = m.specular
+        mat_arr[i]["emission"] = m.emission
+        mat_arr[i]["shininess"] = m.shininess
+        mat_arr[i]["alpha"] = m.opacity
+
+    frame = zeros("Frame")
+    frame["projection"] = proj.T
+    frame["global_ambient"] = scene.light_model.ambient
+    fog = scene.fog
+    if fog is not None:
+        frame["fog_color"] = fog.color
+        if fog.mode == "depth_cue":
+            frame["fog_range"] = (fog.z_b, fog.z_f, fog.s_b, fog.s_f)
+        else:
+            frame["fog_range"] = (fog.end, fog.start, 0.0, 1.0)
+        frame["fog_density"] = (fog.density, 0, 0, 0)
+
+    n = len(scene.lights)
+    used = [m for mesh in scene.meshes for m in (scene.material_of(mesh.material),
+                                                  scene.material_of(mesh.back_material))]
+    any_spec_light = any(any(scene.light_specular(i)[:3]) for i in range(n))
+    constants = {
+        "N_LIGHTS": n,
+        "HAS_POSITIONAL": any(not light.directional for light in scene.lights),
+        "HAS_SPOT": any(light.is_spot for light in scene.lights),
+        "ATTENUATION_FORMS": forms,
+        "USE_SPECULAR": any_spec_light and any(any(m.specular[:3]) for m in used),
+        "SPECULAR_BLINN": r.specular == "blinn",
+        "LOCAL_VIEWER": scene.local_viewer,
+        "CLAMP_COLOR": scene.clamp_color,
+        "TWO_SIDE": scene.light_model.two_side,
+        "FOG_MODE": _FOG[scene.fog_mode],
+    }
+    constants = {k: float(v) for k, v in constants.items()}
+    return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj)

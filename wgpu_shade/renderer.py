@@ -1,0 +1,337 @@
+"""The GPU renderer: keeps the device, specialised pipelines, geometry buffers and render targets
+across frames; each frame writes a few uniforms, records one pass and reads the image back."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import wgpu
+
+from . import geometry, gpu
+from .image import Image, to_8bit
+from .layout import struct_dtypes, wgsl_source
+from .plan import Plan, make_plan
+from .scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError
+
+DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
+SHADER_MODULES = ("structs", "lighting", "fog", "mesh")
+_F32x3 = {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0}]}
+_U = wgpu.BufferUsage
+
+
+@dataclass
+class GpuMesh:
+    buffers: list  # position, normal, color, [shade point]
+    index: object | None  # uint32 index buffer, None for de-indexed (flat) meshes
+    count: int  # indices or vertices to draw
+    vertex_colors: bool
+    n_triangles: int
+
+
+def _vertex_layouts(flat: bool, vertex_colors: bool) -> list[dict]:
+    def at(loc: int, fmt: str = "float32x3", stride: int = 12, step: str = "vertex"):
+        return {"array_stride": stride, "step_mode": step,
+                "attributes": [{"format": fmt, "offset": 0, "shader_location": loc}]}
+
+    # without vertex colours a one-element instance-rate buffer feeds location 2
+    layouts = [at(0), at(1), at(2, "float32x4", 16, "vertex" if vertex_colors else "instance")]
+    if flat:
+        layouts.append(at(3))
+    return layouts
+
+
+class Renderer:
+    """Renders Scenes (or dicts / JSON) to Images; reuse one for many frames."""
+
+    def __init__(self, adapter: str = "auto", max_cached_meshes: int = 64):
+        self.adapter = gpu.request_adapter(adapter)
+        self.device = gpu.request_device(self.adapter)
+        self.info = dict(self.adapter.info)
+        dev = self.device
+        self.limits = self.adapter.limits
+        self.module = dev.create_shader_module(code=wgsl_source(*SHADER_MODULES))
+        dt = struct_dtypes()
+        usage = _U.UNIFORM | _U.COPY_DST
+        self._frame_buf = dev.create_buffer(size=dt["Frame"].itemsize, usage=usage)
+        self._light_buf = dev.create_buffer(size=dt["Light"].itemsize * MAX_LIGHTS, usage=usage)
+        self._mat_buf = dev.create_buffer(size=dt["Material"].itemsize * MAX_MATERIALS, usage=usage)
+        self._draw_buf = None
+        self._draw_capacity = 0
+        vis = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
+        self._bgl0 = dev.create_bind_group_layout(entries=[
+            {"binding": i, "visibility": vis, "buffer": {"type": "uniform"}} for i in range(3)
+        ])
+        self._bgl1 = dev.create_bind_group_layout(entries=[{
+            "binding": 0, "visibility": vis,
+            "buffer": {"type": "uniform", "has_dynamic_offset": True,
+                       "min_binding_size": dt["Draw"].itemsize},
+        }])
+        self._layout = dev.create_pipeline_layout(bind_group_layouts=[self._bgl0, self._bgl1])
+        self._bind0 = dev.create_bind_group(layout=self._bgl0, entries=[
+            {"binding": 0, "resource": {"buffer": self._frame_buf}},
+            {"binding": 1, "resource": {"buffer": self._light_buf}},
+            {"binding": 2, "resource": {"buffer": self._mat_buf}},
+        ])
+        white = np.ones(4, np.float32)
+        self._white = dev.create_buffer_with_data(data=white.tobytes(), usage=_U.VERTEX)
+        self._pipelines: dict = {}
+        self._meshes: OrderedDict = OrderedDict()
+        self._max_meshes = max_cached_meshes
+        self._targets: dict = {}
+        self.pipelines_compiled = 0
+
+    # -- caches -----------------------------------------------------------------------------
+    def _pipeline(self, key: tuple):
+        pipe = self._pipelines.get(key)
+        if pipe is not None:
+            return pipe
+        shading, constants, vcol, fmt, samples, cull, front, cmp, zwrite = key
+        consts = dict(constants)
+        consts["VERTEX_COLORS"] = float(vcol)
+        flat = shading == "flat"
+        pipe = self.device.create_render_pipeline(
+            layout=self._layout,
+            vertex={"module": self.module, "entry_point": f"vs_{shading}",
+                    "constants": consts, "buffers": _vertex_layouts(flat, vcol)},
+            primitive={"topology": "triangle-list", "front_face": front, "cull_mode": cull},
+            depth_stencil={"format": "depth32float", "depth_write_enabled": zwrite,
+                           "depth_compare": cmp},
+            multisample={"count": samples},
+            fragment={"module": self.module, "entry_point": f"fs_{shading}",
+                      "constants": consts, "targets": [{"format": fmt}]},
+        )
+        self._pipelines[key] = pipe
+        self.pipelines_compiled += 1
+        return pipe
+
+    def _mesh(self, mesh: Mesh, index: int, scene: Scene, flat: bool) -> GpuMesh:
+        md = None
+        if mesh.primitive is not None:
+            src = mesh.model_dump(include={"primitive", "subdivisions", "radius", "tube_radius",
+                                           "size", "normal_mode"})
+            key = repr(sorted(src.items()))
+        elif mesh.file is not None:
+            p = Path(mesh.file)
+            if not p.is_absolute() and scene.base_dir:
+                p = Path(scene.base_dir) / p
+            st = p.stat() if p.is_file() else None
+            key = repr((str(p), st and st.st_mtime_ns, st and st.st_size, mesh.normal_mode))
+        else:
+            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}")
+            h = hashlib.blake2b(digest_size=16)
+            for a in (md.positions, md.normals, md.faces, md.colors):
+                h.update(b"-" if a is None else a.tobytes())
+            key = h.hexdigest()
+        key = (key, flat, scene.is_gl and flat)
+        gm = self._meshes.get(key)
+        if gm is not None:
+            self._meshes.move_to_end(key)
+            return gm
+        if md is None:
+            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}")
+        gm = self._upload(md, flat, scene.is_gl)
+        self._meshes[key] = gm
+        if len(self._meshes) > self._max_meshes:
+            self._meshes.popitem(last=False)
+        return gm
+
+    def _upload(self, md: geometry.MeshData, flat: bool, gl: bool) -> GpuMesh:
+        dev = self.device
+
+        def vb(a):
+            return dev.create_buffer_with_data(data=np.ascontiguousarray(a, np.float32).tobytes(),
+                                               usage=_U.VERTEX)
+
+        if flat:
+            pos, sp, sn, col = geometry.flat_arrays(md, gl)
+            bufs = [vb(pos), vb(sn), vb(col) if col is not None else self._white, vb(sp)]
+            return GpuMesh(bufs, None, len(pos), col is not None, md.n_triangles)
+        col = md.colors
+        bufs = [vb(md.positions), vb(md.normals), vb(col) if col is not None else self._white]
+        idx = dev.create_buffer_with_data(data=md.faces.astype(np.uint32).tobytes(),
+                                          usage=_U.INDEX)
+        return GpuMesh(bufs, idx, md.faces.size, col is not None, md.n_triangles)
+
+    def _target(self, w: int, h: int, fmt: str, samples: int, want_depth: bool):
+        key = (w, h, fmt, samples)
+        t = self._targets.get(key)
+        if t is None:
+            if len(self._targets) > 4:
+                self._targets.clear()
+            dev = self.device
+            size = (w, h, 1)
+            att = wgpu.TextureUsage.RENDER_ATTACHMENT
+            color = dev.create_texture(size=size, format=fmt, usage=att | wgpu.TextureUsage.COPY_SRC)
+            msaa = None
+            if samples > 1:
+                msaa = dev.create_texture(size=size, format=fmt, usage=att, sample_count=samples)
+            depth = dev.create_texture(size=size, format="depth32float", sample_count=samples,
+                                       usage=att | wgpu.TextureUsage.COPY_SRC)
+            bpp = 16 if fmt == "rgba32float" else 8 if fmt == "rgba16float" else 4
+            row = -(-w * bpp // 256) * 256
+            read = dev.create_buffer(size=row * h, usage=_U.COPY_DST | _U.MAP_READ)
+            t = {"color": color, "msaa": msaa, "depth": depth, "bpp": bpp, "row": row,
+                 "read": read, "color_view": color.create_view(),
+                 "msaa_view": msaa.create_view() if msaa else None,
+                 "depth_view": depth.create_view()}
+            self._targets[key] = t
+        if want_depth and "depth_read" not in t:
+            t["depth_row"] = -(-w * 4 // 256) * 256
+            t["depth_read"] = self.device.create_buffer(size=t["depth_row"] * h,
+                                                        usage=_U.COPY_DST | _U.MAP_READ)
+        return t
+
+    def _draws_buffer(self, n: int):
+        if n > self._draw_capacity:
+            self._draw_capacity = max(n, 2 * self._draw_capacity, 16)
+            self._draw_buf = self.device.create_buffer(
+                size=self._draw_capacity * DRAW_STRIDE, usage=_U.UNIFORM | _U.COPY_DST)
+            self._bind1 = self.device.create_bind_group(layout=self._bgl1, entries=[{
+                "binding": 0,
+                "resource": {"buffer": self._draw_buf, "offset": 0,
+                             "size": struct_dtypes()["Draw"].itemsize},
+            }])
+
+    # -- a frame ----------------------------------------------------------------------------
+    def check(self, scene: Scene) -> None:
+        """Device-dependent limits (the schema checks the rest)."""
+        lim = self.limits["max-texture-dimension-2d"]
+        r = scene.render
+        if r.width > lim or r.height > lim:
+            raise SceneError(f"render.width/height: {r.width}x{r.height} exceeds this device's "
+                             f"limit of {lim} pixels a side (allowed range 1..{lim})")
+
+    def render(self, scene: Scene | dict | str | Path) -> Image:
+        t0 = time.perf_counter()
+        scene = Scene.parse(scene)
+        self.check(scene)
+        r = scene.render
+        plan = make_plan(scene)
+        fmt = "rgba32float" if r.hdr else ("rgba8unorm-srgb" if scene.output == "srgb"
+                                           else "rgba8unorm")
+        if r.hdr and r.msaa > 1:
+            fmt = "rgba16float"  # rgba32float cannot be resolved
+        compiled = self.pipelines_compiled
+        flat = r.shading == "flat"
+        meshes = [self._mesh(m, i, scene, flat) for i, m in enumerate(scene.meshes)]
+        t1 = time.perf_counter()
+
+        q = self.device.queue
+        q.write_buffer(self._frame_buf, 0, plan.frame.tobytes())
+        q.write_buffer(self._light_buf, 0, plan.lights.tobytes())
+        q.write_buffer(self._mat_buf, 0, plan.materials.tobytes())
+        if meshes:
+            self._draws_buffer(len(meshes))
+            draws = np.zeros((len(meshes), DRAW_STRIDE), np.uint8)
+            for i, m in enumerate(scene.meshes):
+                d = plan.draw(m.transform.to_matrix(), scene.material_of(m.material),
+                              scene.material_of(m.back_material or m.material))
+                draws[i, : d.nbytes] = np.frombuffer(d.tobytes(), np.uint8)
+            q.write_buffer(self._draw_buf, 0, draws.tobytes())
+
+        enc = self.device.create_command_encoder()
+        tgt = self._target(r.width, r.height, fmt, r.msaa, r.depth)
+        self._encode(enc, scene, plan, meshes, tgt, fmt, r.msaa)
+        if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
+            dtgt = self._target(r.width, r.height, fmt, 1, True)
+            self._encode(enc, scene, plan, meshes, dtgt, fmt, 1)
+        else:
+            dtgt = tgt
+        h, w = r.height, r.width
+        enc.copy_texture_to_buffer(
+            {"texture": tgt["color"]},
+            {"buffer": tgt["read"], "bytes_per_row": tgt["row"], "rows_per_image": h}, (w, h, 1))
+        if r.depth:
+            enc.copy_texture_to_buffer(
+                {"texture": dtgt["depth"], "aspect": "depth-only"},
+                {"buffer": dtgt["depth_read"], "bytes_per_row": dtgt["depth_row"],
+                 "rows_per_image": h}, (w, h, 1))
+        q.submit([enc.finish()])
+        t2 = time.perf_counter()
+
+        raw = self._read(tgt["read"], tgt["row"], h, w * tgt["bpp"])
+        hdr = depth = None
+        if fmt in ("rgba32float", "rgba16float"):
+            hdr = raw.view(np.float32 if fmt == "rgba32float" else np.float16).reshape(h, w, 4)
+            hdr = hdr.astype(np.float32)
+            color = to_8bit(hdr, scene.output)
+        else:
+            color = raw.reshape(h, w, 4)
+        if r.depth:
+            depth = self._read(dtgt["depth_read"], dtgt["depth_row"], h, w * 4)
+            depth = depth.view(np.float32).reshape(h, w)
+        t3 = time.perf_counter()
+        info = {
+            "adapter": self.info.get("device"),
+            "variant": variant_name(r.shading, plan.constants),
+            "pipelines_compiled": self.pipelines_compiled - compiled,
+            "triangles": sum(m.n_triangles for m in meshes),
+            "ms": {"prepare": 1e3 * (t1 - t0), "encode": 1e3 * (t2 - t1),
+                   "gpu_and_readback": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)},
+        }
+        return Image(color, hdr, depth, info)
+
+    def _encode(self, enc, scene: Scene, plan: Plan, meshes, tgt, fmt: str, samples: int):
+        r = scene.render
+        bg = scene.background
+        view = tgt["msaa_view"] if samples > 1 else tgt["color_view"]
+        pass_ = enc.begin_render_pass(
+            color_attachments=[{
+                "view": view, "resolve_target": tgt["color_view"] if samples > 1 else None,
+                "clear_value": tuple(float(c) for c in bg), "load_op": "clear",
+                "store_op": "store",
+            }],
+            depth_stencil_attachment={"view": tgt["depth_view"], "depth_clear_value": 1.0,
+                                      "depth_load_op": "clear", "depth_store_op": "store"},
+        )
+        pass_.set_bind_group(0, self._bind0)
+        constants = tuple(sorted(plan.constants.items()))
+        for i, gm in enumerate(meshes):
+            key = (r.shading, constants, gm.vertex_colors, fmt, samples, r.cull, r.front_face,
+                   r.depth_test, r.depth_write)
+            pass_.set_pipeline(self._pipeline(key))
+            pass_.set_bind_group(1, self._bind1, [i * DRAW_STRIDE])
+            for slot, b in enumerate(gm.buffers):
+                pass_.set_vertex_buffer(slot, b)
+            if gm.index is not None:
+                pass_.set_index_buffer(gm.index, "uint32")
+                pass_.draw_indexed(gm.count)
+            else:
+                pass_.draw(gm.count)
+        pass_.end()
+
+    @staticmethod
+    def _read(buf, row: int, h: int, used: int) -> np.ndarray:
+        buf.map_sync(wgpu.MapMode.READ)
+        try:
+            data = np.frombuffer(buf.read_mapped(copy=False), np.uint8).reshape(h, row)
+            out = np.ascontiguousarray(data[:, :used])
+        finally:
+            buf.unmap()
+        return out
+
+
+def variant_name(shading: str, constants: dict) -> str:
+    """A short, stable name for a shader variant, e.g. ``phong-L4-a1f13c``."""
+    digest = hashlib.blake2b(repr(sorted(constants.items())).encode(), digest_size=3).hexdigest()
+    return f"{shading}-L{int(constants['N_LIGHTS'])}-{digest}"
+
+
+_default: Renderer | None = None
+
+
+def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
+    """One-call convenience: render with a process-wide Renderer (or the float64 reference)."""
+    global _default
+    if reference:
+        from .reference import render_reference
+
+        return render_reference(scene)
+    if _default is None:
+        _default = Renderer()
+    return _default.render(scene)

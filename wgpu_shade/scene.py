@@ -1,0 +1,404 @@
+"""The scene description: one validated, immutable schema for the Python API and JSON files.
+
+Field names follow glLight / glMaterial.  Fields left out take the defaults of the scene's
+``render.profile``:
+
+* ``gl``: OpenGL 2.1's defaults (light 0 white diffuse and specular, other lights black; material
+  ambient 0.2, diffuse 0.8; global ambient 0.2; infinite viewer; linear output; clear colour 0;
+  lit colours clamped to [0, 1] where fixed-function OpenGL clamps them; flat shading takes the
+  colour of each triangle's last vertex, GL's provoking vertex).
+* ``standard`` (the default): every light defaults to white diffuse and specular, local viewer,
+  sRGB-encoded output, opaque black background, no clamping before the final encode, flat shading
+  evaluates the lighting once per face at its centroid with the face normal.
+
+Errors are pydantic ``ValidationError``\\ s wrapped in :class:`SceneError`, whose message names the
+field path (``lights.0.spot_cutoff``) and the allowed range.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+
+MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
+MAX_MATERIALS = 256
+
+
+class SceneError(ValueError):
+    """An invalid scene. The message names each offending field path and its allowed range."""
+
+
+def _finite(v: float) -> float:
+    if not math.isfinite(v):
+        raise ValueError("must be a finite number (no NaN or inf)")
+    return v
+
+
+Finite = Annotated[float, AfterValidator(_finite)]
+NonNeg = Annotated[float, AfterValidator(_finite), Field(ge=0)]
+Unit = Annotated[float, AfterValidator(_finite), Field(ge=0, le=1)]
+
+
+def _rgba(v: Any) -> Any:
+    """Accept RGB or RGBA; RGB gets alpha 1."""
+    if isinstance(v, (list, tuple)) and len(v) == 3:
+        return [*v, 1.0]
+    return v
+
+
+RGBA = Annotated[tuple[Finite, Finite, Finite, Finite], BeforeValidator(_rgba)]
+Vec3 = tuple[Finite, Finite, Finite]
+Vec4 = tuple[Finite, Finite, Finite, Finite]
+
+WHITE = (1.0, 1.0, 1.0, 1.0)
+BLACK = (0.0, 0.0, 0.0, 1.0)
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Camera(_Model):
+    """gluLookAt + gluPerspective, or glOrtho (``left/right/bottom/top`` or a view ``height``)."""
+
+    projection: Literal["perspective", "orthographic"] = "perspective"
+    eye: Vec3 = (0.0, 0.0, 5.0)
+    center: Vec3 = (0.0, 0.0, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fovy: Annotated[float, Field(gt=0, lt=180)] = 45.0
+    near: Finite = 0.1
+    far: Finite = 100.0
+    height: Annotated[float, Field(gt=0)] = 2.0
+    left: Finite | None = None
+    right: Finite | None = None
+    bottom: Finite | None = None
+    top: Finite | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> Camera:
+        if not self.near < self.far:
+            raise ValueError(f"near ({self.near}) must be < far ({self.far})")
+        if self.projection == "perspective" and self.near <= 0:
+            raise ValueError(f"near ({self.near}) must be > 0 for a perspective camera")
+        view = np.subtract(self.center, self.eye)
+        if np.linalg.norm(view) == 0:
+            raise ValueError("eye and center must differ")
+        up = np.asarray(self.up, float)
+        if np.linalg.norm(up) == 0:
+            raise ValueError("up must be a non-zero vector")
+        if np.linalg.norm(np.cross(view, up)) <= 1e-12 * np.linalg.norm(view) * np.linalg.norm(up):
+            raise ValueError("up must not be parallel to the view direction (center - eye)")
+        ortho = [self.left, self.right, self.bottom, self.top]
+        if any(v is not None for v in ortho):
+            if any(v is None for v in ortho):
+                raise ValueError("left, right, bottom and top must be given together")
+            if not (self.left < self.right and self.bottom < self.top):
+                raise ValueError("need left < right and bottom < top")
+        return self
+
+
+class Material(_Model):
+    """glMaterial: colours are RGBA (RGB accepted); the fragment alpha is the diffuse alpha,
+    overridden by ``alpha`` when given."""
+
+    ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
+    diffuse: RGBA = (0.8, 0.8, 0.8, 1.0)
+    specular: RGBA = (0.0, 0.0, 0.0, 1.0)
+    emission: RGBA = (0.0, 0.0, 0.0, 1.0)
+    shininess: Annotated[NonNeg, Field(description="Phong exponent n, >= 0")] = 0.0
+    alpha: Unit | None = None
+
+    @property
+    def opacity(self) -> float:
+        return self.diffuse[3] if self.alpha is None else self.alpha
+
+
+class Light(_Model):
+    """glLight. ``position`` w = 0 is a directional light (xyz points *towards* the light).
+
+    ``attenuation`` picks the distance law for positional lights:
+    ``gl`` 1/(c1 + c2·d + c3·d²) with c1..c3 = constant/linear/quadratic_attenuation;
+    ``clamped`` min(that, 1), the lecture's form; ``inverse_square`` 1/d².
+    ``space`` = ``world`` (glLight after gluLookAt) or ``camera`` (a headlight: position and
+    spot direction are in eye coordinates, as with an identity modelview).
+    A spot light is any light with ``spot_cutoff`` != 180 (degrees, in [0, 90]).
+    """
+
+    position: Vec4 = (0.0, 0.0, 1.0, 0.0)
+    ambient: RGBA = (0.0, 0.0, 0.0, 1.0)
+    diffuse: RGBA | None = None
+    specular: RGBA | None = None
+    spot_direction: Vec3 = (0.0, 0.0, -1.0)
+    spot_exponent: NonNeg = 0.0
+    spot_cutoff: Annotated[Finite, Field(ge=0, le=180)] = 180.0
+    constant_attenuation: NonNeg = 1.0
+    linear_attenuation: NonNeg = 0.0
+    quadratic_attenuation: NonNeg = 0.0
+    attenuation: Literal["gl", "clamped", "inverse_square"] = "gl"
+    space: Literal["world", "camera"] = "world"
+
+    @model_validator(mode="after")
+    def _check(self) -> Light:
+        if 90 < self.spot_cutoff < 180:
+            raise ValueError(f"spot_cutoff ({self.spot_cutoff}) must be in [0, 90] or exactly 180")
+        if self.spot_cutoff != 180 and not any(self.spot_direction):
+            raise ValueError("spot_direction must be non-zero for a spot light")
+        if self.position[3] != 0 and self.attenuation != "inverse_square":
+            if self.constant_attenuation + self.linear_attenuation + self.quadratic_attenuation == 0:
+                raise ValueError("constant/linear/quadratic_attenuation must not all be 0")
+        if self.position[3] == 0 and not any(self.position[:3]):
+            raise ValueError("a directional light (w = 0) needs a non-zero direction xyz")
+        return self
+
+    @property
+    def directional(self) -> bool:
+        return self.position[3] == 0
+
+    @property
+    def is_spot(self) -> bool:
+        return self.spot_cutoff != 180
+
+
+class LightModel(_Model):
+    ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
+    local_viewer: bool | None = None
+    two_side: bool = False
+
+
+class Fog(_Model):
+    """OpenGL fog (``linear`` with start/end, ``exp`` / ``exp2`` with density) or the lecture's
+    depth cue (``depth_cue``): I = s·I + (1 - s)·I_dc, s = s_b + (z - z_b)(s_f - s_b)/(z_f - z_b)
+    for z_b <= z <= z_f and s held at s_b / s_f beyond.  z is the eye-space depth, the distance in
+    front of the camera (OpenGL's |z_e|); so z_f < z_b for a fog that thickens with distance."""
+
+    mode: Literal["none", "linear", "exp", "exp2", "depth_cue"] = "linear"
+    color: RGBA = (0.0, 0.0, 0.0, 0.0)
+    start: NonNeg = 0.0
+    end: NonNeg = 1.0
+    density: NonNeg = 1.0
+    s_b: Unit = 0.0
+    s_f: Unit = 1.0
+    z_b: NonNeg = 10.0
+    z_f: NonNeg = 0.0
+
+
+class Transform(_Model):
+    """``matrix`` (4×4, row-major, column vectors as in OpenGL) or translate · rotate · scale.
+    ``rotate`` is glRotate's [angle in degrees, x, y, z]."""
+
+    matrix: tuple[Vec4, Vec4, Vec4, Vec4] | None = None
+    translate: Vec3 = (0.0, 0.0, 0.0)
+    rotate: Vec4 = (0.0, 0.0, 0.0, 1.0)
+    scale: Vec3 | Finite = (1.0, 1.0, 1.0)
+
+    def to_matrix(self) -> np.ndarray:
+        from .transforms import compose
+
+        return compose(self)
+
+    @model_validator(mode="after")
+    def _check(self) -> Transform:
+        m = self.to_matrix()
+        if abs(np.linalg.det(m[:3, :3])) < 1e-300:
+            raise ValueError("the transform must be invertible (non-zero scale)")
+        return self
+
+
+PRIMITIVES = ("sphere", "cube", "plane", "torus")
+
+
+class Mesh(_Model):
+    """One of: ``primitive`` (sphere: icosphere of ``subdivisions`` 0..8 and ``radius``; cube of
+    edge ``size``; plane in z = 0 facing +z, edge ``size``, ``subdivisions`` cells a side; torus of
+    ``radius`` / ``tube_radius``, ``subdivisions`` scales its sections), inline arrays
+    (``vertices``, ``faces``, optional ``normals`` and ``colors``) or a ``file`` (OBJ, PLY, STL,
+    GLB, ... through trimesh; relative paths are relative to the scene file).
+
+    ``normal_mode``: ``auto`` keeps given normals (inline, file, or a primitive's exact ones) and
+    otherwise uses ``face_sum``; ``face_sum`` is the lecture's N_v = ΣN_i/|ΣN_i| over unit face
+    normals; ``area`` and ``angle`` weight the face normals by area or by corner angle.
+
+    Per-vertex ``colors`` replace the material's ambient and diffuse colour, like
+    glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE).
+    """
+
+    primitive: Literal["sphere", "cube", "plane", "torus"] | None = None
+    subdivisions: Annotated[int, Field(ge=0, le=8)] | None = None
+    radius: Annotated[float, Field(gt=0)] = 1.0
+    tube_radius: Annotated[float, Field(gt=0)] = 0.35
+    size: Annotated[float, Field(gt=0)] = 2.0
+    vertices: list[Vec3] | None = None
+    faces: list[tuple[int, int, int]] | None = None
+    normals: list[Vec3] | None = None
+    colors: list[RGBA] | None = None
+    file: str | None = None
+    normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
+    material: str | Material | None = None
+    back_material: str | Material | None = None
+    transform: Transform = Transform()
+
+    @model_validator(mode="after")
+    def _check(self) -> Mesh:
+        sources = [self.primitive is not None, self.vertices is not None, self.file is not None]
+        if sum(sources) != 1:
+            raise ValueError("give exactly one of primitive, vertices (+ faces) or file")
+        if self.vertices is not None:
+            n = len(self.vertices)
+            if n == 0:
+                raise ValueError("vertices must not be empty")
+            if not self.faces:
+                raise ValueError("faces must be given and non-empty (a mesh with no faces)")
+            f = np.asarray(self.faces)
+            if f.min() < 0 or f.max() >= n:
+                bad = int(np.argmax((f < 0).any(1) | (f >= n).any(1)))
+                raise ValueError(
+                    f"faces[{bad}] = {self.faces[bad]} indexes outside the {n} vertices "
+                    f"(allowed range 0..{n - 1})"
+                )
+            for name in ("normals", "colors"):
+                arr = getattr(self, name)
+                if arr is not None and len(arr) != n:
+                    raise ValueError(f"{name} has {len(arr)} entries, need one per vertex ({n})")
+        elif self.faces is not None or self.normals is not None:
+            raise ValueError("faces / normals belong with inline vertices")
+        return self
+
+
+class RenderSettings(_Model):
+    width: Annotated[int, Field(ge=1, le=16384)] = 512
+    height: Annotated[int, Field(ge=1, le=16384)] = 512
+    background: RGBA | None = None
+    shading: Literal["flat", "gouraud", "phong"] = "phong"
+    specular: Literal["phong", "blinn"] = "blinn"
+    msaa: Literal[1, 4] = 1
+    output: Literal["linear", "srgb"] | None = None
+    profile: Literal["standard", "gl"] = "standard"
+    hdr: bool = Field(False, description="also return float32 colour (linear, unclamped)")
+    depth: bool = Field(False, description="also return the depth buffer")
+    clamp_color: bool | None = None
+    cull: Literal["none", "back", "front"] = "none"
+    front_face: Literal["ccw", "cw"] = "ccw"
+    depth_test: Literal["less", "less-equal", "greater", "greater-equal", "equal",
+                        "not-equal", "always", "never"] = "less"
+    depth_write: bool = True
+
+
+class Scene(_Model):
+    camera: Camera = Camera()
+    render: RenderSettings = RenderSettings()
+    light_model: LightModel = LightModel()
+    lights: Annotated[list[Light], Field(max_length=MAX_LIGHTS)] = []
+    materials: Annotated[dict[str, Material], Field(max_length=MAX_MATERIALS - 1)] = {}
+    meshes: list[Mesh] = []
+    fog: Fog | None = None
+    base_dir: str | None = Field(None, description="where relative mesh files are looked up")
+
+    @model_validator(mode="after")
+    def _check(self) -> Scene:
+        for i, m in enumerate(self.meshes):
+            for key in ("material", "back_material"):
+                name = getattr(m, key)
+                if isinstance(name, str) and name not in self.materials:
+                    known = ", ".join(sorted(self.materials)) or "none defined"
+                    raise ValueError(f"meshes.{i}.{key}: unknown material {name!r} ({known})")
+        return self
+
+    # -- profile defaults: one place --------------------------------------------------------
+    @property
+    def is_gl(self) -> bool:
+        return self.render.profile == "gl"
+
+    def light_diffuse(self, i: int) -> tuple:
+        light = self.lights[i]
+        if light.diffuse is not None:
+            return light.diffuse
+        return WHITE if (i == 0 or not self.is_gl) else BLACK
+
+    def light_specular(self, i: int) -> tuple:
+        light = self.lights[i]
+        if light.specular is not None:
+            return light.specular
+        return WHITE if (i == 0 or not self.is_gl) else BLACK
+
+    @property
+    def local_viewer(self) -> bool:
+        lv = self.light_model.local_viewer
+        return (not self.is_gl) if lv is None else lv
+
+    @property
+    def output(self) -> str:
+        return self.render.output or ("linear" if self.is_gl else "srgb")
+
+    @property
+    def background(self) -> tuple:
+        bg = self.render.background
+        return bg if bg is not None else ((0.0, 0.0, 0.0, 0.0) if self.is_gl else BLACK)
+
+    @property
+    def clamp_color(self) -> bool:
+        c = self.render.clamp_color
+        return self.is_gl if c is None else c
+
+    @property
+    def fog_mode(self) -> str:
+        return "none" if self.fog is None else self.fog.mode
+
+    def material_of(self, ref: str | Material | None) -> Material:
+        if ref is None:
+            return Material()
+        return self.materials[ref] if isinstance(ref, str) else ref
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def parse(cls, data: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
+        """A Scene from a Scene, a dict, a JSON string or a JSON file path."""
+        if isinstance(data, Scene):
+            return data
+        if isinstance(data, Path) or (isinstance(data, str) and not data.lstrip().startswith("{")):
+            path = Path(data)
+            try:
+                text = path.read_text()
+            except OSError as e:
+                raise SceneError(f"cannot read scene file {path}: {e.strerror}") from None
+            base_dir = base_dir or path.resolve().parent
+            data = text
+        if isinstance(data, str):
+            try:
+                data = json.loads(data)
+            except json.JSONDecodeError as e:
+                raise SceneError(f"scene is not valid JSON: {e}") from None
+        if not isinstance(data, dict):
+            raise SceneError("a scene must be a JSON object")
+        if base_dir is not None and "base_dir" not in data:
+            data = {**data, "base_dir": str(base_dir)}
+        try:
+            return cls.model_validate(data)
+        except ValidationError as e:
+            raise SceneError(format_errors(e)) from None
+
+
+def format_errors(e: ValidationError) -> str:
+    lines = []
+    for err in e.errors():
+        path = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
+        msg = err["msg"].removeprefix("Value error, ")
+        lines.append(f"{path or '<scene>'}: {msg} (got {_short(err.get('input'))})")
+    return "invalid scene:\n  " + "\n  ".join(lines)
+
+
+def _short(v: Any) -> str:
+    s = repr(v)
+    return s if len(s) < 80 else s[:77] + "..."

@@ -1,0 +1,63 @@
+// GPU-side data, declared once.  wgpu_shade/layout.py parses these structs into numpy dtypes
+// with WGSL's alignment rules, so Python packs exactly what the shaders read.
+// Every vector here is in eye space (camera at the origin looking down -z), as in OpenGL.
+
+const MAX_LIGHTS: u32 = 512u;
+const MAX_MATERIALS: u32 = 256u;
+
+// Light.flags bits
+const LIGHT_POSITIONAL: u32 = 1u;  // position.w != 0
+const LIGHT_SPOT: u32 = 2u;        // spot_cutoff != 180
+
+// Light.attenuation_form (also the bit index in ATTENUATION_FORMS)
+const ATT_GL: u32 = 0u;            // 1 / (c1 + c2 d + c3 d^2)
+const ATT_CLAMPED: u32 = 1u;       // min(1 / (c1 + c2 d + c3 d^2), 1)
+const ATT_INVERSE_SQUARE: u32 = 2u; // 1 / d^2
+
+struct Light {
+    position: vec4<f32>,       // w = 0: direction towards the light
+    ambient: vec4<f32>,
+    diffuse: vec4<f32>,
+    specular: vec4<f32>,
+    spot_direction: vec3<f32>, // unit
+    spot_exponent: f32,
+    attenuation: vec3<f32>,    // c1, c2, c3
+    spot_cos_cutoff: f32,
+    flags: u32,
+    attenuation_form: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+struct Material {
+    ambient: vec4<f32>,
+    diffuse: vec4<f32>,
+    specular: vec4<f32>,
+    emission: vec4<f32>,
+    shininess: f32,
+    alpha: f32,
+    _pad0: f32,
+    _pad1: f32,
+}
+
+struct Frame {
+    projection: mat4x4<f32>,
+    global_ambient: vec4<f32>,
+    fog_color: vec4<f32>,
+    fog_range: vec4<f32>,      // z_b, z_f, s_b, s_f  (OpenGL linear fog: end, start, 0, 1)
+    fog_density: vec4<f32>,    // x: density for exp / exp2
+}
+
+struct Draw {
+    modelview: mat4x4<f32>,
+    normal_matrix: mat4x4<f32>, // inverse transpose of the modelview's 3x3, in the upper left
+    material_front: u32,
+    material_back: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;
+@group(0) @binding(2) var<uniform> materials: array<Material, MAX_MATERIALS>;
+@group(1) @binding(0) var<uniform> draw: Draw;
