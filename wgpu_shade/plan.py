@@ -44,6 +44,8 @@ def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
     for light in scene.lights:
         m = view if light.space == "world" else np.eye(4)
         pos = m @ np.asarray(light.position, np.float64)
+        if pos[3] != 0:
+            pos = pos / pos[3]  # a homogeneous point: the shaders take xyz with w = 1
         sd = m[:3, :3] @ np.asarray(light.spot_direction, np.float64)  # GL: upper 3x3, not inv-T
         n = np.linalg.norm(sd)
         out.append({"position": pos, "spot_direction": sd / n if n > 0 else sd})

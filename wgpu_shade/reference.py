@@ -1,0 +1,325 @@
+"""The float64 reference renderer: the same Scene to the same Image, computed exactly in numpy.
+
+It shares no code with the shaders: its own rasteriser (near/far clipping in homogeneous
+coordinates, edge functions at sample positions, perspective-correct barycentrics, depth test in
+draw order), its own lighting (OpenGL 2.1 §2.14.1, written from the specification) and fog.  It
+is the oracle of the tests and of the speed/accuracy benchmarks.
+
+Besides the image, ``info`` carries per-pixel bookkeeping the tests use to state what they
+compare: ``mesh_id`` (index of the visible mesh, -1 for background) and ``edge_distance`` (distance
+in pixels from the pixel centre to the nearest edge of the visible triangle)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import geometry, transforms
+from .image import Image, to_8bit
+from .scene import Material, Scene
+
+# Vulkan's standard sample positions (pixel-relative): 1 sample at the centre, 4 in a rotated grid
+SAMPLES = {1: [(0.5, 0.5)], 4: [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]}
+_CMP = {
+    "less": np.less, "less-equal": np.less_equal, "greater": np.greater,
+    "greater-equal": np.greater_equal, "equal": np.equal, "not-equal": np.not_equal,
+    "always": lambda a, b: np.ones(np.broadcast(a, b).shape, bool),
+    "never": lambda a, b: np.zeros(np.broadcast(a, b).shape, bool),
+}
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+@dataclass
+class _Lights:
+    """Eye-space light parameters, one row per light."""
+
+    pos: np.ndarray
+    ambient: np.ndarray
+    diffuse: np.ndarray
+    specular: np.ndarray
+    spot_dir: np.ndarray
+    spot_exp: np.ndarray
+    spot_cutoff: np.ndarray
+    k: np.ndarray
+    form: list
+
+
+def _eye_lights(scene: Scene, view: np.ndarray) -> _Lights:
+    rows = []
+    for i, lt in enumerate(scene.lights):
+        m = view if lt.space == "world" else np.eye(4)
+        sd = m[:3, :3] @ np.asarray(lt.spot_direction, float)
+        rows.append((m @ np.asarray(lt.position, float), lt.ambient[:3],
+                     scene.light_diffuse(i)[:3], scene.light_specular(i)[:3], _unit(sd),
+                     lt.spot_exponent, lt.spot_cutoff,
+                     (lt.constant_attenuation, lt.linear_attenuation, lt.quadratic_attenuation),
+                     lt.attenuation))
+    cols = list(zip(*rows, strict=True)) if rows else [[]] * 9
+    arr = [np.asarray(c, float) for c in cols[:8]]
+    return _Lights(*arr, list(cols[8]))
+
+
+def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, mat: Material,
+                 vcolor: np.ndarray | None) -> np.ndarray:
+    """OpenGL 2.1 eq. 2.1 at eye-space points p with normals n (any length): (k, 4) RGBA."""
+    k = len(p)
+    ka = np.broadcast_to(np.asarray(mat.ambient[:3]), (k, 3))
+    kd = np.broadcast_to(np.asarray(mat.diffuse[:3]), (k, 3))
+    alpha = np.full(k, mat.opacity)
+    if vcolor is not None:
+        ka = kd = vcolor[:, :3]
+        alpha = vcolor[:, 3]
+    ks, ke = np.asarray(mat.specular[:3]), np.asarray(mat.emission[:3])
+    n = _unit(n)
+    v = _unit(-p) if scene.local_viewer else np.broadcast_to([0.0, 0.0, 1.0], (k, 3))
+    c = ke + ka * np.asarray(scene.light_model.ambient[:3])
+    blinn = scene.render.specular == "blinn"
+    for i in range(len(lights.pos)):
+        lp = lights.pos[i]
+        scale = np.ones(k)
+        if lp[3] != 0:
+            vp = lp[:3] / lp[3] - p  # homogeneous position: the point xyz / w
+            d = np.linalg.norm(vp, axis=1)
+            l_dir = _unit(vp)
+            if lights.form[i] == "inverse_square":
+                scale = 1.0 / np.maximum(d * d, 1e-30)
+            else:
+                c1, c2, c3 = lights.k[i]
+                scale = 1.0 / np.maximum(c1 + c2 * d + c3 * d * d, 1e-30)
+                if lights.form[i] == "clamped":
+                    scale = np.minimum(scale, 1.0)
+        else:
+            l_dir = np.broadcast_to(_unit(lp[:3]), (k, 3))
+        if lights.spot_cutoff[i] != 180:
+            cos_a = (-l_dir) @ lights.spot_dir[i]
+            inside = cos_a >= math.cos(math.radians(lights.spot_cutoff[i]))
+            scale = scale * np.where(inside, np.maximum(cos_a, 0.0) ** lights.spot_exp[i], 0.0)
+        ndl = (n * l_dir).sum(1)
+        term = ka * lights.ambient[i] + np.maximum(ndl, 0)[:, None] * kd * lights.diffuse[i]
+        if blinn:
+            s = np.maximum((n * _unit(l_dir + v)).sum(1), 0.0)
+        else:
+            s = np.maximum(((2 * ndl[:, None] * n - l_dir) * v).sum(1), 0.0)
+        spec = np.where(ndl > 0, s**mat.shininess, 0.0)  # numpy: 0**0 == 1, as GL wants
+        term = term + spec[:, None] * ks * lights.specular[i]
+        c = c + scale[:, None] * term
+    if scene.clamp_color:
+        c = np.clip(c, 0.0, 1.0)
+    return np.concatenate([c, alpha[:, None]], 1)
+
+
+def fog_factor(scene: Scene, z: np.ndarray) -> np.ndarray:
+    """s in I = s·I + (1 - s)·I_dc at eye depth z."""
+    f = scene.fog
+    if f.mode in ("linear", "depth_cue"):
+        zb, zf, sb, sf = (f.z_b, f.z_f, f.s_b, f.s_f) if f.mode == "depth_cue" else (
+            f.end, f.start, 0.0, 1.0)
+        if zf == zb:
+            t = (z <= zf).astype(float)
+        else:
+            t = np.clip((z - zb) / (zf - zb), 0.0, 1.0)
+        return sb + t * (sf - sb)
+    if f.mode == "exp":
+        return np.clip(np.exp(-f.density * z), 0, 1)
+    return np.clip(np.exp(-((f.density * z) ** 2)), 0, 1)
+
+
+def _clip_polygon(verts: np.ndarray) -> list[np.ndarray]:
+    """Clip a triangle (rows: clip-space x, y, z, w then attributes) to 0 <= z <= w."""
+    poly = list(verts)
+    for plane in (lambda v: v[2], lambda v: v[3] - v[2]):
+        out = []
+        for j in range(len(poly)):
+            a, b = poly[j], poly[(j + 1) % len(poly)]
+            da, db = plane(a), plane(b)
+            if da >= 0:
+                out.append(a)
+            if (da >= 0) != (db >= 0):
+                out.append(a + (b - a) * (da / (da - db)))
+        poly = out
+        if len(poly) < 3:
+            return []
+    return [np.stack([poly[0], poly[j], poly[j + 1]]) for j in range(1, len(poly) - 1)]
+
+
+class _Raster:
+    """Per-sample visibility: depth, global triangle id, barycentrics at the pixel centre."""
+
+    def __init__(self, w: int, h: int, samples: int, compare: str, depth_write: bool):
+        self.w, self.h = w, h
+        self.offsets = SAMPLES[samples]
+        s = len(self.offsets)
+        self.depth = np.ones((s, h, w))
+        self.tri = np.full((s, h, w), -1, np.int64)
+        self.bary = np.zeros((s, h, w, 3))
+        self.edge = np.full((s, h, w), np.inf)
+        self.cmp = _CMP[compare]
+        self.write = depth_write
+
+    def triangle(self, win: np.ndarray, inv_w: np.ndarray, tid: int) -> None:
+        """Rasterise one triangle given in window coordinates (x right, y down, z depth)."""
+        x, y, z = win[:, 0], win[:, 1], win[:, 2]
+        area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+        if area == 0 or not np.isfinite(area):
+            return
+        x0 = max(int(math.floor(x.min() - 0.5)), 0)
+        x1 = min(int(math.ceil(x.max() + 0.5)), self.w - 1)
+        y0 = max(int(math.floor(y.min() - 0.5)), 0)
+        y1 = min(int(math.ceil(y.max() + 0.5)), self.h - 1)
+        if x0 > x1 or y0 > y1:
+            return
+        px, py = np.meshgrid(np.arange(x0, x1 + 1) + 0.5, np.arange(y0, y1 + 1) + 0.5)
+        edge_len = np.array([math.hypot(x[(i + 2) % 3] - x[(i + 1) % 3],
+                                        y[(i + 2) % 3] - y[(i + 1) % 3]) for i in range(3)])
+
+        def bary(qx, qy):
+            e = [((x[(i + 2) % 3] - x[(i + 1) % 3]) * (qy - y[(i + 1) % 3])
+                  - (y[(i + 2) % 3] - y[(i + 1) % 3]) * (qx - x[(i + 1) % 3])) / area
+                 for i in range(3)]
+            return np.stack(e, -1)
+
+        bc = bary(px, py)  # screen-space barycentrics at pixel centres
+        pc = bc * inv_w
+        pc /= pc.sum(-1, keepdims=True)  # perspective-correct, used for shading
+        dist = np.min(np.abs(bc) * abs(area) / edge_len, axis=-1)
+        for s, (ox, oy) in enumerate(self.offsets):
+            b = bc if (ox, oy) == (0.5, 0.5) else bary(px - 0.5 + ox, py - 0.5 + oy)
+            inside = (b >= 0).all(-1)
+            zs = b @ z
+            tile = (s, slice(y0, y1 + 1), slice(x0, x1 + 1))
+            ok = inside & (zs >= 0) & (zs <= 1) & self.cmp(zs, self.depth[tile])
+            if not ok.any():
+                continue
+            if self.write:
+                self.depth[tile][ok] = zs[ok]
+            self.tri[tile][ok] = tid
+            self.bary[tile][ok] = pc[ok]
+            self.edge[tile][ok] = dist[ok]
+
+
+def render_reference(scene: Scene | dict | str) -> Image:
+    """The exact image of ``scene`` in float64."""
+    t0 = time.perf_counter()
+    scene = Scene.parse(scene)
+    r = scene.render
+    w, h = r.width, r.height
+    view = transforms.view_matrix(scene.camera)
+    proj = transforms.projection_matrix(scene.camera, w / h)
+    lights = _eye_lights(scene, view)
+    ras = _Raster(w, h, r.msaa, r.depth_test, r.depth_write)
+
+    # per triangle (global id): mesh index, corner attributes for shading, facing
+    tri_mesh, tri_front, corners = [], [], []  # corners: (mesh, face, weights of its corners)
+    per_mesh = {}
+    gl_flat = scene.is_gl
+    for mi, mesh in enumerate(scene.meshes):
+        md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}")
+        mv = view @ mesh.transform.to_matrix()
+        nm = np.linalg.inv(mv[:3, :3]).T
+        pe = md.positions @ mv[:3, :3].T + mv[:3, 3]
+        ne = md.normals @ nm.T
+        front_m = scene.material_of(mesh.material)
+        back_m = scene.material_of(mesh.back_material or mesh.material)
+        faces = md.faces
+        cols = md.colors
+        # lit colours where shading is not per fragment: per vertex, or per face for flat
+        lit = None
+        if r.shading == "gouraud":
+            lit = _lit_both(scene, lights, pe, ne, cols, front_m, back_m)
+            lit = (lit[0][faces], lit[1][faces])  # (F, 3, 4) each
+        elif r.shading == "flat":
+            tri_p = pe[faces]
+            if gl_flat:
+                sp, sn = tri_p[:, 2], ne[faces[:, 2]]
+                sc = None if cols is None else cols[faces[:, 2]]
+            else:
+                sp = tri_p.mean(1)
+                sn = np.cross(tri_p[:, 1] - tri_p[:, 0], tri_p[:, 2] - tri_p[:, 0])
+                sc = None if cols is None else cols[faces].mean(1)
+            fl = _lit_both(scene, lights, sp, sn, sc, front_m, back_m)
+            lit = (np.repeat(fl[0][:, None], 3, 1), np.repeat(fl[1][:, None], 3, 1))
+        clip = np.c_[pe, np.ones(len(pe))] @ proj.T
+        for fi, f in enumerate(faces):
+            attrs = np.c_[clip[f], np.eye(3)]  # carry corner weights through clipping
+            for piece in _clip_polygon(attrs):
+                wv = piece[:, 3]
+                ndc = piece[:, :3] / wv[:, None]
+                win = np.c_[(ndc[:, 0] + 1) * 0.5 * w, (1 - ndc[:, 1]) * 0.5 * h, ndc[:, 2]]
+                sa = ((ndc[1, 0] - ndc[0, 0]) * (ndc[2, 1] - ndc[0, 1])
+                      - (ndc[2, 0] - ndc[0, 0]) * (ndc[1, 1] - ndc[0, 1]))
+                front = (sa > 0) == (r.front_face == "ccw")
+                if (r.cull == "back" and not front) or (r.cull == "front" and front):
+                    continue
+                tid = len(tri_mesh)
+                tri_mesh.append(mi)
+                tri_front.append(front)
+                corners.append((mi, fi, piece[:, 4:7]))
+                ras.triangle(win, 1.0 / wv, tid)
+        per_mesh[mi] = (pe, ne, cols, faces, front_m, back_m, lit)
+
+    hdr = np.zeros((len(ras.offsets), h, w, 4))
+    hdr[:] = scene.background
+    eye_z = np.zeros((len(ras.offsets), h, w))
+    tri_mesh_a = np.asarray(tri_mesh, np.int64)
+    tri_front_a = np.asarray(tri_front, bool)
+    covered = ras.tri >= 0
+    sel = np.nonzero(covered)
+    tids = ras.tri[sel]
+    bary = ras.bary[sel]
+    if len(tids):
+        # corner weights of each clipped piece, mapped back onto the original triangle corners
+        cw = np.stack([corners[t][2] for t in tids])  # (k, 3 piece corners, 3 orig corners)
+        wts = np.einsum("kp,kpo->ko", bary, cw)
+        face_idx = np.array([corners[t][1] for t in tids])
+        meshes = tri_mesh_a[tids]
+        fronts = tri_front_a[tids]
+        out = np.zeros((len(tids), 4))
+        for mi in np.unique(meshes):
+            pe, ne, cols, faces, front_m, back_m, lit = per_mesh[mi]
+            k = meshes == mi
+            f = faces[face_idx[k]]
+            wk = wts[k][:, :, None]
+            p = (pe[f] * wk).sum(1)
+            eye_z[tuple(s[k] for s in sel)] = -p[:, 2]
+            fr = fronts[k] if scene.light_model.two_side else np.ones(k.sum(), bool)
+            if r.shading == "phong":
+                n = (ne[f] * wk).sum(1)
+                vc = None if cols is None else (cols[f] * wk).sum(1)
+                res = np.zeros((k.sum(), 4))
+                for side, mat, sign in ((fr, front_m, 1.0), (~fr, back_m, -1.0)):
+                    if side.any():
+                        res[side] = light_points(scene, lights, p[side], sign * n[side], mat,
+                                                 None if vc is None else vc[side])
+            else:
+                fsel = face_idx[k]
+                front_c = (lit[0][fsel] * wk).sum(1)
+                back_c = (lit[1][fsel] * wk).sum(1)
+                res = np.where(fr[:, None], front_c, back_c)
+            out[k] = res
+        if scene.fog is not None and scene.fog.mode != "none":
+            s = fog_factor(scene, eye_z[sel])[:, None]
+            out[:, :3] = s * out[:, :3] + (1 - s) * np.asarray(scene.fog.color[:3])
+        hdr[sel] = out
+    hdr_px = hdr.mean(0)
+    mesh_id = np.where(ras.tri[0] >= 0, tri_mesh_a[np.maximum(ras.tri[0], 0)]
+                       if len(tri_mesh_a) else -1, -1)
+    color = to_8bit(hdr_px, scene.output)
+    depth = ras.depth[0].astype(np.float32) if r.depth else None
+    info = {"adapter": "reference (float64 numpy)", "mesh_id": mesh_id,
+            "edge_distance": ras.edge[0], "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
+    return Image(color, hdr_px, depth, info)
+
+
+
+def _lit_both(scene, lights, p, n, cols, front_m, back_m):
+    front = light_points(scene, lights, p, n, front_m, cols)
+    if not scene.light_model.two_side:
+        return front, front
+    return front, light_points(scene, lights, p, -n, back_m, cols)
