@@ -154,7 +154,9 @@ class _Raster:
 
     def __init__(self, w: int, h: int, samples: int, compare: str, depth_write: bool):
         self.w, self.h = w, h
-        self.offsets = SAMPLES[samples]
+        # with MSAA a last, extra sample at the centre feeds the bookkeeping (depth, mesh id)
+        self.n_color = samples
+        self.offsets = SAMPLES[samples] + ([(0.5, 0.5)] if samples > 1 else [])
         s = len(self.offsets)
         self.depth = np.ones((s, h, w))
         self.tri = np.full((s, h, w), -1, np.int64)
@@ -307,13 +309,14 @@ def render_reference(scene: Scene | dict | str) -> Image:
             s = fog_factor(scene, eye_z[sel])[:, None]
             out[:, :3] = s * out[:, :3] + (1 - s) * np.asarray(scene.fog.color[:3])
         hdr[sel] = out
-    hdr_px = hdr.mean(0)
-    mesh_id = np.where(ras.tri[0] >= 0, tri_mesh_a[np.maximum(ras.tri[0], 0)]
+    hdr_px = hdr[: ras.n_color].mean(0)
+    centre = ras.tri[-1]
+    mesh_id = np.where(centre >= 0, tri_mesh_a[np.maximum(centre, 0)]
                        if len(tri_mesh_a) else -1, -1)
     color = to_8bit(hdr_px, scene.output)
-    depth = ras.depth[0].astype(np.float32) if r.depth else None
+    depth = ras.depth[-1].astype(np.float32) if r.depth else None
     info = {"adapter": "reference (float64 numpy)", "mesh_id": mesh_id,
-            "edge_distance": ras.edge[0], "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
+            "edge_distance": ras.edge[-1], "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
     return Image(color, hdr_px, depth, info)
 
 

@@ -1,0 +1,415 @@
+"""Core frame-time benchmark: wgpu-shade against a minimal hand-written wgpu pipeline (the floor).
+
+Each case renders 512x512 under 4 point lights with Blinn-Phong: an icosphere of 20,480
+triangles and the spot and teapot meshes, for shading flat / gouraud / phong and msaa 1 / 4.
+"ours" is the wall time of ``Renderer.render`` (scene parse + render + readback into numpy).
+The floor does per-fragment Blinn-Phong on the same vertex/normal/index buffers with one
+fixed-size uniform, one pipeline and one draw, reusing every object across frames; it is timed in
+the same process, in blocks alternating with ours, and every ratio is ours / floor.
+
+    PYTHONPATH=. python benchmarks/core.py              # full run, writes docs/benchmarks/
+    PYTHONPATH=. python benchmarks/core.py --quick      # smoke run, writes nothing
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import gc
+import os
+import platform
+import shlex
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import wgpu
+
+from wgpu_shade import Renderer, Scene, geometry, transforms
+
+ROOT = Path(__file__).resolve().parent.parent
+MESH_DIR = ROOT / "examples" / "meshes"
+SIZE = 512
+PHONG_TARGET = 1.2  # per-fragment Phong: ours within this factor of the floor
+
+LIGHTS = [  # world space, positional (w = 1)
+    {"position": [-3, 3, 4, 1], "diffuse": [0.6, 0.5, 0.4], "specular": [0.6, 0.6, 0.6]},
+    {"position": [3, 3, 4, 1], "diffuse": [0.3, 0.4, 0.6], "specular": [0.5, 0.5, 0.5]},
+    {"position": [-3, -3, 4, 1], "diffuse": [0.3, 0.5, 0.3], "specular": [0.4, 0.4, 0.4]},
+    {"position": [3, -2, 2, 1], "diffuse": [0.4, 0.3, 0.3], "specular": [0.5, 0.5, 0.5]},
+]
+MATERIAL = {"ambient": [0.2, 0.2, 0.2], "diffuse": [0.8, 0.6, 0.5],
+            "specular": [0.7, 0.7, 0.7], "shininess": 32}
+
+
+# -- scenes ---------------------------------------------------------------------------------
+def fit_transform(path: Path, rotate: tuple[float, float, float, float]) -> dict:
+    """translate / rotate / scale that centre the mesh's bounding box on the origin and put
+    every vertex within the unit sphere, like the icosphere's."""
+    v = np.asarray(trimesh.load(str(path), process=False, force="mesh").vertices, np.float64)
+    scale = 1.0 / float(np.linalg.norm(v - (v.min(0) + v.max(0)) / 2, axis=1).max())
+    m = transforms.compose(Scene.parse({"meshes": [{"file": str(path), "transform": {
+        "rotate": rotate, "scale": scale}}]}).meshes[0].transform)
+    w = v @ m[:3, :3].T
+    return {"translate": (-(w.min(0) + w.max(0)) / 2).tolist(), "rotate": list(rotate),
+            "scale": scale}
+
+
+def mesh_specs() -> dict[str, dict]:
+    return {
+        "icosphere": {"primitive": "sphere", "subdivisions": 5},
+        "spot": {"file": str(MESH_DIR / "spot.obj"),
+                 "transform": fit_transform(MESH_DIR / "spot.obj", (60, 0, 1, 0))},
+        "teapot": {"file": str(MESH_DIR / "teapot.obj"),
+                   "transform": fit_transform(MESH_DIR / "teapot.obj", (20, 1, 0, 0))},
+    }
+
+
+def scene_dict(mesh: dict, shading: str, msaa: int, output: str) -> dict:
+    return {
+        "camera": {"eye": [0, 0, 3], "center": [0, 0, 0], "up": [0, 1, 0], "fovy": 45},
+        "render": {"width": SIZE, "height": SIZE, "shading": shading, "specular": "blinn",
+                   "msaa": msaa, "output": output},
+        "lights": LIGHTS,
+        "materials": {"m": MATERIAL},
+        "meshes": [{**mesh, "material": "m"}],
+    }
+
+
+# -- the floor ------------------------------------------------------------------------------
+FLOOR_WGSL = """
+struct PointLight { position: vec4<f32>, ambient: vec4<f32>, diffuse: vec4<f32>,
+                    specular: vec4<f32>, attenuation: vec4<f32> }
+struct U {
+    projection: mat4x4<f32>, modelview: mat4x4<f32>, normal_matrix: mat4x4<f32>,
+    global_ambient: vec4<f32>, emission: vec4<f32>, ka: vec4<f32>, kd: vec4<f32>,
+    ks: vec4<f32>,  // w: shininess
+    lights: array<PointLight, 4>,
+}
+@group(0) @binding(0) var<uniform> u: U;
+
+struct VOut { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32>,
+              @location(1) n: vec3<f32> }
+
+@vertex
+fn vs(@location(0) pos: vec3<f32>, @location(1) nrm: vec3<f32>) -> VOut {
+    let eye = u.modelview * vec4<f32>(pos, 1.0);
+    return VOut(u.projection * eye, eye.xyz, (u.normal_matrix * vec4<f32>(nrm, 0.0)).xyz);
+}
+
+@fragment
+fn fs(f: VOut) -> @location(0) vec4<f32> {
+    let n = normalize(f.n);
+    let v = normalize(-f.p);
+    var c = u.emission.rgb + u.ka.rgb * u.global_ambient.rgb;
+    for (var i = 0; i < 4; i++) {
+        let lt = u.lights[i];
+        let d = lt.position.xyz - f.p;
+        let dist = length(d);
+        let l = d / dist;
+        let k = lt.attenuation;
+        let att = 1.0 / (k.x + (k.y + k.z * dist) * dist);
+        let ndl = dot(n, l);
+        let spec = select(0.0, pow(max(dot(n, normalize(l + v)), 0.0), u.ks.w), ndl > 0.0);
+        c += att * (u.ka.rgb * lt.ambient.rgb + max(ndl, 0.0) * u.kd.rgb * lt.diffuse.rgb
+                    + spec * u.ks.rgb * lt.specular.rgb);
+    }
+    return vec4<f32>(c, u.kd.a);
+}
+"""
+
+
+def floor_uniform(scene: Scene) -> bytes:
+    """The floor's uniform block for a validated scene (one mesh, 4 positional lights)."""
+    view = transforms.view_matrix(scene.camera)
+    proj = transforms.projection_matrix(scene.camera, scene.render.width / scene.render.height)
+    mesh = scene.meshes[0]
+    mv = view @ mesh.transform.to_matrix()
+    nm = np.eye(4)
+    nm[:3, :3] = transforms.normal_matrix(mv)
+    mat = scene.material_of(mesh.material)
+    parts = [proj.T, mv.T, nm.T, scene.light_model.ambient, mat.emission, mat.ambient,
+             mat.diffuse, (*mat.specular[:3], mat.shininess)]
+    for i, light in enumerate(scene.lights):
+        att = (light.constant_attenuation, light.linear_attenuation,
+               light.quadratic_attenuation, 0.0)
+        parts += [view @ np.asarray(light.position, np.float64), light.ambient,
+                  scene.light_diffuse(i), scene.light_specular(i), att]
+    return np.concatenate([np.ravel(p) for p in parts]).astype(np.float32).tobytes()
+
+
+class Floor:
+    """One pipeline, one uniform, one indexed draw; every object reused across frames."""
+
+    def __init__(self, device: wgpu.GPUDevice, scene: Scene, samples: int):
+        assert len(scene.lights) == 4 and len(scene.meshes) == 1
+        md = geometry.build(scene.meshes[0], scene.base_dir)
+        U, T = wgpu.BufferUsage, wgpu.TextureUsage
+        self.device, self.samples = device, samples
+        self.w, self.h = scene.render.width, scene.render.height
+        self.uniform_data = floor_uniform(scene)
+
+        def buf(a: np.ndarray, dtype: type, usage: int) -> wgpu.GPUBuffer:
+            return device.create_buffer_with_data(data=np.ascontiguousarray(a, dtype).tobytes(),
+                                                  usage=usage)
+
+        self.pos = buf(md.positions, np.float32, U.VERTEX)
+        self.nrm = buf(md.normals, np.float32, U.VERTEX)
+        self.idx = buf(md.faces, np.uint32, U.INDEX)
+        self.count = md.faces.size
+        self.ubuf = device.create_buffer(size=len(self.uniform_data), usage=U.UNIFORM | U.COPY_DST)
+        module = device.create_shader_module(code=FLOOR_WGSL)
+        f32x3 = [{"array_stride": 12, "attributes": [
+            {"format": "float32x3", "offset": 0, "shader_location": loc}]} for loc in (0, 1)]
+        self.pipeline = device.create_render_pipeline(
+            layout="auto",
+            vertex={"module": module, "entry_point": "vs", "buffers": f32x3},
+            primitive={"topology": "triangle-list", "cull_mode": "none"},
+            depth_stencil={"format": "depth32float", "depth_write_enabled": True,
+                           "depth_compare": "less"},
+            multisample={"count": samples},
+            fragment={"module": module, "entry_point": "fs",
+                      "targets": [{"format": "rgba8unorm"}]},
+        )
+        self.bind = device.create_bind_group(
+            layout=self.pipeline.get_bind_group_layout(0),
+            entries=[{"binding": 0, "resource": {"buffer": self.ubuf}}])
+        size = (self.w, self.h, 1)
+        self.color = device.create_texture(size=size, format="rgba8unorm",
+                                           usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+        self.color_view = self.color.create_view()
+        self.msaa_view = None
+        if samples > 1:
+            self.msaa_view = device.create_texture(size=size, format="rgba8unorm",
+                                                   usage=T.RENDER_ATTACHMENT,
+                                                   sample_count=samples).create_view()
+        self.depth_view = device.create_texture(size=size, format="depth32float",
+                                                usage=T.RENDER_ATTACHMENT,
+                                                sample_count=samples).create_view()
+        self.row = -(-self.w * 4 // 256) * 256
+        self.read = device.create_buffer(size=self.row * self.h, usage=U.COPY_DST | U.MAP_READ)
+
+    def frame(self) -> tuple[np.ndarray, dict[str, float]]:
+        t0 = time.perf_counter()
+        q = self.device.queue
+        q.write_buffer(self.ubuf, 0, self.uniform_data)
+        enc = self.device.create_command_encoder()
+        ms = self.samples > 1
+        rp = enc.begin_render_pass(
+            color_attachments=[{
+                "view": self.msaa_view if ms else self.color_view,
+                "resolve_target": self.color_view if ms else None,
+                "clear_value": (0, 0, 0, 1), "load_op": "clear", "store_op": "store"}],
+            depth_stencil_attachment={"view": self.depth_view, "depth_clear_value": 1.0,
+                                      "depth_load_op": "clear", "depth_store_op": "store"})
+        rp.set_pipeline(self.pipeline)
+        rp.set_bind_group(0, self.bind)
+        rp.set_vertex_buffer(0, self.pos)
+        rp.set_vertex_buffer(1, self.nrm)
+        rp.set_index_buffer(self.idx, "uint32")
+        rp.draw_indexed(self.count)
+        rp.end()
+        enc.copy_texture_to_buffer(
+            {"texture": self.color},
+            {"buffer": self.read, "bytes_per_row": self.row, "rows_per_image": self.h},
+            (self.w, self.h, 1))
+        q.submit([enc.finish()])
+        t1 = time.perf_counter()
+        self.read.map_sync(wgpu.MapMode.READ)
+        data = np.frombuffer(self.read.read_mapped(copy=False), np.uint8)
+        img = data.reshape(self.h, self.row)[:, : self.w * 4].copy()  # own memory, not the map
+        self.read.unmap()
+        t2 = time.perf_counter()
+        return img.reshape(self.h, self.w, 4), {"encode": 1e3 * (t1 - t0),
+                                                "gpu_and_readback": 1e3 * (t2 - t1)}
+
+
+# -- measurement ----------------------------------------------------------------------------
+@dataclass
+class Case:
+    mesh: str
+    shading: str
+    msaa: int
+    output: str = "linear"
+
+
+@dataclass
+class Row:
+    case: Case
+    triangles: int
+    ours: list[float]
+    floor: list[float]
+    ours_parts: dict[str, float]  # medians of Image.info["ms"]
+    floor_parts: dict[str, float]
+    diff: float | None  # mean |ours - floor| in 8-bit units (phong only: same equation)
+
+    @property
+    def ratio(self) -> float:
+        return statistics.median(self.ours) / statistics.median(self.floor)
+
+
+Frame = Callable[[], tuple[np.ndarray, dict[str, float]]]
+
+
+def timed(fn: Frame, n: int, times: list[float], parts: list[dict]) -> np.ndarray:
+    img = None
+    for _ in range(n):
+        t = time.perf_counter()
+        img, p = fn()
+        times.append(1e3 * (time.perf_counter() - t))
+        parts.append(p)
+    return img
+
+
+def pct(xs: list[float], q: float) -> float:
+    return float(np.percentile(xs, q))
+
+
+def median_parts(parts: list[dict]) -> dict[str, float]:
+    return {k: statistics.median(p[k] for p in parts) for k in parts[0]}
+
+
+def run_case(renderer: Renderer, floor: Floor, spec: dict, case: Case, frames: int,
+             warmup: int, block: int) -> Row:
+    scene = scene_dict(spec, case.shading, case.msaa, case.output)
+
+    def ours() -> tuple[np.ndarray, dict[str, float]]:
+        im = renderer.render(scene)  # the dict, as a caller would pass it
+        return im.color, im.info["ms"]
+
+    for fn in (ours, floor.frame):
+        timed(fn, warmup, [], [])
+    times: dict[str, list[float]] = {"ours": [], "floor": []}
+    parts: dict[str, list[dict]] = {"ours": [], "floor": []}
+    imgs: dict[str, np.ndarray] = {}
+    done, k = 0, 0
+    while done < frames:  # alternating blocks, the order flipped each round (ABBA)
+        n = min(block, frames - done)
+        order = [("ours", ours), ("floor", floor.frame)]
+        for name, fn in order if k % 2 == 0 else order[::-1]:
+            gc.collect()
+            imgs[name] = timed(fn, n, times[name], parts[name])
+        done, k = done + n, k + 1
+    fimg = imgs["floor"][..., :3]
+    assert fimg.mean() > 20 and (fimg.max(-1) > 0).mean() > 0.15, \
+        f"floor image looks empty (mean {fimg.mean():.1f}) for {case}"
+    diff = None
+    if case.shading == "phong" and case.output == "linear":
+        diff = float(np.abs(imgs["ours"].astype(np.int16) - imgs["floor"]).mean())
+    tris = renderer.render(scene).info["triangles"]
+    return Row(case, tris, times["ours"], times["floor"], median_parts(parts["ours"]),
+               median_parts(parts["floor"]), diff)
+
+
+# -- output ---------------------------------------------------------------------------------
+HEADER = ["mesh", "triangles", "shading", "msaa", "output", "ours_median_ms", "ours_p10_ms",
+          "ours_p90_ms", "ours_min_ms", "ours_max_ms", "floor_median_ms", "floor_p10_ms",
+          "floor_p90_ms", "ratio", "ours_prepare_ms", "ours_encode_ms",
+          "ours_gpu_and_readback_ms", "floor_encode_ms", "floor_gpu_and_readback_ms",
+          "mean_abs_diff_8bit", "frames"]
+
+
+def csv_row(r: Row) -> list:
+    c, o, f = r.case, r.ours, r.floor
+    vals = [statistics.median(o), pct(o, 10), pct(o, 90), min(o), max(o), statistics.median(f),
+            pct(f, 10), pct(f, 90), r.ratio, r.ours_parts["prepare"], r.ours_parts["encode"],
+            r.ours_parts["gpu_and_readback"], r.floor_parts["encode"],
+            r.floor_parts["gpu_and_readback"]]
+    diff = "" if r.diff is None else f"{r.diff:.3f}"
+    return [c.mesh, r.triangles, c.shading, c.msaa, c.output, *(f"{v:.3f}" for v in vals), diff,
+            len(o)]
+
+
+def markdown(rows: list[Row], meta: dict[str, str]) -> str:
+    out = ["# Core benchmark: frame time against a minimal wgpu pipeline", ""]
+    out += [f"- {k}: {v}" for k, v in meta.items()]
+    out += ["", "ms per frame at 512×512, 4 point lights, Blinn–Phong; \"ours\" is the wall "
+            "time of `Renderer.render` (scene dict in, numpy image out). The floor is always "
+            "per-fragment Blinn–Phong with the case's msaa and mesh. Breakdown columns are "
+            "medians of `Image.info[\"ms\"]` (prepare / encode / gpu_and_readback) and the "
+            "floor's encode+submit / wait+readback. Δ: mean |ours − floor| in 8-bit units "
+            "(phong, linear output: the same equation).", ""]
+    out += ["| mesh | tris | shading | msaa | out | ours median | ours p10–p90 | floor median "
+            "| floor p10–p90 | ratio | prep | enc | gpu+read | floor enc | floor gpu+read | Δ |",
+            "|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        c, o, f, p, q = r.case, r.ours, r.floor, r.ours_parts, r.floor_parts
+        out.append(
+            f"| {c.mesh} | {r.triangles:,} | {c.shading} | {c.msaa} | {c.output} "
+            f"| {statistics.median(o):.2f} | {pct(o, 10):.2f}–{pct(o, 90):.2f} "
+            f"| {statistics.median(f):.2f} | {pct(f, 10):.2f}–{pct(f, 90):.2f} "
+            f"| **{r.ratio:.2f}×** | {p['prepare']:.2f} | {p['encode']:.2f} "
+            f"| {p['gpu_and_readback']:.2f} | {q['encode']:.2f} | {q['gpu_and_readback']:.2f} "
+            f"| {'–' if r.diff is None else f'{r.diff:.2f}'} |")
+    target = [r for r in rows if r.case == Case("icosphere", "phong", 1)]
+    if target:
+        ok = target[0].ratio <= PHONG_TARGET
+        out += ["", f"Target (icosphere, per-fragment Phong, msaa 1, within {PHONG_TARGET}× of "
+                f"the floor): **{'met' if ok else 'not met'}** ({target[0].ratio:.2f}×)."]
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=30, help="timed frames per case (>= 20)")
+    ap.add_argument("--warmup", type=int, default=3, help="untimed frames per case (>= 3)")
+    ap.add_argument("--block", type=int, default=5, help="frames per alternating block")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke run: 5 frames, 1 warm-up, writes nothing unless --out is given")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="where core.md / core.csv go (default docs/benchmarks)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.frames, args.warmup = 5, 1
+    elif args.frames < 20 or args.warmup < 3:
+        ap.error("a full run needs --frames >= 20 and --warmup >= 3 (or use --quick)")
+    out_dir = args.out or (None if args.quick else ROOT / "docs" / "benchmarks")
+
+    renderer = Renderer()
+    specs = mesh_specs()
+    cases = [Case(m, s, a) for m in specs for s in ("flat", "gouraud", "phong") for a in (1, 4)]
+    cases.append(Case("icosphere", "phong", 1, "srgb"))  # the standard profile's default output
+    floors: dict[tuple[str, int], Floor] = {}
+    rows = []
+    for case in cases:
+        key = (case.mesh, case.msaa)
+        if key not in floors:
+            scene = Scene.parse(scene_dict(specs[case.mesh], "phong", case.msaa, "linear"))
+            floors[key] = Floor(renderer.device, scene, case.msaa)
+        row = run_case(renderer, floors[key], specs[case.mesh], case, args.frames, args.warmup,
+                       args.block)
+        print(f"{case.mesh:9} {case.shading:7} msaa {case.msaa} {case.output:6} "
+              f"ours {statistics.median(row.ours):7.2f} ms  floor "
+              f"{statistics.median(row.floor):7.2f} ms  {row.ratio:.2f}x", file=sys.stderr)
+        rows.append(row)
+
+    meta = {
+        "command": shlex.join(["python", *sys.argv]),
+        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "adapter": f"{renderer.info.get('device')} ({renderer.info.get('description')})",
+        "CPU count": str(os.cpu_count()),
+        "platform": f"{platform.platform()}, Python {platform.python_version()}, "
+                    f"wgpu {wgpu.__version__}",
+        "frames": f"{args.frames} timed + {args.warmup} warm-up per case, alternating blocks "
+                  f"of {args.block}",
+    }
+    md = markdown(rows, meta)
+    print(md)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "core.md").write_text(md)
+        with open(out_dir / "core.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(HEADER)
+            w.writerows(csv_row(r) for r in rows)
+        print(f"wrote {out_dir / 'core.md'} and {out_dir / 'core.csv'}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# One-step set-up on a fresh Debian/Ubuntu machine: Mesa's software Vulkan (lavapipe), then
+# wgpu-shade with its test extras in ./.venv.  Safe to run again; uses sudo when not root.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+need=()
+dpkg -s mesa-vulkan-drivers >/dev/null 2>&1 || need+=(mesa-vulkan-drivers)
+python3 -c "import ensurepip, venv" >/dev/null 2>&1 || need+=(python3-venv)
+if [ ${#need[@]} -gt 0 ]; then
+    echo "installing ${need[*]} with apt" >&2
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip >/dev/null
+.venv/bin/python -m pip install -q -e ".[test]"
+echo "set-up done: .venv/bin/wgpu-shade and .venv/bin/python -m pytest are ready" >&2

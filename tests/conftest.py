@@ -1,0 +1,61 @@
+"""Shared fixtures: one lavapipe Renderer for the session, and image comparison that states
+what it leaves out.  There is no skip: without lavapipe the run stops with an error."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from wgpu_shade import NoAdapterError, Renderer, Scene
+from wgpu_shade.gpu import is_lavapipe
+from wgpu_shade.reference import render_reference
+
+# Tests run on lavapipe, the platform; WGPU_SHADE_TEST_ADAPTER=gpu runs them on a real GPU.
+ADAPTER = os.environ.get("WGPU_SHADE_TEST_ADAPTER", "lavapipe")
+
+
+@pytest.fixture(scope="session")
+def renderer() -> Renderer:
+    try:
+        r = Renderer(adapter=ADAPTER)
+    except NoAdapterError as e:
+        pytest.exit(f"lavapipe not found, install mesa-vulkan-drivers ({e})", returncode=3)
+    if ADAPTER == "lavapipe":
+        assert is_lavapipe(r.info), f"expected lavapipe, got {r.info.get('device')}"
+    return r
+
+
+@dataclass
+class Comparison:
+    max_lsb: int  # over compared pixels
+    compared: int
+    covered: int  # pixels the reference covers
+    excluded_share: float  # covered pixels left out (silhouettes, object boundaries, ...)
+    diff: np.ndarray
+
+    def __str__(self) -> str:
+        return (f"max {self.max_lsb} LSB over {self.compared} pixels; "
+                f"{100 * self.excluded_share:.2f}% of {self.covered} covered pixels left out")
+
+
+def compare(renderer: Renderer, scene: dict | Scene, edge_px: float = 0.0) -> Comparison:
+    """GPU against the float64 reference on the pixels where both see the same surface: both
+    cover the pixel centre and agree on its depth to 1e-4 (so silhouette and object-boundary
+    pixels count wherever both rasterisers agree on coverage).  With ``edge_px`` it also leaves
+    out pixels whose centre lies within that distance of an edge of the visible triangle (flat
+    shading's colour jumps there and the GPU snaps vertices to 1/256 pixel)."""
+    scene = Scene.parse(scene)
+    scene = scene.model_copy(update={"render": scene.render.model_copy(update={"depth": True})})
+    gpu = renderer.render(scene)
+    ref = render_reference(scene)
+    covered = ref.info["mesh_id"] >= 0
+    mask = covered & (gpu.depth < 1.0) & (np.abs(gpu.depth - ref.depth) < 1e-4)
+    if edge_px > 0:
+        mask &= ref.info["edge_distance"] >= edge_px
+    diff = np.abs(gpu.color.astype(int) - ref.color.astype(int)).max(-1)
+    n_cov = int(covered.sum())
+    return Comparison(int(diff[mask].max()) if mask.any() else 0, int(mask.sum()), n_cov,
+                      1 - mask.sum() / max(n_cov, 1), np.where(mask, diff, 0))

@@ -1,0 +1,71 @@
+"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--reference] [--info]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+from .gpu import NoAdapterError
+from .scene import Scene, SceneError
+
+
+def default_scene() -> Scene:
+    """The built-in scene: coloured point lights, a spotlight, a headlight, fog, shiny and matte
+    spheres on a floor."""
+    text = (resources.files("wgpu_shade") / "scenes" / "default.json").read_text()
+    return Scene.parse(text)
+
+
+def _render(args: argparse.Namespace) -> int:
+    scene = Scene.parse(args.scene) if args.scene else default_scene()
+    overrides = {k: v for k, v in (("width", args.width), ("height", args.height),
+                                   ("shading", args.shading), ("msaa", args.msaa)) if v}
+    if args.output.suffix == ".npy":
+        overrides["hdr"] = True
+    if overrides:
+        data = scene.model_dump(exclude_unset=True)
+        data["render"] = {**data.get("render", {}), **overrides}
+        scene = Scene.parse(data)
+    if args.reference:
+        from .reference import render_reference
+
+        img = render_reference(scene)
+    else:
+        from .renderer import Renderer
+
+        img = Renderer().render(scene)
+    img.save(args.output)
+    if args.info:
+        shown = {k: v for k, v in img.info.items() if k in ("adapter", "variant", "triangles",
+                                                             "pipelines_compiled", "ms")}
+        print(json.dumps(shown, indent=2))
+    print(f"wrote {args.output} ({img.width}x{img.height})", file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="wgpu-shade", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("render", help="render a scene (default: the built-in one) to PNG or .npy")
+    r.add_argument("scene", nargs="?", type=Path, help="scene JSON file")
+    r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
+                   help="PNG, or .npy for float32 HDR colour")
+    r.add_argument("--reference", action="store_true", help="use the float64 reference renderer")
+    r.add_argument("--info", action="store_true", help="print adapter, shader variant, timings")
+    r.add_argument("--width", type=int)
+    r.add_argument("--height", type=int)
+    r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
+    r.add_argument("--msaa", type=int, choices=[1, 4])
+    args = p.parse_args(argv)
+    try:
+        return _render(args)
+    except (SceneError, NoAdapterError) as e:
+        print(f"wgpu-shade: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
