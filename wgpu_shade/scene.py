@@ -52,16 +52,23 @@ NonNeg = Annotated[float, AfterValidator(_finite), Field(ge=0)]
 Unit = Annotated[float, AfterValidator(_finite), Field(ge=0, le=1)]
 
 
+def _listed(v: Any) -> Any:
+    """numpy arrays (and scalars) become plain lists, so the Python API takes them too."""
+    return v.tolist() if isinstance(v, (np.ndarray, np.generic)) else v
+
+
 def _rgba(v: Any) -> Any:
     """Accept RGB or RGBA; RGB gets alpha 1."""
+    v = _listed(v)
     if isinstance(v, (list, tuple)) and len(v) == 3:
         return [*v, 1.0]
     return v
 
 
+Listed = BeforeValidator(_listed)
 RGBA = Annotated[tuple[Finite, Finite, Finite, Finite], BeforeValidator(_rgba)]
-Vec3 = tuple[Finite, Finite, Finite]
-Vec4 = tuple[Finite, Finite, Finite, Finite]
+Vec3 = Annotated[tuple[Finite, Finite, Finite], Listed]
+Vec4 = Annotated[tuple[Finite, Finite, Finite, Finite], Listed]
 
 WHITE = (1.0, 1.0, 1.0, 1.0)
 BLACK = (0.0, 0.0, 0.0, 1.0)
@@ -199,7 +206,7 @@ class Transform(_Model):
     """``matrix`` (4×4, row-major, column vectors as in OpenGL) or translate · rotate · scale.
     ``rotate`` is glRotate's [angle in degrees, x, y, z]."""
 
-    matrix: tuple[Vec4, Vec4, Vec4, Vec4] | None = None
+    matrix: Annotated[tuple[Vec4, Vec4, Vec4, Vec4], Listed] | None = None
     translate: Vec3 = (0.0, 0.0, 0.0)
     rotate: Vec4 = (0.0, 0.0, 0.0, 1.0)
     scale: Vec3 | Finite = (1.0, 1.0, 1.0)
@@ -240,10 +247,10 @@ class Mesh(_Model):
     radius: Annotated[float, Field(gt=0)] = 1.0
     tube_radius: Annotated[float, Field(gt=0)] = 0.35
     size: Annotated[float, Field(gt=0)] = 2.0
-    vertices: list[Vec3] | None = None
-    faces: list[tuple[int, int, int]] | None = None
-    normals: list[Vec3] | None = None
-    colors: list[RGBA] | None = None
+    vertices: Annotated[list[Vec3], Listed] | None = None
+    faces: Annotated[list[tuple[int, int, int]], Listed] | None = None
+    normals: Annotated[list[Vec3], Listed] | None = None
+    colors: Annotated[list[RGBA], Listed] | None = None
     file: str | None = None
     normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
     material: str | Material | None = None
