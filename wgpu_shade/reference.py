@@ -189,7 +189,8 @@ class _Raster:
 
         bc = bary(px, py)  # screen-space barycentrics at pixel centres
         pc = bc * inv_w
-        pc /= pc.sum(-1, keepdims=True)  # perspective-correct, used for shading
+        with np.errstate(divide="ignore", invalid="ignore"):  # far outside: never used
+            pc /= pc.sum(-1, keepdims=True)  # perspective-correct, used for shading
         dist = np.min(np.abs(bc) * abs(area) / edge_len, axis=-1)
         for s, (ox, oy) in enumerate(self.offsets):
             b = bc if (ox, oy) == (0.5, 0.5) else bary(px - 0.5 + ox, py - 0.5 + oy)

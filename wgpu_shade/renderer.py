@@ -166,12 +166,13 @@ class Renderer:
             dev = self.device
             size = (w, h, 1)
             att = wgpu.TextureUsage.RENDER_ATTACHMENT
-            color = dev.create_texture(size=size, format=fmt, usage=att | wgpu.TextureUsage.COPY_SRC)
+            copy = wgpu.TextureUsage.COPY_SRC
+            color = dev.create_texture(size=size, format=fmt, usage=att | copy)
             msaa = None
             if samples > 1:
                 msaa = dev.create_texture(size=size, format=fmt, usage=att, sample_count=samples)
             depth = dev.create_texture(size=size, format="depth32float", sample_count=samples,
-                                       usage=att | wgpu.TextureUsage.COPY_SRC)
+                                       usage=att | copy)
             bpp = 16 if fmt == "rgba32float" else 8 if fmt == "rgba16float" else 4
             row = -(-w * bpp // 256) * 256
             read = dev.create_buffer(size=row * h, usage=_U.COPY_DST | _U.MAP_READ)

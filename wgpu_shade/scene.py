@@ -164,7 +164,8 @@ class Light(_Model):
         if self.spot_cutoff != 180 and not any(self.spot_direction):
             raise ValueError("spot_direction must be non-zero for a spot light")
         if self.position[3] != 0 and self.attenuation != "inverse_square":
-            if self.constant_attenuation + self.linear_attenuation + self.quadratic_attenuation == 0:
+            k = (self.constant_attenuation, self.linear_attenuation, self.quadratic_attenuation)
+            if not any(k):
                 raise ValueError("constant/linear/quadratic_attenuation must not all be 0")
         if self.position[3] == 0 and not any(self.position[:3]):
             raise ValueError("a directional light (w = 0) needs a non-zero direction xyz")
