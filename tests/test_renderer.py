@@ -16,7 +16,7 @@ from wgpu_shade.layout import struct_dtypes, wgsl_constants
 from wgpu_shade.reference import render_reference
 from wgpu_shade.scene import MAX_LIGHTS, MAX_MATERIALS
 
-from .conftest import compare
+from .conftest import ADAPTER, compare
 
 ROOT = Path(__file__).resolve().parent.parent
 CONTRACT = ROOT / "examples" / "contract.json"
@@ -29,7 +29,10 @@ def small(**render) -> dict:
                         "material": {"specular": [1, 1, 1], "shininess": 20}}]}
 
 
-def test_variant_follows_features_and_cache_is_reused(renderer):
+def test_variant_follows_features_and_cache_is_reused():
+    from wgpu_shade import Renderer
+
+    renderer = Renderer(adapter=ADAPTER)  # its own, so other tests' pipelines don't count
     plain = renderer.render(small())
     again = renderer.render(small())
     assert again.info["pipelines_compiled"] == 0  # same kind of scene: nothing compiled
