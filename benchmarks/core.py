@@ -54,9 +54,7 @@ def fit_transform(path: Path, rotate: tuple[float, float, float, float]) -> dict
     every vertex within the unit sphere, like the icosphere's."""
     v = np.asarray(trimesh.load(str(path), process=False, force="mesh").vertices, np.float64)
     scale = 1.0 / float(np.linalg.norm(v - (v.min(0) + v.max(0)) / 2, axis=1).max())
-    m = transforms.compose(Scene.parse({"meshes": [{"file": str(path), "transform": {
-        "rotate": rotate, "scale": scale}}]}).meshes[0].transform)
-    w = v @ m[:3, :3].T
+    w = scale * v @ transforms.rotation(rotate[0], rotate[1:])[:3, :3].T
     return {"translate": (-(w.min(0) + w.max(0)) / 2).tolist(), "rotate": list(rotate),
             "scale": scale}
 
@@ -243,8 +241,10 @@ class Case:
 class Row:
     case: Case
     triangles: int
-    ours: list[float]
+    ours: list[float]  # wall ms per frame
     floor: list[float]
+    ours_cpu: list[float]  # process CPU ms per frame
+    floor_cpu: list[float]
     ours_parts: dict[str, float]  # medians of Image.info["ms"]
     floor_parts: dict[str, float]
     diff: float | None  # mean |ours - floor| in 8-bit units (phong only: same equation)
@@ -253,18 +253,25 @@ class Row:
     def ratio(self) -> float:
         return statistics.median(self.ours) / statistics.median(self.floor)
 
+    @property
+    def cpu_ratio(self) -> float:
+        return statistics.median(self.ours_cpu) / statistics.median(self.floor_cpu)
+
 
 Frame = Callable[[], tuple[np.ndarray, dict[str, float]]]
 
 
-def timed(fn: Frame, n: int, times: list[float], parts: list[dict]) -> np.ndarray:
+def timed(fn: Frame, n: int, wall: list[float], cpu: list[float], parts: list[dict]) -> np.ndarray:
+    """Run ``n`` frames, appending wall ms and process CPU ms (all threads, lavapipe's
+    included: less sensitive than wall time to other processes on the machine)."""
     img = None
     for _ in range(n):
-        t = time.perf_counter()
+        c, t = time.process_time(), time.perf_counter()
         img, p = fn()
-        times.append(1e3 * (time.perf_counter() - t))
+        wall.append(1e3 * (time.perf_counter() - t))
+        cpu.append(1e3 * (time.process_time() - c))
         parts.append(p)
-    return img
+    return np.array(img)  # a copy: Image.color can alias the renderer's readback buffer
 
 
 def pct(xs: list[float], q: float) -> float:
@@ -284,8 +291,9 @@ def run_case(renderer: Renderer, floor: Floor, spec: dict, case: Case, frames: i
         return im.color, im.info["ms"]
 
     for fn in (ours, floor.frame):
-        timed(fn, warmup, [], [])
+        timed(fn, warmup, [], [], [])
     times: dict[str, list[float]] = {"ours": [], "floor": []}
+    cpu: dict[str, list[float]] = {"ours": [], "floor": []}
     parts: dict[str, list[dict]] = {"ours": [], "floor": []}
     imgs: dict[str, np.ndarray] = {}
     done, k = 0, 0
@@ -294,70 +302,92 @@ def run_case(renderer: Renderer, floor: Floor, spec: dict, case: Case, frames: i
         order = [("ours", ours), ("floor", floor.frame)]
         for name, fn in order if k % 2 == 0 else order[::-1]:
             gc.collect()
-            imgs[name] = timed(fn, n, times[name], parts[name])
+            imgs[name] = timed(fn, n, times[name], cpu[name], parts[name])
         done, k = done + n, k + 1
     fimg = imgs["floor"][..., :3]
-    assert fimg.mean() > 20 and (fimg.max(-1) > 0).mean() > 0.15, \
-        f"floor image looks empty (mean {fimg.mean():.1f}) for {case}"
+    if fimg.mean() < 20 or (fimg.max(-1) > 0).mean() < 0.15:  # the floor must do real work
+        raise RuntimeError(f"floor image looks empty (mean {fimg.mean():.1f}) for {case}")
     diff = None
     if case.shading == "phong" and case.output == "linear":
         diff = float(np.abs(imgs["ours"].astype(np.int16) - imgs["floor"]).mean())
     tris = renderer.render(scene).info["triangles"]
-    return Row(case, tris, times["ours"], times["floor"], median_parts(parts["ours"]),
-               median_parts(parts["floor"]), diff)
+    return Row(case, tris, times["ours"], times["floor"], cpu["ours"], cpu["floor"],
+               median_parts(parts["ours"]), median_parts(parts["floor"]), diff)
 
 
 # -- output ---------------------------------------------------------------------------------
-HEADER = ["mesh", "triangles", "shading", "msaa", "output", "ours_median_ms", "ours_p10_ms",
-          "ours_p90_ms", "ours_min_ms", "ours_max_ms", "floor_median_ms", "floor_p10_ms",
-          "floor_p90_ms", "ratio", "ours_prepare_ms", "ours_encode_ms",
-          "ours_gpu_and_readback_ms", "floor_encode_ms", "floor_gpu_and_readback_ms",
-          "mean_abs_diff_8bit", "frames"]
+def summary(r: Row) -> dict[str, object]:
+    """One CSV row: the case, then wall / CPU statistics in ms, then the breakdowns."""
+    med = statistics.median
+    o, f = r.ours, r.floor
+    nums = {
+        "ours_median_ms": med(o), "ours_p10_ms": pct(o, 10), "ours_p90_ms": pct(o, 90),
+        "ours_min_ms": min(o), "ours_max_ms": max(o),
+        "floor_median_ms": med(f), "floor_p10_ms": pct(f, 10), "floor_p90_ms": pct(f, 90),
+        "ratio": r.ratio,
+        "ours_cpu_median_ms": med(r.ours_cpu), "floor_cpu_median_ms": med(r.floor_cpu),
+        "cpu_ratio": r.cpu_ratio,
+        **{f"ours_{k}_ms": v for k, v in r.ours_parts.items() if k != "total"},
+        **{f"floor_{k}_ms": v for k, v in r.floor_parts.items()},
+    }
+    c = r.case
+    return {"mesh": c.mesh, "triangles": r.triangles, "shading": c.shading, "msaa": c.msaa,
+            "output": c.output, **{k: f"{v:.3f}" for k, v in nums.items()},
+            "mean_abs_diff_8bit": "" if r.diff is None else f"{r.diff:.3f}", "frames": len(o)}
 
 
-def csv_row(r: Row) -> list:
-    c, o, f = r.case, r.ours, r.floor
-    vals = [statistics.median(o), pct(o, 10), pct(o, 90), min(o), max(o), statistics.median(f),
-            pct(f, 10), pct(f, 90), r.ratio, r.ours_parts["prepare"], r.ours_parts["encode"],
-            r.ours_parts["gpu_and_readback"], r.floor_parts["encode"],
-            r.floor_parts["gpu_and_readback"]]
-    diff = "" if r.diff is None else f"{r.diff:.3f}"
-    return [c.mesh, r.triangles, c.shading, c.msaa, c.output, *(f"{v:.3f}" for v in vals), diff,
-            len(o)]
+NOTE = (
+    "ms per frame at 512×512, 4 point lights, Blinn–Phong. *ours*: wall time of "
+    "`Renderer.render` (scene dict in, numpy image out). *floor*: per-fragment Blinn–Phong "
+    "whatever the row's shading, on the row's mesh and msaa. *ratio*: ours / floor medians; "
+    "*cpu ratio*: the same for process CPU time per frame (all threads, lavapipe's included; "
+    "less sensitive to other load on the machine). *prep / enc / gpu+read*: medians of "
+    "`Image.info[\"ms\"]`; the floor's *enc* is encode + submit, its *gpu+read* wait + readback. "
+    "*Δ*: mean |ours − floor| in 8-bit units where both evaluate the same equation."
+)
+COLUMNS = [  # markdown header, cell
+    ("mesh", lambda r, s: s["mesh"]),
+    ("tris", lambda r, s: f"{r.triangles:,}"),
+    ("shading", lambda r, s: s["shading"]),
+    ("msaa", lambda r, s: s["msaa"]),
+    ("out", lambda r, s: s["output"]),
+    ("ours median", lambda r, s: f"{statistics.median(r.ours):.2f}"),
+    ("ours p10–p90", lambda r, s: f"{pct(r.ours, 10):.2f}–{pct(r.ours, 90):.2f}"),
+    ("floor median", lambda r, s: f"{statistics.median(r.floor):.2f}"),
+    ("floor p10–p90", lambda r, s: f"{pct(r.floor, 10):.2f}–{pct(r.floor, 90):.2f}"),
+    ("ratio", lambda r, s: f"**{r.ratio:.2f}×**"),
+    ("cpu ratio", lambda r, s: f"{r.cpu_ratio:.2f}×"),
+    ("prep", lambda r, s: f"{r.ours_parts['prepare']:.2f}"),
+    ("enc", lambda r, s: f"{r.ours_parts['encode']:.2f}"),
+    ("gpu+read", lambda r, s: f"{r.ours_parts['gpu_and_readback']:.2f}"),
+    ("floor enc", lambda r, s: f"{r.floor_parts['encode']:.2f}"),
+    ("floor gpu+read", lambda r, s: f"{r.floor_parts['gpu_and_readback']:.2f}"),
+    ("Δ", lambda r, s: "–" if r.diff is None else f"{r.diff:.2f}"),
+]
+LEFT = {"mesh", "shading", "out"}
 
 
 def markdown(rows: list[Row], meta: dict[str, str]) -> str:
     out = ["# Core benchmark: frame time against a minimal wgpu pipeline", ""]
     out += [f"- {k}: {v}" for k, v in meta.items()]
-    out += ["", "ms per frame at 512×512, 4 point lights, Blinn–Phong; \"ours\" is the wall "
-            "time of `Renderer.render` (scene dict in, numpy image out). The floor is always "
-            "per-fragment Blinn–Phong with the case's msaa and mesh. Breakdown columns are "
-            "medians of `Image.info[\"ms\"]` (prepare / encode / gpu_and_readback) and the "
-            "floor's encode+submit / wait+readback. Δ: mean |ours − floor| in 8-bit units "
-            "(phong, linear output: the same equation).", ""]
-    out += ["| mesh | tris | shading | msaa | out | ours median | ours p10–p90 | floor median "
-            "| floor p10–p90 | ratio | prep | enc | gpu+read | floor enc | floor gpu+read | Δ |",
-            "|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    out += ["", NOTE, ""]
+    out.append("| " + " | ".join(h for h, _ in COLUMNS) + " |")
+    out.append("|" + "|".join("---" if h in LEFT else "---:" for h, _ in COLUMNS) + "|")
     for r in rows:
-        c, o, f, p, q = r.case, r.ours, r.floor, r.ours_parts, r.floor_parts
-        out.append(
-            f"| {c.mesh} | {r.triangles:,} | {c.shading} | {c.msaa} | {c.output} "
-            f"| {statistics.median(o):.2f} | {pct(o, 10):.2f}–{pct(o, 90):.2f} "
-            f"| {statistics.median(f):.2f} | {pct(f, 10):.2f}–{pct(f, 90):.2f} "
-            f"| **{r.ratio:.2f}×** | {p['prepare']:.2f} | {p['encode']:.2f} "
-            f"| {p['gpu_and_readback']:.2f} | {q['encode']:.2f} | {q['gpu_and_readback']:.2f} "
-            f"| {'–' if r.diff is None else f'{r.diff:.2f}'} |")
+        s = summary(r)
+        out.append("| " + " | ".join(str(cell(r, s)) for _, cell in COLUMNS) + " |")
     target = [r for r in rows if r.case == Case("icosphere", "phong", 1)]
     if target:
-        ok = target[0].ratio <= PHONG_TARGET
+        t = target[0]
+        verdict = "met" if t.ratio <= PHONG_TARGET else "not met"
         out += ["", f"Target (icosphere, per-fragment Phong, msaa 1, within {PHONG_TARGET}× of "
-                f"the floor): **{'met' if ok else 'not met'}** ({target[0].ratio:.2f}×)."]
+                f"the floor): **{verdict}** ({t.ratio:.2f}× wall, {t.cpu_ratio:.2f}× CPU)."]
     return "\n".join(out) + "\n"
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=30, help="timed frames per case (>= 20)")
+    ap.add_argument("--frames", type=int, default=40, help="timed frames per case (>= 20)")
     ap.add_argument("--warmup", type=int, default=3, help="untimed frames per case (>= 3)")
     ap.add_argument("--block", type=int, default=5, help="frames per alternating block")
     ap.add_argument("--quick", action="store_true",
@@ -404,10 +434,11 @@ def main(argv: list[str] | None = None) -> None:
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "core.md").write_text(md)
+        table = [summary(r) for r in rows]
         with open(out_dir / "core.csv", "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(HEADER)
-            w.writerows(csv_row(r) for r in rows)
+            w = csv.DictWriter(fh, fieldnames=list(table[0]))
+            w.writeheader()
+            w.writerows(table)
         print(f"wrote {out_dir / 'core.md'} and {out_dir / 'core.csv'}", file=sys.stderr)
 
 

@@ -46,6 +46,8 @@ def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
         pos = m @ np.asarray(light.position, np.float64)
         if pos[3] != 0:
             pos = pos / pos[3]  # a homogeneous point: the shaders take xyz with w = 1
+        else:
+            pos[:3] /= np.linalg.norm(pos[:3])  # a direction: unit, so shaders need not
         sd = m[:3, :3] @ np.asarray(light.spot_direction, np.float64)  # GL: upper 3x3, not inv-T
         n = np.linalg.norm(sd)
         out.append({"position": pos, "spot_direction": sd / n if n > 0 else sd})
@@ -118,6 +120,7 @@ def make_plan(scene: Scene) -> Plan:
     constants = {
         "N_LIGHTS": n,
         "HAS_POSITIONAL": any(not light.directional for light in scene.lights),
+        "HAS_DIRECTIONAL": any(light.directional for light in scene.lights),
         "HAS_SPOT": any(light.is_spot for light in scene.lights),
         "ATTENUATION_FORMS": forms,
         "USE_SPECULAR": any_spec_light and any(any(m.specular[:3]) for m in used),

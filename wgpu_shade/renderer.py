@@ -311,7 +311,7 @@ class Renderer:
         buf.map_sync(wgpu.MapMode.READ)
         try:
             data = np.frombuffer(buf.read_mapped(copy=False), np.uint8).reshape(h, row)
-            out = np.ascontiguousarray(data[:, :used])
+            out = data[:, :used].copy()  # a copy: the mapping is reused by the next frame
         finally:
             buf.unmap()
         return out

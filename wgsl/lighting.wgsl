@@ -5,6 +5,7 @@
 
 override N_LIGHTS: u32 = 0u;
 override HAS_POSITIONAL: bool = true;   // any light with w != 0
+override HAS_DIRECTIONAL: bool = true;  // any light with w = 0 (both: a test per light)
 override HAS_SPOT: bool = true;         // any light with spot_cutoff != 180
 override ATTENUATION_FORMS: u32 = 7u;   // bit ATT_* set for each form a light uses
 override USE_SPECULAR: bool = true;     // false when no material and light has a specular colour
@@ -13,11 +14,11 @@ override LOCAL_VIEWER: bool = false;    // V towards the eye; false: V = (0, 0, 
 override CLAMP_COLOR: bool = false;     // clamp lit colours to [0, 1] as fixed-function GL does
 override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient and diffuse
 
-// Normalise without NaN: zero (or underflowing) vectors give zero, huge ones do not overflow.
+// Normalise without NaN: zero (or shorter than 1e-18) vectors give zero.  Eye space is
+// camera-relative, so lengths past 1e19, where dot() would overflow, do not occur.
 fn safe_normalize(v: vec3<f32>) -> vec3<f32> {
-    let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
-    let w = v / select(1.0, m, m > 0.0);
-    return select(vec3<f32>(0.0), w * inverseSqrt(dot(w, w)), m > 0.0);
+    let l2 = dot(v, v);
+    return select(vec3<f32>(0.0), v * inverseSqrt(l2), l2 > 1e-36);
 }
 
 // x^e for x >= 0 with 0^0 = 1 (branch-free, see the specular term) (OpenGL's convention for shininess and spot exponent 0).
@@ -61,14 +62,16 @@ fn light_surface(p: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) 
     var c = m.emission.rgb + ka * frame.global_ambient.rgb;
     for (var i = 0u; i < N_LIGHTS; i++) {
         let light = lights[i];
-        var l = safe_normalize(light.position.xyz);
+        var l = light.position.xyz;
         var scale = 1.0;
-        if (HAS_POSITIONAL) {
-            if ((light.flags & LIGHT_POSITIONAL) != 0u) {
-                let to_light = light.position.xyz - p;
-                l = safe_normalize(to_light);
-                scale = attenuation(light, length(to_light));
-            }
+        var positional = HAS_POSITIONAL;
+        if (HAS_POSITIONAL && HAS_DIRECTIONAL) {
+            positional = (light.flags & LIGHT_POSITIONAL) != 0u;
+        }
+        if (positional) {
+            let to_light = light.position.xyz - p;
+            l = safe_normalize(to_light);
+            scale = attenuation(light, length(to_light));
         }
         if (HAS_SPOT) {
             if ((light.flags & LIGHT_SPOT) != 0u) {

@@ -15,7 +15,7 @@ const ATT_CLAMPED: u32 = 1u;       // min(1 / (c1 + c2 d + c3 d^2), 1)
 const ATT_INVERSE_SQUARE: u32 = 2u; // 1 / d^2
 
 struct Light {
-    position: vec4<f32>,       // w = 0: direction towards the light
+    position: vec4<f32>,       // w = 1: a point; w = 0: unit direction towards the light
     ambient: vec4<f32>,
     diffuse: vec4<f32>,
     specular: vec4<f32>,
