@@ -145,6 +145,33 @@ def test_mesh_file_and_normal_modes(renderer, tmp_path):
         assert c.max_lsb <= 1 and c.compared > 300, (mode, c)
 
 
+@pytest.mark.parametrize("ext", ["ply", "stl", "glb"])
+def test_mesh_formats(renderer, tmp_path, ext):
+    import trimesh
+
+    path = tmp_path / f"torus.{ext}"
+    trimesh.creation.torus(1.0, 0.4).export(path)
+    scene = {"render": {"width": 48, "height": 48}, "lights": [{"position": [1, 1, 1, 0]}],
+             "meshes": [{"file": path.name, "transform": {"rotate": [60, 1, 0, 0]}}]}
+    scene = Scene.parse(scene, base_dir=tmp_path)  # relative paths: from the scene's folder
+    c = compare(renderer, scene)
+    assert c.max_lsb <= 1 and c.compared > 300, (ext, c)
+
+
+def test_file_normals_are_kept(tmp_path):
+    """``auto`` keeps the normals an OBJ carries; ``face_sum`` recomputes them."""
+    from wgpu_shade.geometry import build
+    from wgpu_shade.scene import Mesh
+
+    path = tmp_path / "tent.obj"
+    path.write_text("v -1 0 0\nv 0 0 1\nv 1 0 0\nv 0 1 0\nvn 0 0 1\n"
+                    "f 1//1 3//1 4//1\nf 1//1 2//1 3//1\n")
+    auto = build(Mesh(file=str(path)))
+    assert np.allclose(auto.normals, [0, 0, 1])
+    summed = build(Mesh(file=str(path), normal_mode="face_sum"))
+    assert not np.allclose(summed.normals, [0, 0, 1])
+
+
 def test_render_convenience_and_reference():
     img = render(small())
     ref = render(small(), reference=True)

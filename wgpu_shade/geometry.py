@@ -136,24 +136,58 @@ def _primitive(mesh: Mesh):
 
 # -- files --------------------------------------------------------------------------------
 
+def _parts(loaded) -> list[tuple[object, np.ndarray]]:
+    """(Trimesh, 4×4 world transform) for each triangle mesh in what trimesh loaded."""
+    import trimesh
+
+    if isinstance(loaded, trimesh.Scene):
+        out = []
+        for node in loaded.graph.nodes_geometry:
+            matrix, name = loaded.graph[node]
+            g = loaded.geometry.get(name)
+            if isinstance(g, trimesh.Trimesh) and len(g.faces):
+                out.append((g, np.asarray(matrix, np.float64)))
+        return out
+    return [(loaded, np.eye(4))] if isinstance(loaded, trimesh.Trimesh) else []
+
+
 def _load_file(path: Path):
     import trimesh
 
     if not path.is_file():
         raise SceneError(f"mesh file not found: {path}")
     try:
-        loaded = trimesh.load(str(path), process=False, force="mesh")
+        # no force="mesh": concatenating a Scene that way drops the file's vertex normals
+        loaded = trimesh.load(str(path), process=False)
     except Exception as e:  # trimesh raises many kinds
         raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
-    v = np.asarray(loaded.vertices, np.float64)
-    f = np.asarray(loaded.faces, np.int64)
-    cached = loaded._cache.cache.get("vertex_normals")  # set only if the file carried normals
-    normals = None if cached is None or len(cached) != len(v) else np.asarray(cached, np.float64)
-    colors = None
-    vc = getattr(loaded.visual, "vertex_colors", None)
-    if getattr(loaded.visual, "kind", None) == "vertex" and vc is not None and len(vc) == len(v):
-        colors = np.asarray(vc, np.float64) / 255.0
-    return v, normals, f, colors
+    parts = _parts(loaded)
+    if not parts:
+        raise SceneError(f"mesh file {path.name} holds no triangle mesh")
+    pos, nrm, faces, cols = [], [], [], []
+    offset = 0
+    for g, m in parts:
+        v = np.asarray(g.vertices, np.float64)
+        pos.append(v @ m[:3, :3].T + m[:3, 3])
+        faces.append(np.asarray(g.faces, np.int64) + offset)
+        offset += len(v)
+        cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
+        nrm.append(None if cached is None or len(cached) != len(v)
+                   else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
+        vc = getattr(g.visual, "vertex_colors", None)
+        kind = getattr(g.visual, "kind", None)
+        cols.append(np.asarray(vc, np.float64) / 255.0 if kind == "vertex" else None)
+    normals = None if any(n is None for n in nrm) else np.concatenate(nrm)
+    colors = None if any(c is None for c in cols) else np.concatenate(cols)
+    pos, faces = np.concatenate(pos), np.concatenate(faces)
+    if normals is None:
+        # vertex normals need adjacency: weld corners that sit at the same point (STL stores
+        # every triangle's corners separately)
+        key = pos if colors is None else np.c_[pos, colors]
+        _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        pos, faces = pos[first], inverse.reshape(-1)[faces]
+        colors = None if colors is None else colors[first]
+    return pos, normals, faces, colors
 
 
 def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh") -> MeshData:
