@@ -6,7 +6,11 @@ cd "$(dirname "$0")/.."
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 need=()
-dpkg -s mesa-vulkan-drivers >/dev/null 2>&1 || need+=(mesa-vulkan-drivers)
+# lavapipe renders; libosmesa6 (Mesa's fixed-function OpenGL) is what the tests check the gl
+# profile against
+for pkg in mesa-vulkan-drivers libosmesa6; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+done
 python3 -c "import ensurepip, venv" >/dev/null 2>&1 || need+=(python3-venv)
 if [ ${#need[@]} -gt 0 ]; then
     echo "installing ${need[*]} with apt" >&2

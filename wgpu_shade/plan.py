@@ -26,8 +26,9 @@ class Plan:
     view: np.ndarray  # float64 world -> eye
     projection: np.ndarray  # float64 eye -> clip
 
-    def draw(self, model: np.ndarray, front: Material, back: Material) -> np.ndarray:
+    def draw(self, model: np.ndarray, front: Material, back: Material, index: int) -> np.ndarray:
         d = zeros("Draw")
+        d["index"] = index
         mv = self.view @ model
         d["modelview"] = mv.T
         nm = np.eye(4)
@@ -103,6 +104,12 @@ def make_plan(scene: Scene) -> Plan:
 
     frame = zeros("Frame")
     frame["projection"] = proj.T
+    frame["viewport"] = (r.width, r.height, 0, 0)
+    # weighted OIT: eye depth [near, far] -> [0.1, 500], the range McGuire & Bavoil tuned for
+    near, far = scene.camera.near, scene.camera.far
+    a = (500 - 0.1) / (far - max(near, 0.0))
+    frame["oit_weight"] = (a, 0.1 - a * max(near, 0.0), 2.0**-6 if r.oit_precision == "f16"
+                           else 1.0, 0)
     frame["global_ambient"] = scene.light_model.ambient
     fog = scene.fog
     if fog is not None:
@@ -129,6 +136,7 @@ def make_plan(scene: Scene) -> Plan:
         "CLAMP_COLOR": scene.clamp_color,
         "TWO_SIDE": scene.light_model.two_side,
         "FOG_MODE": _FOG[scene.fog_mode],
+        "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
     }
     constants = {k: float(v) for k, v in constants.items()}
     return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj)

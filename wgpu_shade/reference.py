@@ -207,6 +207,59 @@ class _Raster:
             self.edge[tile][ok] = dist[ok]
 
 
+    def fragments(self, win: np.ndarray, inv_w: np.ndarray):
+        """Transparent fragments of one triangle at pixel centres that pass the depth test
+        against the opaque depth: (rows, cols, depth, perspective-correct barycentrics)."""
+        x, y, z = win[:, 0], win[:, 1], win[:, 2]
+        area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+        empty = (np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros((0, 3)))
+        if area == 0 or not np.isfinite(area):
+            return empty
+        x0, x1 = max(int(math.floor(x.min())), 0), min(int(math.ceil(x.max())), self.w - 1)
+        y0, y1 = max(int(math.floor(y.min())), 0), min(int(math.ceil(y.max())), self.h - 1)
+        if x0 > x1 or y0 > y1:
+            return empty
+        py, px = np.mgrid[y0:y1 + 1, x0:x1 + 1]
+        qx, qy = px + 0.5, py + 0.5
+        b = np.stack([((x[(i + 2) % 3] - x[(i + 1) % 3]) * (qy - y[(i + 1) % 3])
+                       - (y[(i + 2) % 3] - y[(i + 1) % 3]) * (qx - x[(i + 1) % 3])) / area
+                      for i in range(3)], -1)
+        zs = b @ z
+        ok = (b >= 0).all(-1) & (zs >= 0) & (zs <= 1)
+        ok &= self.cmp(zs, self.depth[-1, y0:y1 + 1, x0:x1 + 1])
+        pc = b[ok] * inv_w
+        return py[ok], px[ok], zs[ok], pc / pc.sum(-1, keepdims=True)
+
+
+def composite_exact(fragments: dict, under: np.ndarray) -> np.ndarray:
+    """The lecture's I = Σ α_i I_i Π_{b<i}(1 − α_b) + Π(1 − α_b)·I_under per pixel, fragments
+    sorted by (depth, draw, primitive); ``under`` is the opaque image (H, W, 4)."""
+    h, w = under.shape[:2]
+    pix = fragments["row"] * w + fragments["col"]
+    order = np.lexsort((fragments["primitive"], fragments["draw"], fragments["depth"], pix))
+    pix, rgba = pix[order], fragments["rgba"][order]
+    first = np.r_[0, np.flatnonzero(np.diff(pix)) + 1]
+    rank = np.arange(len(pix)) - np.repeat(first, np.diff(np.r_[first, len(pix)]))
+    acc = np.zeros((h * w, 4))
+    trans = np.ones(h * w)
+    for k in range(int(rank.max()) + 1 if len(rank) else 0):
+        sel = rank == k
+        p, c = pix[sel], rgba[sel]
+        a = c[:, 3]
+        acc[p, :3] += (trans[p] * a)[:, None] * c[:, :3]
+        acc[p, 3] += trans[p] * a
+        trans[p] *= 1 - a
+    return (acc + trans[:, None] * under.reshape(-1, 4)).reshape(h, w, 4)
+
+
+def _is_transparent(scene: Scene, mesh, md) -> bool:
+    if scene.transparency == "none":
+        return False
+    opacity = min(scene.material_of(mesh.material).opacity,
+                  scene.material_of(mesh.back_material or mesh.material).opacity)
+    return opacity < 1 or (md.colors is not None and bool((md.colors[:, 3] < 1).any()))
+
+
 def render_reference(scene: Scene | dict | str) -> Image:
     """The exact image of ``scene`` in float64."""
     t0 = time.perf_counter()
@@ -221,9 +274,11 @@ def render_reference(scene: Scene | dict | str) -> Image:
     # per triangle (global id): mesh index, corner attributes for shading, facing
     tri_mesh, tri_front, corners = [], [], []  # corners: (mesh, face, weights of its corners)
     per_mesh = {}
+    pending = []  # transparent triangles: (tid, window coords, 1/w), after all opaque ones
     gl_flat = scene.is_gl
     for mi, mesh in enumerate(scene.meshes):
         md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}")
+        transparent = _is_transparent(scene, mesh, md)
         mv = view @ mesh.transform.to_matrix()
         nm = np.linalg.inv(mv[:3, :3]).T
         pe = md.positions @ mv[:3, :3].T + mv[:3, 3]
@@ -264,33 +319,34 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 tri_mesh.append(mi)
                 tri_front.append(front)
                 corners.append((mi, fi, piece[:, 4:7]))
-                ras.triangle(win, 1.0 / wv, tid)
+                if transparent:
+                    pending.append((tid, win, 1.0 / wv))
+                else:
+                    ras.triangle(win, 1.0 / wv, tid)
         per_mesh[mi] = (pe, ne, cols, faces, front_m, back_m, lit)
 
-    hdr = np.zeros((len(ras.offsets), h, w, 4))
-    hdr[:] = scene.background
-    eye_z = np.zeros((len(ras.offsets), h, w))
     tri_mesh_a = np.asarray(tri_mesh, np.int64)
     tri_front_a = np.asarray(tri_front, bool)
-    covered = ras.tri >= 0
-    sel = np.nonzero(covered)
-    tids = ras.tri[sel]
-    bary = ras.bary[sel]
-    if len(tids):
+
+    def shade(tids: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """Lit, fogged RGBA of triangles ``tids`` at perspective-correct barycentrics."""
+        out = np.zeros((len(tids), 4))
+        if not len(tids):
+            return out
         # corner weights of each clipped piece, mapped back onto the original triangle corners
         cw = np.stack([corners[t][2] for t in tids])  # (k, 3 piece corners, 3 orig corners)
         wts = np.einsum("kp,kpo->ko", bary, cw)
         face_idx = np.array([corners[t][1] for t in tids])
         meshes = tri_mesh_a[tids]
         fronts = tri_front_a[tids]
-        out = np.zeros((len(tids), 4))
+        eye_z = np.zeros(len(tids))
         for mi in np.unique(meshes):
             pe, ne, cols, faces, front_m, back_m, lit = per_mesh[mi]
             k = meshes == mi
             f = faces[face_idx[k]]
             wk = wts[k][:, :, None]
             p = (pe[f] * wk).sum(1)
-            eye_z[tuple(s[k] for s in sel)] = -p[:, 2]
+            eye_z[k] = -p[:, 2]
             fr = fronts[k] if scene.light_model.two_side else np.ones(k.sum(), bool)
             if r.shading == "phong":
                 n = (ne[f] * wk).sum(1)
@@ -307,10 +363,27 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 res = np.where(fr[:, None], front_c, back_c)
             out[k] = res
         if scene.fog is not None and scene.fog.mode != "none":
-            s = fog_factor(scene, eye_z[sel])[:, None]
+            s = fog_factor(scene, eye_z)[:, None]
             out[:, :3] = s * out[:, :3] + (1 - s) * np.asarray(scene.fog.color[:3])
-        hdr[sel] = out
+        return out
+
+    hdr = np.zeros((len(ras.offsets), h, w, 4))
+    hdr[:] = scene.background
+    sel = np.nonzero(ras.tri >= 0)
+    hdr[sel] = shade(ras.tri[sel], ras.bary[sel])
     hdr_px = hdr[: ras.n_color].mean(0)
+    if pending:
+        frags = {k: [] for k in ("row", "col", "depth", "draw", "primitive", "tid", "bary")}
+        for tid, win, inv_w in pending:
+            rows, cols, zs, bc = ras.fragments(win, inv_w)
+            for key, val in (("row", rows), ("col", cols), ("depth", zs), ("bary", bc),
+                             ("tid", np.full(len(zs), tid)),
+                             ("draw", np.full(len(zs), corners[tid][0])),
+                             ("primitive", np.full(len(zs), corners[tid][1]))):
+                frags[key].append(val)
+        frags = {k: np.concatenate(v) for k, v in frags.items()}
+        frags["rgba"] = shade(frags["tid"], frags["bary"])
+        hdr_px = composite_exact(frags, hdr_px)
     centre = ras.tri[-1]
     mesh_id = np.where(centre >= 0, tri_mesh_a[np.maximum(centre, 0)]
                        if len(tri_mesh_a) else -1, -1)

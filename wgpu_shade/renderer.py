@@ -1,12 +1,13 @@
 """The GPU renderer: keeps the device, specialised pipelines, geometry buffers and render targets
-across frames; each frame writes a few uniforms, records one pass and reads the image back."""
+across frames; each frame writes a few uniforms, records the opaque pass (and the transparency
+passes of wgpu_shade/passes/) and reads the image back."""
 
 from __future__ import annotations
 
 import hashlib
 import time
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -15,13 +16,15 @@ import wgpu
 from . import geometry, gpu
 from .image import Image, to_8bit
 from .layout import struct_dtypes, wgsl_source
+from .passes import BLENDS
 from .plan import Plan, make_plan
 from .scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
-SHADER_MODULES = ("structs", "lighting", "fog", "mesh")
-_F32x3 = {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0}]}
+MESH_MODULES = ("structs", "bindings", "lighting", "fog", "mesh", "oit_weighted", "oit_peel")
+OPTIONAL_FEATURES = ("primitive-index", "float32-blendable")
 _U = wgpu.BufferUsage
+_T = wgpu.TextureUsage
 
 
 @dataclass
@@ -31,6 +34,23 @@ class GpuMesh:
     count: int  # indices or vertices to draw
     vertex_colors: bool
     n_triangles: int
+    min_vertex_alpha: float
+    center: np.ndarray  # model-space bounding-box centre (for the sorted mode)
+
+
+@dataclass
+class Frame:
+    """One render's state, handed to the passes."""
+
+    scene: Scene
+    plan: Plan
+    meshes: list[GpuMesh]
+    opaque: list[int]  # mesh indices drawn in the opaque pass
+    transparent: list[int]  # mesh indices left to the transparency pass
+    target: dict
+    fmt: str
+    samples: int
+    info: dict = field(default_factory=dict)
 
 
 def _vertex_layouts(flat: bool, vertex_colors: bool) -> list[dict]:
@@ -50,11 +70,17 @@ class Renderer:
 
     def __init__(self, adapter: str = "auto", max_cached_meshes: int = 64):
         self.adapter = gpu.request_adapter(adapter)
-        self.device = gpu.request_device(self.adapter)
+        self.device = gpu.request_device(self.adapter, OPTIONAL_FEATURES)
+        self.features = set(self.device.features)
         self.info = dict(self.adapter.info)
         dev = self.device
         self.limits = self.adapter.limits
-        self.module = dev.create_shader_module(code=wgsl_source(*SHADER_MODULES))
+        mesh_src = wgsl_source(*MESH_MODULES)
+        if "primitive-index" in self.features:  # the exact mode's collect pass needs it
+            mesh_src = "enable primitive_index;\n" + mesh_src + wgsl_source("oit_exact")
+        self.module = dev.create_shader_module(code=mesh_src)
+        self.composite_module = dev.create_shader_module(code=wgsl_source("structs",
+                                                                          "composite"))
         dt = struct_dtypes()
         usage = _U.UNIFORM | _U.COPY_DST
         self._frame_buf = dev.create_buffer(size=dt["Frame"].itemsize, usage=usage)
@@ -71,7 +97,8 @@ class Renderer:
             "buffer": {"type": "uniform", "has_dynamic_offset": True,
                        "min_binding_size": dt["Draw"].itemsize},
         }])
-        self._layout = dev.create_pipeline_layout(bind_group_layouts=[self._bgl0, self._bgl1])
+        self._layouts: dict = {}
+        self.mesh_layout(None)
         self._bind0 = dev.create_bind_group(layout=self._bgl0, entries=[
             {"binding": 0, "resource": {"buffer": self._frame_buf}},
             {"binding": 1, "resource": {"buffer": self._light_buf}},
@@ -84,31 +111,82 @@ class Renderer:
         self._max_meshes = max_cached_meshes
         self._targets: dict = {}
         self.pipelines_compiled = 0
+        self.pass_state: dict = {}  # per transparency mode: its own targets and buffers
 
-    # -- caches -----------------------------------------------------------------------------
-    def _pipeline(self, key: tuple):
+    # -- pipelines ------------------------------------------------------------------------
+    def mesh_layout(self, extra):
+        """The pipeline layout of mesh passes: frame/lights/materials, draw, and ``extra``
+        (a bind group layout of a transparency pass, or None)."""
+        key = id(extra)
+        if key not in self._layouts:
+            groups = [self._bgl0, self._bgl1] + ([extra] if extra is not None else [])
+            self._layouts[key] = self.device.create_pipeline_layout(bind_group_layouts=groups)
+        return self._layouts[key]
+
+    def mesh_pipeline(self, frame: Frame, gm: GpuMesh, kind: str = "", targets=None,
+                      depth: tuple | None = None, extra_layout=None):
+        """The pipeline drawing ``gm`` for pass ``kind`` ("" opaque, "weighted", "peel",
+        "exact"): ``targets`` are (format, blend name) pairs, ``depth`` (compare, write)."""
+        r = frame.scene.render
+        targets = targets if targets is not None else ((frame.fmt, "replace"),)
+        depth = depth if depth is not None else (r.depth_test, r.depth_write)
+        key = (r.shading, tuple(sorted(frame.plan.constants.items())), gm.vertex_colors,
+               frame.samples, r.cull, r.front_face, kind, targets, depth, id(extra_layout))
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
-        shading, constants, vcol, fmt, samples, cull, front, cmp, zwrite = key
-        consts = dict(constants)
-        consts["VERTEX_COLORS"] = float(vcol)
-        flat = shading == "flat"
+        consts = dict(frame.plan.constants)
+        consts["VERTEX_COLORS"] = float(gm.vertex_colors)
+        entry = r.shading + (f"_{kind}" if kind else "")
         pipe = self.device.create_render_pipeline(
-            layout=self._layout,
-            vertex={"module": self.module, "entry_point": f"vs_{shading}",
-                    "constants": consts, "buffers": _vertex_layouts(flat, vcol)},
-            primitive={"topology": "triangle-list", "front_face": front, "cull_mode": cull},
-            depth_stencil={"format": "depth32float", "depth_write_enabled": zwrite,
-                           "depth_compare": cmp},
-            multisample={"count": samples},
-            fragment={"module": self.module, "entry_point": f"fs_{shading}",
-                      "constants": consts, "targets": [{"format": fmt}]},
+            layout=self.mesh_layout(extra_layout),
+            vertex={"module": self.module, "entry_point": f"vs_{r.shading}",
+                    "constants": consts, "buffers": _vertex_layouts(r.shading == "flat",
+                                                                    gm.vertex_colors)},
+            primitive={"topology": "triangle-list", "front_face": r.front_face,
+                       "cull_mode": r.cull},
+            depth_stencil={"format": "depth32float", "depth_write_enabled": depth[1],
+                           "depth_compare": depth[0]},
+            multisample={"count": frame.samples},
+            fragment={"module": self.module, "entry_point": f"fs_{entry}", "constants": consts,
+                      "targets": [{"format": f, "blend": BLENDS[b]} for f, b in targets]},
         )
         self._pipelines[key] = pipe
         self.pipelines_compiled += 1
         return pipe
 
+    def composite_pipeline(self, entry: str, fmt: str, blend: str, layout):
+        """A full-screen pass of composite.wgsl drawing into ``fmt``."""
+        key = ("composite", entry, fmt, blend)
+        pipe = self._pipelines.get(key)
+        if pipe is None:
+            pipe = self.device.create_render_pipeline(
+                layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
+                vertex={"module": self.composite_module, "entry_point": "vs_fullscreen"},
+                primitive={"topology": "triangle-list"},
+                fragment={"module": self.composite_module, "entry_point": entry,
+                          "targets": [{"format": fmt, "blend": BLENDS[blend]}]},
+            )
+            self._pipelines[key] = pipe
+            self.pipelines_compiled += 1
+        return pipe
+
+    def draw_meshes(self, pass_, frame: Frame, which: list[int], pipeline_for) -> None:
+        """Record the draws of meshes ``which``; ``pipeline_for(gm)`` picks each pipeline."""
+        pass_.set_bind_group(0, self._bind0)
+        for i in which:
+            gm = frame.meshes[i]
+            pass_.set_pipeline(pipeline_for(gm))
+            pass_.set_bind_group(1, self._bind1, [i * DRAW_STRIDE])
+            for slot, b in enumerate(gm.buffers):
+                pass_.set_vertex_buffer(slot, b)
+            if gm.index is not None:
+                pass_.set_index_buffer(gm.index, "uint32")
+                pass_.draw_indexed(gm.count)
+            else:
+                pass_.draw(gm.count)
+
+    # -- geometry and targets -------------------------------------------------------------
     def _mesh(self, mesh: Mesh, index: int, scene: Scene, flat: bool) -> GpuMesh:
         md = None
         if mesh.primitive is not None:
@@ -147,15 +225,18 @@ class Renderer:
             return dev.create_buffer_with_data(data=np.ascontiguousarray(a, np.float32).tobytes(),
                                                usage=_U.VERTEX)
 
+        lo, hi = md.positions.min(0), md.positions.max(0)
+        min_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
+        meta = (md.n_triangles, min_alpha, (lo + hi) / 2)
         if flat:
             pos, sp, sn, col = geometry.flat_arrays(md, gl)
             bufs = [vb(pos), vb(sn), vb(col) if col is not None else self._white, vb(sp)]
-            return GpuMesh(bufs, None, len(pos), col is not None, md.n_triangles)
+            return GpuMesh(bufs, None, len(pos), col is not None, *meta)
         col = md.colors
         bufs = [vb(md.positions), vb(md.normals), vb(col) if col is not None else self._white]
         idx = dev.create_buffer_with_data(data=md.faces.astype(np.uint32).tobytes(),
                                           usage=_U.INDEX)
-        return GpuMesh(bufs, idx, md.faces.size, col is not None, md.n_triangles)
+        return GpuMesh(bufs, idx, md.faces.size, col is not None, *meta)
 
     def _target(self, w: int, h: int, fmt: str, samples: int, want_depth: bool):
         key = (w, h, fmt, samples)
@@ -163,21 +244,24 @@ class Renderer:
         if t is None:
             if len(self._targets) > 4:
                 self._targets.clear()
+                self.pass_state.clear()
             dev = self.device
             size = (w, h, 1)
-            att = wgpu.TextureUsage.RENDER_ATTACHMENT
-            copy = wgpu.TextureUsage.COPY_SRC
-            color = dev.create_texture(size=size, format=fmt, usage=att | copy)
+            color = dev.create_texture(size=size, format=fmt,
+                                       usage=_T.RENDER_ATTACHMENT | _T.COPY_SRC)
             msaa = None
             if samples > 1:
-                msaa = dev.create_texture(size=size, format=fmt, usage=att, sample_count=samples)
-            depth = dev.create_texture(size=size, format="depth32float", sample_count=samples,
-                                       usage=att | copy)
+                msaa = dev.create_texture(size=size, format=fmt, usage=_T.RENDER_ATTACHMENT,
+                                          sample_count=samples)
+            depth = dev.create_texture(
+                size=size, format="depth32float", sample_count=samples,
+                usage=_T.RENDER_ATTACHMENT | _T.COPY_SRC | _T.TEXTURE_BINDING)
             bpp = 16 if fmt == "rgba32float" else 8 if fmt == "rgba16float" else 4
             row = -(-w * bpp // 256) * 256
             read = dev.create_buffer(size=row * h, usage=_U.COPY_DST | _U.MAP_READ)
-            t = {"color": color, "msaa": msaa, "depth": depth, "bpp": bpp, "row": row,
-                 "read": read, "color_view": color.create_view(),
+            t = {"key": key, "width": w, "height": h, "color": color, "msaa": msaa,
+                 "depth": depth, "bpp": bpp, "row": row, "read": read,
+                 "color_view": color.create_view(),
                  "msaa_view": msaa.create_view() if msaa else None,
                  "depth_view": depth.create_view()}
             self._targets[key] = t
@@ -206,6 +290,17 @@ class Renderer:
         if r.width > lim or r.height > lim:
             raise SceneError(f"render.width/height: {r.width}x{r.height} exceeds this device's "
                              f"limit of {lim} pixels a side (allowed range 1..{lim})")
+        if scene.transparency == "exact" and "primitive-index" not in self.features:
+            raise SceneError("render.transparency: 'exact' needs the device feature "
+                             "primitive-index, which this adapter lacks (use peel:N)")
+
+    def color_format(self, scene: Scene) -> str:
+        r = scene.render
+        if not r.hdr:
+            return "rgba8unorm-srgb" if scene.output == "srgb" else "rgba8unorm"
+        if r.msaa > 1 or "float32-blendable" not in self.features:
+            return "rgba16float"  # rgba32float can be neither resolved nor (here) blended
+        return "rgba32float"
 
     def render(self, scene: Scene | dict | str | Path) -> Image:
         t0 = time.perf_counter()
@@ -213,13 +308,11 @@ class Renderer:
         self.check(scene)
         r = scene.render
         plan = make_plan(scene)
-        fmt = "rgba32float" if r.hdr else ("rgba8unorm-srgb" if scene.output == "srgb"
-                                           else "rgba8unorm")
-        if r.hdr and r.msaa > 1:
-            fmt = "rgba16float"  # rgba32float cannot be resolved
+        fmt = self.color_format(scene)
         compiled = self.pipelines_compiled
         flat = r.shading == "flat"
         meshes = [self._mesh(m, i, scene, flat) for i, m in enumerate(scene.meshes)]
+        opaque, transparent = self._split(scene, plan, meshes)
         t1 = time.perf_counter()
 
         q = self.device.queue
@@ -231,30 +324,31 @@ class Renderer:
             draws = np.zeros((len(meshes), DRAW_STRIDE), np.uint8)
             for i, m in enumerate(scene.meshes):
                 d = plan.draw(m.transform.to_matrix(), scene.material_of(m.material),
-                              scene.material_of(m.back_material or m.material))
+                              scene.material_of(m.back_material or m.material), i)
                 draws[i, : d.nbytes] = np.frombuffer(d.tobytes(), np.uint8)
             q.write_buffer(self._draw_buf, 0, draws.tobytes())
 
-        enc = self.device.create_command_encoder()
         tgt = self._target(r.width, r.height, fmt, r.msaa, r.depth)
-        self._encode(enc, scene, plan, meshes, tgt, fmt, r.msaa)
-        if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
-            dtgt = self._target(r.width, r.height, fmt, 1, True)
-            self._encode(enc, scene, plan, meshes, dtgt, fmt, 1)
-        else:
+        frame = Frame(scene, plan, meshes, opaque, transparent, tgt, fmt, r.msaa)
+        mode = scene.transparency
+        for _attempt in range(3):  # the exact mode may grow its pool and render again
+            enc = self.device.create_command_encoder()
+            self._opaque_pass(enc, frame, tgt, r.msaa)
+            if transparent and mode not in ("none", "sorted"):
+                _pass_module(mode).encode(self, frame, enc)
             dtgt = tgt
-        h, w = r.height, r.width
-        enc.copy_texture_to_buffer(
-            {"texture": tgt["color"]},
-            {"buffer": tgt["read"], "bytes_per_row": tgt["row"], "rows_per_image": h}, (w, h, 1))
-        if r.depth:
-            enc.copy_texture_to_buffer(
-                {"texture": dtgt["depth"], "aspect": "depth-only"},
-                {"buffer": dtgt["depth_read"], "bytes_per_row": dtgt["depth_row"],
-                 "rows_per_image": h}, (w, h, 1))
-        q.submit([enc.finish()])
+            if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
+                dtgt = self._target(r.width, r.height, fmt, 1, True)
+                depth_frame = Frame(scene, plan, meshes, opaque, [], dtgt, fmt, 1)
+                self._opaque_pass(enc, depth_frame, dtgt, 1)
+            self._copy_out(enc, tgt, dtgt, r)
+            q.submit([enc.finish()])
+            if not (transparent and mode == "exact"
+                    and _pass_module(mode).needs_rerun(self, frame)):
+                break
         t2 = time.perf_counter()
 
+        h, w = r.height, r.width
         raw = self._read(tgt["read"], tgt["row"], h, w * tgt["bpp"])
         hdr = depth = None
         if fmt in ("rgba32float", "rgba16float"):
@@ -270,15 +364,38 @@ class Renderer:
         info = {
             "adapter": self.info.get("device"),
             "variant": variant_name(r.shading, plan.constants),
+            "transparency": mode if transparent else "none needed",
             "pipelines_compiled": self.pipelines_compiled - compiled,
             "triangles": sum(m.n_triangles for m in meshes),
+            **frame.info,
             "ms": {"prepare": 1e3 * (t1 - t0), "encode": 1e3 * (t2 - t1),
                    "gpu_and_readback": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)},
         }
         return Image(color, hdr, depth, info)
 
-    def _encode(self, enc, scene: Scene, plan: Plan, meshes, tgt, fmt: str, samples: int):
-        r = scene.render
+    @staticmethod
+    def _split(scene: Scene, plan: Plan, meshes: list[GpuMesh]):
+        """Opaque and transparent mesh indices; ``sorted`` keeps the transparent ones in the
+        opaque list, back to front after the opaque meshes."""
+        mode = scene.transparency
+        opaque, transparent = [], []
+        for i, (m, gm) in enumerate(zip(scene.meshes, meshes, strict=True)):
+            alpha = min(scene.material_of(m.material).opacity,
+                        scene.material_of(m.back_material or m.material).opacity,
+                        gm.min_vertex_alpha)
+            (transparent if alpha < 1 and mode != "none" else opaque).append(i)
+        if mode == "sorted" and transparent:
+            def eye_depth(i):
+                c = plan.view @ scene.meshes[i].transform.to_matrix() @ [*meshes[i].center, 1]
+                return c[2]  # eye z: more negative is farther
+
+            opaque += sorted(transparent, key=eye_depth)
+            transparent = []
+        return opaque, transparent
+
+    def _opaque_pass(self, enc, frame: Frame, tgt: dict, samples: int) -> None:
+        """Clear, then the opaque meshes (and, for ``sorted``, the blended ones after them)."""
+        scene = frame.scene
         bg = scene.background
         view = tgt["msaa_view"] if samples > 1 else tgt["color_view"]
         pass_ = enc.begin_render_pass(
@@ -290,21 +407,30 @@ class Renderer:
             depth_stencil_attachment={"view": tgt["depth_view"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
         )
-        pass_.set_bind_group(0, self._bind0)
-        constants = tuple(sorted(plan.constants.items()))
-        for i, gm in enumerate(meshes):
-            key = (r.shading, constants, gm.vertex_colors, fmt, samples, r.cull, r.front_face,
-                   r.depth_test, r.depth_write)
-            pass_.set_pipeline(self._pipeline(key))
-            pass_.set_bind_group(1, self._bind1, [i * DRAW_STRIDE])
-            for slot, b in enumerate(gm.buffers):
-                pass_.set_vertex_buffer(slot, b)
-            if gm.index is not None:
-                pass_.set_index_buffer(gm.index, "uint32")
-                pass_.draw_indexed(gm.count)
-            else:
-                pass_.draw(gm.count)
+        sorted_mode = scene.transparency == "sorted"
+        blended = ((frame.fmt, "over"),)
+        mats = (scene.material_of, scene.meshes)
+
+        def pipeline_for(gm: GpuMesh):
+            i = frame.meshes.index(gm) if sorted_mode else -1
+            if sorted_mode and _is_blended(mats, i, gm):
+                return self.mesh_pipeline(frame, gm, targets=blended,
+                                          depth=(scene.render.depth_test, False))
+            return self.mesh_pipeline(frame, gm)
+
+        self.draw_meshes(pass_, frame, frame.opaque, pipeline_for)
         pass_.end()
+
+    def _copy_out(self, enc, tgt: dict, dtgt: dict, r) -> None:
+        h, w = r.height, r.width
+        enc.copy_texture_to_buffer(
+            {"texture": tgt["color"]},
+            {"buffer": tgt["read"], "bytes_per_row": tgt["row"], "rows_per_image": h}, (w, h, 1))
+        if r.depth:
+            enc.copy_texture_to_buffer(
+                {"texture": dtgt["depth"], "aspect": "depth-only"},
+                {"buffer": dtgt["depth_read"], "bytes_per_row": dtgt["depth_row"],
+                 "rows_per_image": h}, (w, h, 1))
 
     @staticmethod
     def _read(buf, row: int, h: int, used: int) -> np.ndarray:
@@ -315,6 +441,19 @@ class Renderer:
         finally:
             buf.unmap()
         return out
+
+
+def _is_blended(mats, i: int, gm: GpuMesh) -> bool:
+    material_of, meshes = mats
+    m = meshes[i]
+    return min(material_of(m.material).opacity,
+               material_of(m.back_material or m.material).opacity, gm.min_vertex_alpha) < 1
+
+
+def _pass_module(mode: str):
+    from .passes import exact, peel, weighted
+
+    return {"weighted": weighted, "exact": exact}.get(mode, peel)
 
 
 def variant_name(shading: str, constants: dict) -> str:

@@ -6,10 +6,12 @@ Field names follow glLight / glMaterial.  Fields left out take the defaults of t
 * ``gl``: OpenGL 2.1's defaults (light 0 white diffuse and specular, other lights black; material
   ambient 0.2, diffuse 0.8; global ambient 0.2; infinite viewer; linear output; clear colour 0;
   lit colours clamped to [0, 1] where fixed-function OpenGL clamps them; flat shading takes the
-  colour of each triangle's last vertex, GL's provoking vertex).
+  colour of each triangle's last vertex, GL's provoking vertex; no blending: alpha is written,
+  not composited, as with GL_BLEND disabled).
 * ``standard`` (the default): every light defaults to white diffuse and specular, local viewer,
   sRGB-encoded output, opaque black background, no clamping before the final encode, flat shading
-  evaluates the lighting once per face at its centroid with the face normal.
+  evaluates the lighting once per face at its centroid with the face normal, and surfaces with
+  alpha < 1 composited exactly (``transparency`` = ``exact``; ``sorted`` with MSAA).
 
 Errors are pydantic ``ValidationError``\\ s wrapped in :class:`SceneError`, whose message names the
 field path (``lights.0.spot_cutoff``) and the allowed range.
@@ -118,8 +120,11 @@ class Camera(_Model):
 
 
 class Material(_Model):
-    """glMaterial: colours are RGBA (RGB accepted); the fragment alpha is the diffuse alpha,
-    overridden by ``alpha`` when given."""
+    """glMaterial: colours are RGBA (RGB accepted).  The fragment's alpha is the diffuse alpha,
+    overridden by ``alpha`` when given, or derived from Beer–Lambert absorption: a slab of
+    ``thickness`` t with absorption coefficient ``absorption`` σ passes e^(−σt) of the light
+    behind it, so α = 1 − e^(−σt) (``alpha_model`` = ``exponential``), or the lecture's
+    linearisation α = min(σt, 1) (``linear``)."""
 
     ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
     diffuse: RGBA = (0.8, 0.8, 0.8, 1.0)
@@ -127,9 +132,21 @@ class Material(_Model):
     emission: RGBA = (0.0, 0.0, 0.0, 1.0)
     shininess: Annotated[NonNeg, Field(description="Phong exponent n, >= 0")] = 0.0
     alpha: Unit | None = None
+    absorption: NonNeg | None = None
+    thickness: NonNeg = 1.0
+    alpha_model: Literal["exponential", "linear"] = "exponential"
+
+    @model_validator(mode="after")
+    def _check(self) -> Material:
+        if self.alpha is not None and self.absorption is not None:
+            raise ValueError("give alpha or absorption (Beer–Lambert), not both")
+        return self
 
     @property
     def opacity(self) -> float:
+        if self.absorption is not None:
+            st = self.absorption * self.thickness
+            return -math.expm1(-st) if self.alpha_model == "exponential" else min(st, 1.0)
         return self.diffuse[3] if self.alpha is None else self.alpha
 
 
@@ -302,6 +319,27 @@ class RenderSettings(_Model):
     depth_test: Literal["less", "less-equal", "greater", "greater-equal", "equal",
                         "not-equal", "always", "never"] = "less"
     depth_write: bool = True
+    transparency: str | None = Field(
+        None, description="none | sorted | weighted | peel:N | exact (default: exact; gl: none)")
+    oit_weight: Literal["alpha", "eq7", "eq8", "eq9", "eq10"] = "eq7"
+    oit_precision: Literal["f16", "f32"] = "f16"
+    oit_max_fragments: Annotated[int, Field(ge=1)] = 1 << 24
+
+    @model_validator(mode="after")
+    def _check(self) -> RenderSettings:
+        t = self.transparency
+        if t is not None and t not in ("none", "sorted", "weighted", "exact"):
+            n = t.removeprefix("peel:")
+            if not (t.startswith("peel:") and n.isdigit() and 1 <= int(n) <= 256):
+                raise ValueError(f"transparency must be none, sorted, weighted, exact or "
+                                 f"peel:N with N in 1..256 (got {t!r})")
+        if t not in (None, "none", "sorted") and self.msaa != 1:
+            raise ValueError(f"transparency {t!r} needs msaa 1 (sorted works with msaa 4)")
+        return self
+
+    @property
+    def peel_layers(self) -> int:
+        return int(self.transparency.removeprefix("peel:"))
 
 
 class Scene(_Model):
@@ -359,6 +397,13 @@ class Scene(_Model):
     def clamp_color(self) -> bool:
         c = self.render.clamp_color
         return self.is_gl if c is None else c
+
+    @property
+    def transparency(self) -> str:
+        t = self.render.transparency
+        if t is not None:
+            return t
+        return "none" if self.is_gl else ("exact" if self.render.msaa == 1 else "sorted")
 
     @property
     def fog_mode(self) -> str:

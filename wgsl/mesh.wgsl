@@ -87,18 +87,17 @@ fn pick(front: vec4<f32>, back: vec4<f32>, is_front: bool) -> vec4<f32> {
     return select(back, front, is_front);
 }
 
-@fragment
-fn fs_flat(f: FlatOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+// The fragment's colour (straight alpha) in each shading mode; the fs_* entry points of this
+// file and of oit_*.wgsl only decide where it goes.
+fn shade_flat(f: FlatOut, is_front: bool) -> vec4<f32> {
     return apply_fog(pick(f.front, f.back, is_front), f.depth);
 }
 
-@fragment
-fn fs_gouraud(f: SmoothOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+fn shade_gouraud(f: SmoothOut, is_front: bool) -> vec4<f32> {
     return apply_fog(pick(f.front, f.back, is_front), f.depth);
 }
 
-@fragment
-fn fs_phong(f: PhongOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
     var n = f.eye_normal;
     var m = materials[draw.material_front];
     if (TWO_SIDE) {
@@ -108,4 +107,19 @@ fn fs_phong(f: PhongOut, @builtin(front_facing) is_front: bool) -> @location(0) 
         }
     }
     return apply_fog(light_surface(f.eye_position, n, m, f.color), -f.eye_position.z);
+}
+
+@fragment
+fn fs_flat(f: FlatOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+    return shade_flat(f, is_front);
+}
+
+@fragment
+fn fs_gouraud(f: SmoothOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+    return shade_gouraud(f, is_front);
+}
+
+@fragment
+fn fs_phong(f: PhongOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+    return shade_phong(f, is_front);
 }

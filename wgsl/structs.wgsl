@@ -46,6 +46,8 @@ struct Frame {
     fog_color: vec4<f32>,
     fog_range: vec4<f32>,      // z_b, z_f, s_b, s_f  (OpenGL linear fog: end, start, 0, 1)
     fog_density: vec4<f32>,    // x: density for exp / exp2
+    viewport: vec4<u32>,       // width, height
+    oit_weight: vec4<f32>,     // weighted OIT: z' = x·z + y maps eye depth to [0.1, 500]; z: scale
 }
 
 struct Draw {
@@ -53,11 +55,15 @@ struct Draw {
     normal_matrix: mat4x4<f32>, // inverse transpose of the modelview's 3x3, in the upper left
     material_front: u32,
     material_back: u32,
+    index: u32,                // the draw's place in the scene: a tie-break for equal depths
     _pad0: u32,
-    _pad1: u32,
 }
 
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;
-@group(0) @binding(2) var<uniform> materials: array<Material, MAX_MATERIALS>;
-@group(1) @binding(0) var<uniform> draw: Draw;
+// One transparent fragment in a per-pixel linked list (transparency = exact).
+struct Node {
+    color: vec4<f32>,          // lit colour, straight (not premultiplied) alpha
+    depth: f32,                // window depth
+    draw: u32,                 // Draw.index, then
+    primitive: u32,            // the triangle: (depth, draw, primitive) orders fragments totally
+    next: u32,                 // 1 + index of the next node; 0 ends the list
+}

@@ -1,0 +1,96 @@
+"""transparency = exact: per-pixel linked lists.  A collect pass appends every transparent
+fragment in front of the opaque depth to its pixel's list (an atomic counter hands out nodes);
+a full-screen resolve sorts each list by (depth, draw, primitive) and composites exactly.
+
+No fragment is dropped silently: the counter keeps counting past the node pool; after the frame
+the renderer reads it, grows the pool (up to ``render.oit_max_fragments`` and the device's
+storage binding limit) and renders again; if the cap still truncates, ``info`` says how many
+fragments were lost (``oit_fragments_lost``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import wgpu
+
+from ..layout import struct_dtypes
+from .weighted import composite
+
+_U = wgpu.BufferUsage
+NODE_BYTES = struct_dtypes()["Node"].itemsize
+
+
+def _capacity_limit(renderer, frame) -> int:
+    device_max = renderer.limits["max-storage-buffer-binding-size"] // NODE_BYTES
+    return min(frame.scene.render.oit_max_fragments, device_max)
+
+
+def _state(renderer, frame) -> dict:
+    key = ("exact", frame.target["key"])
+    st = renderer.pass_state.get(key)
+    w, h = frame.target["width"], frame.target["height"]
+    if st is None:
+        st = {"capacity": min(max(2 * w * h, 1 << 16), _capacity_limit(renderer, frame))}
+        renderer.pass_state[key] = st
+    if "nodes" not in st:
+        _allocate(renderer, st, w, h)
+    return st
+
+
+def _allocate(renderer, st: dict, w: int, h: int) -> None:
+    dev = renderer.device
+    frag = wgpu.ShaderStage.FRAGMENT
+    st["heads"] = dev.create_buffer(size=4 * w * h, usage=_U.STORAGE | _U.COPY_DST)
+    st["nodes"] = dev.create_buffer(size=NODE_BYTES * st["capacity"], usage=_U.STORAGE)
+    st["count"] = dev.create_buffer(size=4, usage=_U.STORAGE | _U.COPY_DST | _U.COPY_SRC)
+    st["count_read"] = dev.create_buffer(size=4, usage=_U.COPY_DST | _U.MAP_READ)
+    storage = {"visibility": frag, "buffer": {"type": "storage"}}
+    st["layout"] = dev.create_bind_group_layout(entries=[
+        {"binding": i, **storage} for i in range(3)])
+    st["bind"] = dev.create_bind_group(layout=st["layout"], entries=[
+        {"binding": 0, "resource": {"buffer": st["heads"]}},
+        {"binding": 1, "resource": {"buffer": st["nodes"]}},
+        {"binding": 2, "resource": {"buffer": st["count"]}}])
+    ro = {"visibility": frag, "buffer": {"type": "read-only-storage"}}
+    st["resolve_layout"] = dev.create_bind_group_layout(entries=[
+        {"binding": 2, **ro}, {"binding": 3, **ro},
+        {"binding": 4, "visibility": frag, "buffer": {"type": "uniform"}}])
+    params = dev.create_buffer_with_data(data=np.array([w, 0, 0, 0], np.uint32).tobytes(),
+                                         usage=_U.UNIFORM)
+    st["resolve_bind"] = dev.create_bind_group(layout=st["resolve_layout"], entries=[
+        {"binding": 2, "resource": {"buffer": st["heads"]}},
+        {"binding": 3, "resource": {"buffer": st["nodes"]}},
+        {"binding": 4, "resource": {"buffer": params}}])
+    st["bytes"] = 4 * w * h + NODE_BYTES * st["capacity"]
+
+
+def encode(renderer, frame, enc) -> None:
+    st = _state(renderer, frame)
+    enc.clear_buffer(st["heads"])
+    enc.clear_buffer(st["count"])
+    pass_ = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
+        "view": frame.target["depth_view"], "depth_load_op": "load", "depth_store_op": "store"})
+    pass_.set_bind_group(2, st["bind"])
+    depth = (frame.scene.render.depth_test, False)
+    renderer.draw_meshes(pass_, frame, frame.transparent, lambda gm: renderer.mesh_pipeline(
+        frame, gm, "exact", (), depth, st["layout"]))
+    pass_.end()
+    composite(renderer, frame, enc, "fs_exact", st["resolve_layout"], st["resolve_bind"])
+    enc.copy_buffer_to_buffer(st["count"], 0, st["count_read"], 0, 4)
+
+
+def needs_rerun(renderer, frame) -> bool:
+    """Read the fragment count; grow the pool and ask for another render if it overflowed."""
+    st = _state(renderer, frame)
+    st["count_read"].map_sync(wgpu.MapMode.READ)
+    count = int(np.frombuffer(st["count_read"].read_mapped(), np.uint32)[0])
+    st["count_read"].unmap()
+    limit = _capacity_limit(renderer, frame)
+    frame.info["oit_fragments"] = count
+    frame.info["oit_memory_bytes"] = st["bytes"]
+    frame.info["oit_fragments_lost"] = max(count - st["capacity"], 0)
+    if count <= st["capacity"] or st["capacity"] >= limit:
+        return False
+    st["capacity"] = min(1 << (count - 1).bit_length(), limit)
+    del st["nodes"]
+    _allocate(renderer, st, frame.target["width"], frame.target["height"])
+    return True

@@ -1,0 +1,35 @@
+// Depth peeling: pass k keeps, per pixel, the nearest transparent fragment behind layer k − 1
+// (its depth buffer, sampled as prev_depth; ping-pong between two depth32float textures) and in
+// front of the opaque surface, and adds it under what the earlier layers left (blend
+// one-minus-dst-alpha, one: front-to-back "under").  Exact up to N layers; two fragments at
+// exactly the same depth peel as one.
+
+@group(2) @binding(0) var opaque_depth: texture_depth_2d;
+@group(2) @binding(1) var prev_depth: texture_depth_2d;
+
+fn peel(c: vec4<f32>, pos: vec4<f32>) -> vec4<f32> {
+    let p = vec2<i32>(pos.xy);
+    if (pos.z >= textureLoad(opaque_depth, p, 0)) {
+        discard;  // behind the opaque surface (depth test "less")
+    }
+    let prev = textureLoad(prev_depth, p, 0);
+    if (prev > 0.0 && pos.z <= prev) {
+        discard;  // peeled already (prev = 0: the first layer)
+    }
+    return vec4<f32>(c.rgb * c.a, c.a);
+}
+
+@fragment
+fn fs_flat_peel(f: FlatOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+    return peel(shade_flat(f, is_front), f.clip);
+}
+
+@fragment
+fn fs_gouraud_peel(f: SmoothOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+    return peel(shade_gouraud(f, is_front), f.clip);
+}
+
+@fragment
+fn fs_phong_peel(f: PhongOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
+    return peel(shade_phong(f, is_front), f.clip);
+}
