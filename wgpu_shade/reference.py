@@ -6,8 +6,9 @@ draw order), its own lighting (OpenGL 2.1 §2.14.1, written from the specificati
 is the oracle of the tests and of the speed/accuracy benchmarks.
 
 Besides the image, ``info`` carries per-pixel bookkeeping the tests use to state what they
-compare: ``mesh_id`` (index of the visible mesh, -1 for background) and ``edge_distance`` (distance
-in pixels from the pixel centre to the nearest edge of the visible triangle)."""
+compare: ``mesh_id`` (index of the visible mesh, -1 for background), ``edge_distance`` (distance
+in pixels from the pixel centre to the nearest edge of the visible triangle) and
+``transparent_edge_distance`` (to the nearest edge of any transparent triangle covering it)."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from .scene import Material, Scene
 
 # Vulkan's standard sample positions (pixel-relative): 1 sample at the centre, 4 in a rotated grid
 SAMPLES = {1: [(0.5, 0.5)], 4: [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]}
+SUBPIXEL = 256
 _CMP = {
     "less": np.less, "less-equal": np.less_equal, "greater": np.greater,
     "greater-equal": np.greater_equal, "equal": np.equal, "not-equal": np.not_equal,
@@ -149,6 +151,39 @@ def _clip_polygon(verts: np.ndarray) -> list[np.ndarray]:
     return [np.stack([poly[0], poly[j], poly[j + 1]]) for j in range(1, len(poly) - 1)]
 
 
+def _owned_edges(x: np.ndarray, y: np.ndarray, area: float) -> np.ndarray:
+    """Which edges (edge i is opposite vertex i) own the pixel centres lying exactly on them: a
+    tie rule under which an edge shared by two triangles belongs to exactly one of them (each
+    walks it the other way), as the GPU's top-left rule does."""
+    sign = 1.0 if area > 0 else -1.0
+    owned = []
+    for i in range(3):
+        dx = (x[(i + 2) % 3] - x[(i + 1) % 3]) * sign
+        dy = (y[(i + 2) % 3] - y[(i + 1) % 3]) * sign
+        owned.append(dy > 0 or (dy == 0 and dx < 0))
+    return np.array(owned)
+
+
+def _edges(x, y, qx, qy) -> np.ndarray:
+    """Barycentric coordinates of points (qx, qy) in triangle (x, y), stacked last."""
+    area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+    return np.stack([((x[(i + 2) % 3] - x[(i + 1) % 3]) * (qy - y[(i + 1) % 3])
+                      - (y[(i + 2) % 3] - y[(i + 1) % 3]) * (qx - x[(i + 1) % 3])) / area
+                     for i in range(3)], -1)
+
+
+def _covered(x, y, qx, qy) -> np.ndarray:
+    """Coverage of points (qx, qy): edge functions on vertices snapped to the rasteriser's
+    sub-pixel grid (8 bits, as lavapipe's), with the shared-edge tie rule.  Interpolation
+    uses the unsnapped vertices, as the GPU's plane equations do."""
+    xs, ys = np.round(x * SUBPIXEL) / SUBPIXEL, np.round(y * SUBPIXEL) / SUBPIXEL
+    area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (xs[2] - xs[0]) * (ys[1] - ys[0])
+    if area == 0:
+        return np.zeros(np.shape(qx), bool)
+    b = _edges(xs, ys, qx, qy)
+    return ((b > 0) | ((b == 0) & _owned_edges(xs, ys, area))).all(-1)
+
+
 class _Raster:
     """Per-sample visibility: depth, global triangle id, barycentrics at the pixel centre."""
 
@@ -162,6 +197,7 @@ class _Raster:
         self.tri = np.full((s, h, w), -1, np.int64)
         self.bary = np.zeros((s, h, w, 3))
         self.edge = np.full((s, h, w), np.inf)
+        self.transparent_edge = np.full((h, w), np.inf)  # nearest edge of any transparent tri
         self.cmp = _CMP[compare]
         self.write = depth_write
 
@@ -181,20 +217,15 @@ class _Raster:
         edge_len = np.array([math.hypot(x[(i + 2) % 3] - x[(i + 1) % 3],
                                         y[(i + 2) % 3] - y[(i + 1) % 3]) for i in range(3)])
 
-        def bary(qx, qy):
-            e = [((x[(i + 2) % 3] - x[(i + 1) % 3]) * (qy - y[(i + 1) % 3])
-                  - (y[(i + 2) % 3] - y[(i + 1) % 3]) * (qx - x[(i + 1) % 3])) / area
-                 for i in range(3)]
-            return np.stack(e, -1)
-
-        bc = bary(px, py)  # screen-space barycentrics at pixel centres
+        bc = _edges(x, y, px, py)  # screen-space barycentrics at pixel centres
         pc = bc * inv_w
         with np.errstate(divide="ignore", invalid="ignore"):  # far outside: never used
             pc /= pc.sum(-1, keepdims=True)  # perspective-correct, used for shading
         dist = np.min(np.abs(bc) * abs(area) / edge_len, axis=-1)
         for s, (ox, oy) in enumerate(self.offsets):
-            b = bc if (ox, oy) == (0.5, 0.5) else bary(px - 0.5 + ox, py - 0.5 + oy)
-            inside = (b >= 0).all(-1)
+            qx, qy = px - 0.5 + ox, py - 0.5 + oy
+            b = bc if (ox, oy) == (0.5, 0.5) else _edges(x, y, qx, qy)
+            inside = _covered(x, y, qx, qy)
             zs = b @ z
             tile = (s, slice(y0, y1 + 1), slice(x0, x1 + 1))
             ok = inside & (zs >= 0) & (zs <= 1) & self.cmp(zs, self.depth[tile])
@@ -221,11 +252,14 @@ class _Raster:
             return empty
         py, px = np.mgrid[y0:y1 + 1, x0:x1 + 1]
         qx, qy = px + 0.5, py + 0.5
-        b = np.stack([((x[(i + 2) % 3] - x[(i + 1) % 3]) * (qy - y[(i + 1) % 3])
-                       - (y[(i + 2) % 3] - y[(i + 1) % 3]) * (qx - x[(i + 1) % 3])) / area
-                      for i in range(3)], -1)
+        b = _edges(x, y, qx, qy)
         zs = b @ z
-        ok = (b >= 0).all(-1) & (zs >= 0) & (zs <= 1)
+        edge_len = np.array([math.hypot(x[(i + 2) % 3] - x[(i + 1) % 3],
+                                        y[(i + 2) % 3] - y[(i + 1) % 3]) for i in range(3)])
+        dist = b * abs(area) / edge_len  # signed, in pixels
+        tile = self.transparent_edge[y0:y1 + 1, x0:x1 + 1]
+        np.minimum(tile, np.where((dist >= -1).all(-1), np.abs(dist).min(-1), np.inf), out=tile)
+        ok = _covered(x, y, qx, qy) & (zs >= 0) & (zs <= 1)
         ok &= self.cmp(zs, self.depth[-1, y0:y1 + 1, x0:x1 + 1])
         pc = b[ok] * inv_w
         return py[ok], px[ok], zs[ok], pc / pc.sum(-1, keepdims=True)
@@ -383,14 +417,18 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 frags[key].append(val)
         frags = {k: np.concatenate(v) for k, v in frags.items()}
         frags["rgba"] = shade(frags["tid"], frags["bary"])
-        hdr_px = composite_exact(frags, hdr_px)
+        # an 8-bit framebuffer holds the opaque image clamped to [0, 1] before anything is
+        # composited over it; a float one holds it as computed
+        under = hdr_px if r.hdr else np.clip(hdr_px, 0.0, 1.0)
+        hdr_px = composite_exact(frags, under)
     centre = ras.tri[-1]
     mesh_id = np.where(centre >= 0, tri_mesh_a[np.maximum(centre, 0)]
                        if len(tri_mesh_a) else -1, -1)
     color = to_8bit(hdr_px, scene.output)
     depth = ras.depth[-1].astype(np.float32) if r.depth else None
     info = {"adapter": "reference (float64 numpy)", "mesh_id": mesh_id,
-            "edge_distance": ras.edge[-1], "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
+            "edge_distance": ras.edge[-1], "transparent_edge_distance": ras.transparent_edge,
+            "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
     return Image(color, hdr_px, depth, info)
 
 

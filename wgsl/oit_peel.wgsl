@@ -1,8 +1,8 @@
 // Depth peeling: pass k keeps, per pixel, the nearest transparent fragment behind layer k − 1
 // (its depth buffer, sampled as prev_depth; ping-pong between two depth32float textures) and in
-// front of the opaque surface, and adds it under what the earlier layers left (blend
-// one-minus-dst-alpha, one: front-to-back "under").  Exact up to N layers; two fragments at
-// exactly the same depth peel as one.
+// front of the opaque surface, premultiplied, in a layer texture; composite.wgsl's
+// fs_premultiplied then adds the layer under the earlier ones (blend one-minus-dst-alpha, one:
+// front-to-back "under").  Exact up to N layers; fragments at exactly the same depth peel as one.
 
 @group(2) @binding(0) var opaque_depth: texture_depth_2d;
 @group(2) @binding(1) var prev_depth: texture_depth_2d;
@@ -13,8 +13,8 @@ fn peel(c: vec4<f32>, pos: vec4<f32>) -> vec4<f32> {
         discard;  // behind the opaque surface (depth test "less")
     }
     let prev = textureLoad(prev_depth, p, 0);
-    if (prev > 0.0 && pos.z <= prev) {
-        discard;  // peeled already (prev = 0: the first layer)
+    if (pos.z <= prev) {
+        discard;  // peeled already (layer 0 samples a texture cleared to 0)
     }
     return vec4<f32>(c.rgb * c.a, c.a);
 }
