@@ -406,6 +406,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     sel = np.nonzero(ras.tri >= 0)
     hdr[sel] = shade(ras.tri[sel], ras.bary[sel])
     hdr_px = hdr[: ras.n_color].mean(0)
+    layers = np.zeros((h, w), np.int64)  # transparent depth complexity per pixel
     if pending:
         frags = {k: [] for k in ("row", "col", "depth", "draw", "primitive", "tid", "bary")}
         for tid, win, inv_w in pending:
@@ -416,6 +417,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
                              ("primitive", np.full(len(zs), corners[tid][1]))):
                 frags[key].append(val)
         frags = {k: np.concatenate(v) for k, v in frags.items()}
+        np.add.at(layers, (frags["row"], frags["col"]), 1)
         frags["rgba"] = shade(frags["tid"], frags["bary"])
         # an 8-bit framebuffer holds the opaque image clamped to [0, 1] before anything is
         # composited over it; a float one holds it as computed
@@ -428,6 +430,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     depth = ras.depth[-1].astype(np.float32) if r.depth else None
     info = {"adapter": "reference (float64 numpy)", "mesh_id": mesh_id,
             "edge_distance": ras.edge[-1], "transparent_edge_distance": ras.transparent_edge,
+            "transparent_fragments": int(layers.sum()), "depth_complexity": layers,
             "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
     return Image(color, hdr_px, depth, info)
 

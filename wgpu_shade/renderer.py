@@ -47,6 +47,7 @@ class Frame:
     meshes: list[GpuMesh]
     opaque: list[int]  # mesh indices drawn in the opaque pass
     transparent: list[int]  # mesh indices left to the transparency pass
+    blended: list[int]  # mesh indices the opaque pass alpha-blends (transparency = sorted)
     target: dict
     fmt: str
     samples: int
@@ -172,11 +173,11 @@ class Renderer:
         return pipe
 
     def draw_meshes(self, pass_, frame: Frame, which: list[int], pipeline_for) -> None:
-        """Record the draws of meshes ``which``; ``pipeline_for(gm)`` picks each pipeline."""
+        """Record the draws of meshes ``which``; ``pipeline_for(i, gm)`` picks each pipeline."""
         pass_.set_bind_group(0, self._bind0)
         for i in which:
             gm = frame.meshes[i]
-            pass_.set_pipeline(pipeline_for(gm))
+            pass_.set_pipeline(pipeline_for(i, gm))
             pass_.set_bind_group(1, self._bind1, [i * DRAW_STRIDE])
             for slot, b in enumerate(gm.buffers):
                 pass_.set_vertex_buffer(slot, b)
@@ -312,7 +313,7 @@ class Renderer:
         compiled = self.pipelines_compiled
         flat = r.shading == "flat"
         meshes = [self._mesh(m, i, scene, flat) for i, m in enumerate(scene.meshes)]
-        opaque, transparent = self._split(scene, plan, meshes)
+        opaque, transparent, blended = self._split(scene, plan, meshes)
         t1 = time.perf_counter()
 
         q = self.device.queue
@@ -329,7 +330,7 @@ class Renderer:
             q.write_buffer(self._draw_buf, 0, draws.tobytes())
 
         tgt = self._target(r.width, r.height, fmt, r.msaa, r.depth)
-        frame = Frame(scene, plan, meshes, opaque, transparent, tgt, fmt, r.msaa)
+        frame = Frame(scene, plan, meshes, opaque, transparent, blended, tgt, fmt, r.msaa)
         mode = scene.transparency
         for _attempt in range(3):  # the exact mode may grow its pool and render again
             enc = self.device.create_command_encoder()
@@ -339,7 +340,7 @@ class Renderer:
             dtgt = tgt
             if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
                 dtgt = self._target(r.width, r.height, fmt, 1, True)
-                depth_frame = Frame(scene, plan, meshes, opaque, [], dtgt, fmt, 1)
+                depth_frame = Frame(scene, plan, meshes, opaque, [], blended, dtgt, fmt, 1)
                 self._opaque_pass(enc, depth_frame, dtgt, 1)
             self._copy_out(enc, tgt, dtgt, r)
             q.submit([enc.finish()])
@@ -375,8 +376,8 @@ class Renderer:
 
     @staticmethod
     def _split(scene: Scene, plan: Plan, meshes: list[GpuMesh]):
-        """Opaque and transparent mesh indices; ``sorted`` keeps the transparent ones in the
-        opaque list, back to front after the opaque meshes."""
+        """Opaque, transparent and blended mesh indices: ``sorted`` moves the transparent ones
+        into the opaque pass, blended, back to front after the opaque meshes."""
         mode = scene.transparency
         opaque, transparent = [], []
         for i, (m, gm) in enumerate(zip(scene.meshes, meshes, strict=True)):
@@ -389,9 +390,9 @@ class Renderer:
                 c = plan.view @ scene.meshes[i].transform.to_matrix() @ [*meshes[i].center, 1]
                 return c[2]  # eye z: more negative is farther
 
-            opaque += sorted(transparent, key=eye_depth)
-            transparent = []
-        return opaque, transparent
+            blended = sorted(transparent, key=eye_depth)
+            return opaque + blended, [], blended
+        return opaque, transparent, []
 
     def _opaque_pass(self, enc, frame: Frame, tgt: dict, samples: int) -> None:
         """Clear, then the opaque meshes (and, for ``sorted``, the blended ones after them)."""
@@ -407,14 +408,11 @@ class Renderer:
             depth_stencil_attachment={"view": tgt["depth_view"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
         )
-        sorted_mode = scene.transparency == "sorted"
-        blended = ((frame.fmt, "over"),)
-        mats = (scene.material_of, scene.meshes)
+        blended = set(frame.blended)
 
-        def pipeline_for(gm: GpuMesh):
-            i = frame.meshes.index(gm) if sorted_mode else -1
-            if sorted_mode and _is_blended(mats, i, gm):
-                return self.mesh_pipeline(frame, gm, targets=blended,
+        def pipeline_for(i: int, gm: GpuMesh):
+            if i in blended:
+                return self.mesh_pipeline(frame, gm, targets=((frame.fmt, "over"),),
                                           depth=(scene.render.depth_test, False))
             return self.mesh_pipeline(frame, gm)
 
@@ -441,13 +439,6 @@ class Renderer:
         finally:
             buf.unmap()
         return out
-
-
-def _is_blended(mats, i: int, gm: GpuMesh) -> bool:
-    material_of, meshes = mats
-    m = meshes[i]
-    return min(material_of(m.material).opacity,
-               material_of(m.back_material or m.material).opacity, gm.min_vertex_alpha) < 1
 
 
 def _pass_module(mode: str):

@@ -28,9 +28,13 @@ def _state(renderer, frame) -> dict:
     key = ("exact", frame.target["key"])
     st = renderer.pass_state.get(key)
     w, h = frame.target["width"], frame.target["height"]
+    limit = _capacity_limit(renderer, frame)
     if st is None:
-        st = {"capacity": min(max(2 * w * h, 1 << 16), _capacity_limit(renderer, frame))}
+        st = {"capacity": min(max(2 * w * h, 1 << 16), limit)}
         renderer.pass_state[key] = st
+    if st["capacity"] > limit:  # this scene caps the pool lower than the last one did
+        st["capacity"] = limit
+        st.pop("nodes", None)
     if "nodes" not in st:
         _allocate(renderer, st, w, h)
     return st
@@ -71,7 +75,7 @@ def encode(renderer, frame, enc) -> None:
         "view": frame.target["depth_view"], "depth_load_op": "load", "depth_store_op": "store"})
     pass_.set_bind_group(2, st["bind"])
     depth = (frame.scene.render.depth_test, False)
-    renderer.draw_meshes(pass_, frame, frame.transparent, lambda gm: renderer.mesh_pipeline(
+    renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
         frame, gm, "exact", (), depth, st["layout"]))
     pass_.end()
     composite(renderer, frame, enc, "fs_exact", st["resolve_layout"], st["resolve_bind"])

@@ -65,7 +65,7 @@ def encode(renderer, frame, enc) -> None:
                                       "depth_load_op": "clear", "depth_store_op": "store"},
         )
         pass_.set_bind_group(2, st["binds"][k % 2])
-        renderer.draw_meshes(pass_, frame, frame.transparent, lambda gm: renderer.mesh_pipeline(
+        renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
             frame, gm, "peel", targets, ("less", True), st["layout"]))
         pass_.end()
         pass_ = enc.begin_render_pass(color_attachments=[{

@@ -48,7 +48,7 @@ def encode(renderer, frame, enc) -> None:
                                   "depth_store_op": "store"},
     )
     depth = (frame.scene.render.depth_test, False)
-    renderer.draw_meshes(pass_, frame, frame.transparent, lambda gm: renderer.mesh_pipeline(
+    renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
         frame, gm, "weighted", targets, depth))
     pass_.end()
     composite(renderer, frame, enc, "fs_weighted", st["layout"], st["bind"])
