@@ -210,3 +210,21 @@ def test_beer_lambert_render(renderer):
         assert diff.max() <= 1
         images[model] = gpu.color.astype(int)
     assert np.abs(images["linear"] - images["exponential"]).max() > 10
+
+
+def test_more_than_64_layers_use_the_exact_fallback(renderer):
+    """The resolve sorts up to 64 fragments per pixel in registers; longer lists take a
+    selection walk, which must be just as exact."""
+    scene = S.layers(80, alpha=0.2, size=40)
+    ref = render_reference(scene)
+    assert ref.info["depth_complexity"].max() > 64
+    diff, left_out, _, _ = errors(renderer, scene, ref)
+    assert diff.max() <= 1 and left_out < 0.05
+
+
+def test_pipelines_are_shared_across_image_sizes(renderer):
+    for mode in ("exact", "weighted", "peel:3"):
+        renderer.render(S.layers(3, size=32, mode=mode))
+        renderer.render(S.layers(3, size=48, mode=mode))
+        assert renderer.render(S.layers(3, size=32, mode=mode)).info["pipelines_compiled"] == 0
+        assert renderer.render(S.layers(3, size=40, mode=mode)).info["pipelines_compiled"] == 0

@@ -90,16 +90,16 @@ class Renderer:
         self._draw_buf = None
         self._draw_capacity = 0
         vis = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
-        self._bgl0 = dev.create_bind_group_layout(entries=[
+        self._bind_layouts: dict = {}
+        self._bgl0 = self.bind_layout("frame", [
             {"binding": i, "visibility": vis, "buffer": {"type": "uniform"}} for i in range(3)
         ])
-        self._bgl1 = dev.create_bind_group_layout(entries=[{
+        self._bgl1 = self.bind_layout("draw", [{
             "binding": 0, "visibility": vis,
             "buffer": {"type": "uniform", "has_dynamic_offset": True,
                        "min_binding_size": dt["Draw"].itemsize},
         }])
         self._layouts: dict = {}
-        self.mesh_layout(None)
         self._bind0 = dev.create_bind_group(layout=self._bgl0, entries=[
             {"binding": 0, "resource": {"buffer": self._frame_buf}},
             {"binding": 1, "resource": {"buffer": self._light_buf}},
@@ -115,24 +115,28 @@ class Renderer:
         self.pass_state: dict = {}  # per transparency mode: its own targets and buffers
 
     # -- pipelines ------------------------------------------------------------------------
-    def mesh_layout(self, extra):
-        """The pipeline layout of mesh passes: frame/lights/materials, draw, and ``extra``
-        (a bind group layout of a transparency pass, or None)."""
-        key = id(extra)
-        if key not in self._layouts:
-            groups = [self._bgl0, self._bgl1] + ([extra] if extra is not None else [])
-            self._layouts[key] = self.device.create_pipeline_layout(bind_group_layouts=groups)
-        return self._layouts[key]
+    def bind_layout(self, name: str, entries: list[dict] | None = None):
+        """A bind group layout by name, made once per device from ``entries``."""
+        if name not in self._bind_layouts:
+            self._bind_layouts[name] = self.device.create_bind_group_layout(entries=entries)
+        return self._bind_layouts[name]
+
+    def _pipeline_layout(self, groups: tuple[str, ...]):
+        if groups not in self._layouts:
+            self._layouts[groups] = self.device.create_pipeline_layout(
+                bind_group_layouts=[self.bind_layout(g) for g in groups])
+        return self._layouts[groups]
 
     def mesh_pipeline(self, frame: Frame, gm: GpuMesh, kind: str = "", targets=None,
-                      depth: tuple | None = None, extra_layout=None):
+                      depth: tuple | None = None, extra_layout: str | None = None):
         """The pipeline drawing ``gm`` for pass ``kind`` ("" opaque, "weighted", "peel",
-        "exact"): ``targets`` are (format, blend name) pairs, ``depth`` (compare, write)."""
+        "exact"): ``targets`` are (format, blend name) pairs, ``depth`` (compare, write),
+        ``extra_layout`` the name of a third bind group layout (see ``bind_layout``)."""
         r = frame.scene.render
         targets = targets if targets is not None else ((frame.fmt, "replace"),)
         depth = depth if depth is not None else (r.depth_test, r.depth_write)
         key = (r.shading, tuple(sorted(frame.plan.constants.items())), gm.vertex_colors,
-               frame.samples, r.cull, r.front_face, kind, targets, depth, id(extra_layout))
+               frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout)
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
@@ -140,7 +144,8 @@ class Renderer:
         consts["VERTEX_COLORS"] = float(gm.vertex_colors)
         entry = r.shading + (f"_{kind}" if kind else "")
         pipe = self.device.create_render_pipeline(
-            layout=self.mesh_layout(extra_layout),
+            layout=self._pipeline_layout(("frame", "draw") + ((extra_layout,) if extra_layout
+                                                              else ())),
             vertex={"module": self.module, "entry_point": f"vs_{r.shading}",
                     "constants": consts, "buffers": _vertex_layouts(r.shading == "flat",
                                                                     gm.vertex_colors)},
@@ -156,13 +161,14 @@ class Renderer:
         self.pipelines_compiled += 1
         return pipe
 
-    def composite_pipeline(self, entry: str, fmt: str, blend: str, layout):
-        """A full-screen pass of composite.wgsl drawing into ``fmt``."""
-        key = ("composite", entry, fmt, blend)
+    def composite_pipeline(self, entry: str, fmt: str, blend: str, layout: str):
+        """A full-screen pass of composite.wgsl drawing into ``fmt``; ``layout`` names its bind
+        group layout."""
+        key = ("composite", entry, fmt, blend, layout)
         pipe = self._pipelines.get(key)
         if pipe is None:
             pipe = self.device.create_render_pipeline(
-                layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
+                layout=self._pipeline_layout((layout,)),
                 vertex={"module": self.composite_module, "entry_point": "vs_fullscreen"},
                 primitive={"topology": "triangle-list"},
                 fragment={"module": self.composite_module, "entry_point": entry,

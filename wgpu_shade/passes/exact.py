@@ -48,19 +48,18 @@ def _allocate(renderer, st: dict, w: int, h: int) -> None:
     st["count"] = dev.create_buffer(size=4, usage=_U.STORAGE | _U.COPY_DST | _U.COPY_SRC)
     st["count_read"] = dev.create_buffer(size=4, usage=_U.COPY_DST | _U.MAP_READ)
     storage = {"visibility": frag, "buffer": {"type": "storage"}}
-    st["layout"] = dev.create_bind_group_layout(entries=[
-        {"binding": i, **storage} for i in range(3)])
-    st["bind"] = dev.create_bind_group(layout=st["layout"], entries=[
+    layout = renderer.bind_layout("exact", [{"binding": i, **storage} for i in range(3)])
+    st["bind"] = dev.create_bind_group(layout=layout, entries=[
         {"binding": 0, "resource": {"buffer": st["heads"]}},
         {"binding": 1, "resource": {"buffer": st["nodes"]}},
         {"binding": 2, "resource": {"buffer": st["count"]}}])
     ro = {"visibility": frag, "buffer": {"type": "read-only-storage"}}
-    st["resolve_layout"] = dev.create_bind_group_layout(entries=[
+    resolve = renderer.bind_layout("resolve", [
         {"binding": 2, **ro}, {"binding": 3, **ro},
         {"binding": 4, "visibility": frag, "buffer": {"type": "uniform"}}])
     params = dev.create_buffer_with_data(data=np.array([w, 0, 0, 0], np.uint32).tobytes(),
                                          usage=_U.UNIFORM)
-    st["resolve_bind"] = dev.create_bind_group(layout=st["resolve_layout"], entries=[
+    st["resolve_bind"] = dev.create_bind_group(layout=resolve, entries=[
         {"binding": 2, "resource": {"buffer": st["heads"]}},
         {"binding": 3, "resource": {"buffer": st["nodes"]}},
         {"binding": 4, "resource": {"buffer": params}}])
@@ -76,9 +75,9 @@ def encode(renderer, frame, enc) -> None:
     pass_.set_bind_group(2, st["bind"])
     depth = (frame.scene.render.depth_test, False)
     renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
-        frame, gm, "exact", (), depth, st["layout"]))
+        frame, gm, "exact", (), depth, "exact"))
     pass_.end()
-    composite(renderer, frame, enc, "fs_exact", st["resolve_layout"], st["resolve_bind"])
+    composite(renderer, frame, enc, "fs_exact", "resolve", st["resolve_bind"])
     enc.copy_buffer_to_buffer(st["count"], 0, st["count_read"], 0, 4)
 
 

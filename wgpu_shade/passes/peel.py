@@ -27,21 +27,20 @@ def _state(renderer, frame) -> dict:
                   for _ in range(2)]
         frag = wgpu.ShaderStage.FRAGMENT
         dtex = {"visibility": frag, "texture": {"sample_type": "depth"}}
-        layout = dev.create_bind_group_layout(entries=[{"binding": 0, **dtex},
-                                                       {"binding": 1, **dtex}])
+        layout = renderer.bind_layout("peel", [{"binding": 0, **dtex}, {"binding": 1, **dtex}])
         opaque = frame.target["depth"].create_view()
         binds = [dev.create_bind_group(layout=layout, entries=[  # layer k samples depths[k - 1]
             {"binding": 0, "resource": opaque},
             {"binding": 1, "resource": depths[(k + 1) % 2].create_view()}]) for k in range(2)]
-        clayout = dev.create_bind_group_layout(entries=[
+        clayout = renderer.bind_layout("premultiplied", [
             {"binding": 0, "visibility": frag, "texture": {"sample_type": "unfilterable-float"}}])
         def texture_bind(tex):
             return dev.create_bind_group(layout=clayout, entries=[
                 {"binding": 0, "resource": tex.create_view()}])
 
         st = {"fmt": fmt, "accum": accum.create_view(), "layer": layer.create_view(),
-              "depths": [d.create_view() for d in depths], "layout": layout, "binds": binds,
-              "composite_layout": clayout, "accum_bind": texture_bind(accum),
+              "depths": [d.create_view() for d in depths], "binds": binds,
+              "accum_bind": texture_bind(accum),
               "layer_bind": texture_bind(layer),
               "bytes": w * h * (2 * (16 if fmt == "rgba32float" else 8) + 2 * 4)}
         renderer.pass_state[key] = st
@@ -55,8 +54,7 @@ def encode(renderer, frame, enc) -> None:
         "view": st["depths"][1], "depth_clear_value": 0.0, "depth_load_op": "clear",
         "depth_store_op": "store"}).end()
     targets = ((st["fmt"], "replace"),)
-    under = renderer.composite_pipeline("fs_premultiplied", st["fmt"], "under",
-                                        st["composite_layout"])
+    under = renderer.composite_pipeline("fs_premultiplied", st["fmt"], "under", "premultiplied")
     for k in range(frame.scene.render.peel_layers):
         pass_ = enc.begin_render_pass(
             color_attachments=[{"view": st["layer"], "clear_value": (0, 0, 0, 0),
@@ -66,7 +64,7 @@ def encode(renderer, frame, enc) -> None:
         )
         pass_.set_bind_group(2, st["binds"][k % 2])
         renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
-            frame, gm, "peel", targets, ("less", True), st["layout"]))
+            frame, gm, "peel", targets, ("less", True), "peel"))
         pass_.end()
         pass_ = enc.begin_render_pass(color_attachments=[{
             "view": st["accum"], "clear_value": (0, 0, 0, 0),
@@ -75,6 +73,5 @@ def encode(renderer, frame, enc) -> None:
         pass_.set_bind_group(0, st["layer_bind"])
         pass_.draw(3)
         pass_.end()
-    composite(renderer, frame, enc, "fs_premultiplied", st["composite_layout"],
-              st["accum_bind"])
+    composite(renderer, frame, enc, "fs_premultiplied", "premultiplied", st["accum_bind"])
     frame.info["oit_memory_bytes"] = st["bytes"]

@@ -22,10 +22,8 @@ def _state(renderer, frame) -> dict:
         reveal = dev.create_texture(size=size, format=fr, usage=usage)
         tex = {"texture": {"sample_type": "unfilterable-float"},
                "visibility": wgpu.ShaderStage.FRAGMENT}
-        layout = dev.create_bind_group_layout(entries=[{"binding": 0, **tex},
-                                                       {"binding": 1, **tex}])
+        layout = renderer.bind_layout("weighted", [{"binding": 0, **tex}, {"binding": 1, **tex}])
         st = {"formats": (fa, fr), "accum": accum.create_view(), "reveal": reveal.create_view(),
-              "layout": layout,
               "bind": dev.create_bind_group(layout=layout, entries=[
                   {"binding": 0, "resource": accum.create_view()},
                   {"binding": 1, "resource": reveal.create_view()}]),
@@ -51,11 +49,11 @@ def encode(renderer, frame, enc) -> None:
     renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
         frame, gm, "weighted", targets, depth))
     pass_.end()
-    composite(renderer, frame, enc, "fs_weighted", st["layout"], st["bind"])
+    composite(renderer, frame, enc, "fs_weighted", "weighted", st["bind"])
     frame.info["oit_memory_bytes"] = st["bytes"]
 
 
-def composite(renderer, frame, enc, entry: str, layout, bind) -> None:
+def composite(renderer, frame, enc, entry: str, layout: str, bind) -> None:
     """Full-screen premultiplied "over" of the transparent result onto the colour target."""
     pass_ = enc.begin_render_pass(color_attachments=[{
         "view": frame.target["color_view"], "load_op": "load", "store_op": "store"}])
