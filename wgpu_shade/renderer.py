@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from . import geometry, gpu
+from . import geometry, gpu, transforms
 from .image import Image, to_8bit
 from .layout import struct_dtypes, wgsl_source
 from .passes import BLENDS
@@ -35,7 +35,7 @@ class GpuMesh:
     vertex_colors: bool
     n_triangles: int
     min_vertex_alpha: float
-    center: np.ndarray  # model-space bounding-box centre (for the sorted mode)
+    center: np.ndarray  # model-space bounding-box centre; buffers hold positions relative to it
 
 
 @dataclass
@@ -232,15 +232,20 @@ class Renderer:
             return dev.create_buffer_with_data(data=np.ascontiguousarray(a, np.float32).tobytes(),
                                                usage=_U.VERTEX)
 
+        # positions go up relative to the mesh's centre, subtracted in float64; the centre is
+        # folded into the modelview (also float64), so far-off geometry keeps f32 precision
         lo, hi = md.positions.min(0), md.positions.max(0)
+        centre = (lo + hi) / 2
         min_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
-        meta = (md.n_triangles, min_alpha, (lo + hi) / 2)
+        meta = (md.n_triangles, min_alpha, centre)
         if flat:
             pos, sp, sn, col = geometry.flat_arrays(md, gl)
-            bufs = [vb(pos), vb(sn), vb(col) if col is not None else self._white, vb(sp)]
+            bufs = [vb(pos - centre), vb(sn), vb(col) if col is not None else self._white,
+                    vb(sp - centre)]
             return GpuMesh(bufs, None, len(pos), col is not None, *meta)
         col = md.colors
-        bufs = [vb(md.positions), vb(md.normals), vb(col) if col is not None else self._white]
+        bufs = [vb(md.positions - centre), vb(md.normals),
+                vb(col) if col is not None else self._white]
         idx = dev.create_buffer_with_data(data=md.faces.astype(np.uint32).tobytes(),
                                           usage=_U.INDEX)
         return GpuMesh(bufs, idx, md.faces.size, col is not None, *meta)
@@ -330,7 +335,8 @@ class Renderer:
             self._draws_buffer(len(meshes))
             draws = np.zeros((len(meshes), DRAW_STRIDE), np.uint8)
             for i, m in enumerate(scene.meshes):
-                d = plan.draw(m.transform.to_matrix(), scene.material_of(m.material),
+                model = m.transform.to_matrix() @ transforms.translation(meshes[i].center)
+                d = plan.draw(model, scene.material_of(m.material),
                               scene.material_of(m.back_material or m.material), i)
                 draws[i, : d.nbytes] = np.frombuffer(d.tobytes(), np.uint8)
             q.write_buffer(self._draw_buf, 0, draws.tobytes())

@@ -64,6 +64,12 @@ def projection_matrix(cam: Camera, aspect: float) -> np.ndarray:
     return ortho(-h * aspect, h * aspect, -h, h, cam.near, cam.far)
 
 
+def translation(t) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = t
+    return m
+
+
 def rotation(angle_deg: float, axis) -> np.ndarray:
     """glRotate."""
     axis = np.asarray(axis, np.float64)
