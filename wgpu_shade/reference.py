@@ -25,6 +25,7 @@ from .scene import Material, Scene
 # Vulkan's standard sample positions (pixel-relative): 1 sample at the centre, 4 in a rotated grid
 SAMPLES = {1: [(0.5, 0.5)], 4: [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]}
 SUBPIXEL = 256
+ON_SURFACE, SPECULAR_GATE = 1e-6, 1e-5  # see wgsl/lighting.wgsl
 _CMP = {
     "less": np.less, "less-equal": np.less_equal, "greater": np.greater,
     "greater-equal": np.greater_equal, "equal": np.equal, "not-equal": np.not_equal,
@@ -89,7 +90,10 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
         if lp[3] != 0:
             vp = lp[:3] / lp[3] - p  # homogeneous position: the point xyz / w
             d = np.linalg.norm(vp, axis=1)
-            l_dir = _unit(vp)
+            # the shaders' f32 tolerances, as rules: a light within 1e-6 of the point's eye
+            # distance is on the surface (no direction), specular needs N·L > 1e-5
+            on_surface = d <= ON_SURFACE * np.linalg.norm(p, axis=1)
+            l_dir = np.where(on_surface[:, None], 0.0, _unit(vp))
             if lights.form[i] == "inverse_square":
                 scale = 1.0 / np.maximum(d * d, 1e-30)
             else:
@@ -109,7 +113,7 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
             s = np.maximum((n * _unit(l_dir + v)).sum(1), 0.0)
         else:
             s = np.maximum(((2 * ndl[:, None] * n - l_dir) * v).sum(1), 0.0)
-        spec = np.where(ndl > 0, s**mat.shininess, 0.0)  # numpy: 0**0 == 1, as GL wants
+        spec = np.where(ndl > SPECULAR_GATE, s**mat.shininess, 0.0)  # numpy: 0**0 == 1 (GL)
         term = term + spec[:, None] * ks * lights.specular[i]
         c = c + scale[:, None] * term
     if scene.clamp_color:

@@ -14,6 +14,13 @@ override LOCAL_VIEWER: bool = false;    // V towards the eye; false: V = (0, 0, 
 override CLAMP_COLOR: bool = false;     // clamp lit colours to [0, 1] as fixed-function GL does
 override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient and diffuse
 
+// f32 tolerances, mirrored by the reference renderer: a light closer to the point than 1e-6 of
+// the point's eye distance is on the surface (direction undefined: N·L = 0), and the specular
+// term needs N·L > 1e-5, not just > 0 (below that f32 cannot tell N·L's sign: a light in the
+// plane of a surface would sparkle).
+const ON_SURFACE: f32 = 1e-6;
+const SPECULAR_GATE: f32 = 1e-5;
+
 // Normalise without NaN: zero (or shorter than 1e-18) vectors give zero.  Eye space is
 // camera-relative, so lengths past 1e19, where dot() would overflow, do not occur.
 fn safe_normalize(v: vec3<f32>) -> vec3<f32> {
@@ -70,8 +77,9 @@ fn light_surface(p: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) 
         }
         if (positional) {
             let to_light = light.position.xyz - p;
-            l = safe_normalize(to_light);
-            scale = attenuation(light, length(to_light));
+            let d = length(to_light);
+            l = select(vec3<f32>(0.0), to_light / d, d > ON_SURFACE * length(p));
+            scale = attenuation(light, d);
         }
         if (HAS_SPOT) {
             if ((light.flags & LIGHT_SPOT) != 0u) {
@@ -94,7 +102,7 @@ fn light_surface(p: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) 
             } else {
                 s = max(dot(2.0 * n_dot_l * n - l, v), 0.0);
             }
-            let f = select(0.0, 1.0, n_dot_l > 0.0);  // no specular light from behind the surface
+            let f = select(0.0, 1.0, n_dot_l > SPECULAR_GATE);  // none from behind the surface
             term += f * power(s, m.shininess) * m.specular.rgb * light.specular.rgb;
         }
         c += scale * term;
