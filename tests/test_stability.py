@@ -188,3 +188,34 @@ def test_degenerate_inputs_are_errors():
                        ({"camera": {"near": 1e-4, "far": 1e-4}}, "near")):
         with pytest.raises(SceneError, match=where):
             Scene.parse(bad)
+
+
+def z_fight_scene(reversed_z: bool) -> dict:
+    """A red quad 2e-3 in front of a larger blue one, 10 away, with near 1e-4 and far 1e7."""
+    def quad(z, size, color):
+        h = size / 2
+        return {"vertices": [[-h, -h, z], [h, -h, z], [h, h, z], [-h, h, z]],
+                "faces": [[0, 1, 2], [0, 2, 3]],
+                "material": {"emission": color, "ambient": [0, 0, 0], "diffuse": [0, 0, 0]}}
+    return {"camera": {"eye": [0.3, 0.2, 10], "center": [0, 0, 0], "fovy": 30, "near": 1e-4,
+                       "far": 1e7},
+            "render": {"width": 64, "height": 64, "output": "linear", "reversed_z": reversed_z},
+            "lights": [],
+            "meshes": [quad(-0.002, 8, [0, 0, 1]), quad(0.0, 3, [1, 0, 0])]}
+
+
+def test_huge_far_near_ratio_needs_reversed_z(renderer):
+    """near / far = 1e-4 / 1e7: with OpenGL's depth mapping, f32 depth near 1 cannot separate
+    surfaces 2e-3 apart at distance 10 (the depths differ by 2e-12, the f32 spacing there is
+    6e-8) and the back quad shows through; reversed-Z keeps the precision: not one pixel."""
+    ref = render_reference(z_fight_scene(True)).color
+    red = ref[..., 0] > 128
+    assert red.mean() > 0.3
+    for reversed_z, expect_clean in ((True, True), (False, False)):
+        img = renderer.render(z_fight_scene(reversed_z)).color
+        wrong = (img[..., 0] < 128) & red
+        if expect_clean:
+            assert not wrong.any()
+            assert np.array_equal(img, ref)
+        else:
+            assert wrong.mean() > 0.05  # measured: most of the red quad is lost

@@ -70,6 +70,8 @@ def make_plan(scene: Scene) -> Plan:
     r = scene.render
     view = transforms.view_matrix(scene.camera)
     proj = transforms.projection_matrix(scene.camera, r.width / r.height)
+    if scene.reversed_z:
+        proj = transforms.REVERSE_Z @ proj
 
     lights = zeros("Light", max(len(scene.lights), 1))
     forms = 0
@@ -137,6 +139,7 @@ def make_plan(scene: Scene) -> Plan:
         "TWO_SIDE": scene.light_model.two_side,
         "FOG_MODE": _FOG[scene.fog_mode],
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
+        "REVERSED_Z": scene.reversed_z,
     }
     constants = {k: float(v) for k, v in constants.items()}
     return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj)

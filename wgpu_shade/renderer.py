@@ -53,6 +53,20 @@ class Frame:
     samples: int
     info: dict = field(default_factory=dict)
 
+    @property
+    def far_depth(self) -> float:
+        """The depth clear value: the far plane's window depth."""
+        return 0.0 if self.scene.reversed_z else 1.0
+
+    @property
+    def near_depth(self) -> float:
+        return 1.0 - self.far_depth
+
+
+# depth tests turned around for reversed-Z, so ``less`` still means "nearer passes"
+_REVERSED_TEST = {"less": "greater", "less-equal": "greater-equal", "greater": "less",
+                  "greater-equal": "less-equal"}
+
 
 def _vertex_layouts(flat: bool, vertex_colors: bool) -> list[dict]:
     def at(loc: int, fmt: str = "float32x3", stride: int = 12, step: str = "vertex"):
@@ -135,6 +149,8 @@ class Renderer:
         r = frame.scene.render
         targets = targets if targets is not None else ((frame.fmt, "replace"),)
         depth = depth if depth is not None else (r.depth_test, r.depth_write)
+        if frame.scene.reversed_z:
+            depth = (_REVERSED_TEST.get(depth[0], depth[0]), depth[1])
         key = (r.shading, tuple(sorted(frame.plan.constants.items())), gm.vertex_colors,
                frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout)
         pipe = self._pipelines.get(key)
@@ -161,10 +177,11 @@ class Renderer:
         self.pipelines_compiled += 1
         return pipe
 
-    def composite_pipeline(self, entry: str, fmt: str, blend: str, layout: str):
+    def composite_pipeline(self, entry: str, fmt: str, blend: str, layout: str,
+                           reversed_z: bool = False):
         """A full-screen pass of composite.wgsl drawing into ``fmt``; ``layout`` names its bind
         group layout."""
-        key = ("composite", entry, fmt, blend, layout)
+        key = ("composite", entry, fmt, blend, layout, reversed_z)
         pipe = self._pipelines.get(key)
         if pipe is None:
             pipe = self.device.create_render_pipeline(
@@ -172,6 +189,7 @@ class Renderer:
                 vertex={"module": self.composite_module, "entry_point": "vs_fullscreen"},
                 primitive={"topology": "triangle-list"},
                 fragment={"module": self.composite_module, "entry_point": entry,
+                          "constants": {"REVERSED_Z": float(reversed_z)},
                           "targets": [{"format": fmt, "blend": BLENDS[blend]}]},
             )
             self._pipelines[key] = pipe
@@ -373,6 +391,8 @@ class Renderer:
         if r.depth:
             depth = self._read(dtgt["depth_read"], dtgt["depth_row"], h, w * 4)
             depth = depth.view(np.float32).reshape(h, w)
+            if scene.reversed_z:
+                depth = 1.0 - depth  # report OpenGL's window depth either way
         t3 = time.perf_counter()
         info = {
             "adapter": self.info.get("device"),
@@ -417,7 +437,8 @@ class Renderer:
                 "clear_value": tuple(float(c) for c in bg), "load_op": "clear",
                 "store_op": "store",
             }],
-            depth_stencil_attachment={"view": tgt["depth_view"], "depth_clear_value": 1.0,
+            depth_stencil_attachment={"view": tgt["depth_view"],
+                                      "depth_clear_value": frame.far_depth,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
         )
         blended = set(frame.blended)

@@ -319,6 +319,8 @@ class RenderSettings(_Model):
     depth_test: Literal["less", "less-equal", "greater", "greater-equal", "equal",
                         "not-equal", "always", "never"] = "less"
     depth_write: bool = True
+    reversed_z: bool | None = Field(
+        None, description="depth 1 at near, 0 at far (default: on; gl profile: off)")
     transparency: str | None = Field(
         None, description="none | sorted | weighted | peel:N | exact (default: exact; gl: none)")
     oit_weight: Literal["alpha", "eq7", "eq8", "eq9", "eq10"] = "eq7"
@@ -397,6 +399,14 @@ class Scene(_Model):
     def clamp_color(self) -> bool:
         c = self.render.clamp_color
         return self.is_gl if c is None else c
+
+    @property
+    def reversed_z(self) -> bool:
+        """Reversed-Z: far/near ratios of 1e11 keep f32 depth precision (default on; gl: off).
+        ``depth_test`` keeps its meaning (``less`` = nearer passes) and ``Image.depth`` stays
+        OpenGL's window depth (0 near, 1 far) either way."""
+        rz = self.render.reversed_z
+        return (not self.is_gl) if rz is None else rz
 
     @property
     def transparency(self) -> str:

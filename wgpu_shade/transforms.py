@@ -51,6 +51,10 @@ def ortho(left: float, right: float, bottom: float, top: float, near: float, far
     return m
 
 
+# z_ndc -> 1 - z_ndc (reversed-Z): z' = w - z
+REVERSE_Z = np.array([[1.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, -1, 1], [0, 0, 0, 1]])
+
+
 def view_matrix(cam: Camera) -> np.ndarray:
     return look_at(cam.eye, cam.center, cam.up)
 

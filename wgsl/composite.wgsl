@@ -47,7 +47,7 @@ struct Resolve {
 
 fn before(a: Node, b: Node) -> bool {
     if (a.depth != b.depth) {
-        return a.depth < b.depth;
+        return nearer(a.depth, b.depth);
     }
     if (a.draw != b.draw) {
         return a.draw < b.draw;
@@ -87,12 +87,13 @@ fn fs_exact(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
             t *= 1.0 - f.a;
         }
     } else {
-        var last = Node(vec4<f32>(0.0), -1.0, 0u, 0u, 0u);
+        var last = Node(vec4<f32>(0.0), 0.0, 0u, 0u, 0u);
         for (var step = 0u; step < n; step++) {  // next fragment after `last`, by walking
             var best = 0u;
             for (var i = head; i != 0u; i = list_nodes[i - 1u].next) {
                 let cand = list_nodes[i - 1u];
-                if (before(last, cand) && (best == 0u || before(cand, list_nodes[best - 1u]))) {
+                let after_last = step == 0u || before(last, cand);
+                if (after_last && (best == 0u || before(cand, list_nodes[best - 1u]))) {
                     best = i;
                 }
             }

@@ -9,12 +9,11 @@
 
 fn peel(c: vec4<f32>, pos: vec4<f32>) -> vec4<f32> {
     let p = vec2<i32>(pos.xy);
-    if (pos.z >= textureLoad(opaque_depth, p, 0)) {
+    if (!nearer(pos.z, textureLoad(opaque_depth, p, 0))) {
         discard;  // behind the opaque surface (depth test "less")
     }
-    let prev = textureLoad(prev_depth, p, 0);
-    if (pos.z <= prev) {
-        discard;  // peeled already (layer 0 samples a texture cleared to 0)
+    if (!nearer(textureLoad(prev_depth, p, 0), pos.z)) {
+        discard;  // peeled already (layer 0 samples a texture cleared to the near plane)
     }
     return vec4<f32>(c.rgb * c.a, c.a);
 }

@@ -23,7 +23,7 @@ fn oit_weight(alpha: f32, eye_depth: f32, window_depth: f32) -> f32 {
     } else if (OIT_WEIGHT == 3u) {
         f = clamp(0.03 / (1e-5 + pow(z / 200.0, 4.0)), 1e-2, 3e3);
     } else if (OIT_WEIGHT == 4u) {
-        let d = 1.0 - window_depth;
+        let d = select(1.0 - window_depth, window_depth, REVERSED_Z);  // 1 − OpenGL depth
         f = max(1e-2, 3e3 * d * d * d);
     }
     return alpha * f * frame.oit_weight.z;

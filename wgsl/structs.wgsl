@@ -5,6 +5,14 @@
 const MAX_LIGHTS: u32 = 512u;
 const MAX_MATERIALS: u32 = 256u;
 
+// Reversed-Z: window depth 1 at the near plane, 0 at the far one (f32 keeps its precision
+// where perspective crowds the depths); nearer() is "less" turned around accordingly.
+override REVERSED_Z: bool = false;
+
+fn nearer(a: f32, b: f32) -> bool {
+    return select((a < b), (a > b), REVERSED_Z);  // parenthesised: `a < b, a >` parses as a template
+}
+
 // Light.flags bits
 const LIGHT_POSITIONAL: u32 = 1u;  // position.w != 0
 const LIGHT_SPOT: u32 = 2u;        // spot_cutoff != 180
@@ -62,7 +70,7 @@ struct Draw {
 // One transparent fragment in a per-pixel linked list (transparency = exact).
 struct Node {
     color: vec4<f32>,          // lit colour, straight (not premultiplied) alpha
-    depth: f32,                // window depth
+    depth: f32,                // window depth (reversed with REVERSED_Z)
     draw: u32,                 // Draw.index, then
     primitive: u32,            // the triangle: (depth, draw, primitive) orders fragments totally
     next: u32,                 // 1 + index of the next node; 0 ends the list

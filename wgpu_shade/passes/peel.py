@@ -49,9 +49,9 @@ def _state(renderer, frame) -> dict:
 
 def encode(renderer, frame, enc) -> None:
     st = _state(renderer, frame)
-    # "no layer yet": the texture layer 0 samples holds depth 0
+    # "no layer yet": the texture layer 0 samples holds the near plane's depth
     enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
-        "view": st["depths"][1], "depth_clear_value": 0.0, "depth_load_op": "clear",
+        "view": st["depths"][1], "depth_clear_value": frame.near_depth, "depth_load_op": "clear",
         "depth_store_op": "store"}).end()
     targets = ((st["fmt"], "replace"),)
     under = renderer.composite_pipeline("fs_premultiplied", st["fmt"], "under", "premultiplied")
@@ -59,7 +59,8 @@ def encode(renderer, frame, enc) -> None:
         pass_ = enc.begin_render_pass(
             color_attachments=[{"view": st["layer"], "clear_value": (0, 0, 0, 0),
                                 "load_op": "clear", "store_op": "store"}],
-            depth_stencil_attachment={"view": st["depths"][k % 2], "depth_clear_value": 1.0,
+            depth_stencil_attachment={"view": st["depths"][k % 2],
+                                      "depth_clear_value": frame.far_depth,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
         )
         pass_.set_bind_group(2, st["binds"][k % 2])

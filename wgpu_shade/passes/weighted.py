@@ -57,7 +57,8 @@ def composite(renderer, frame, enc, entry: str, layout: str, bind) -> None:
     """Full-screen premultiplied "over" of the transparent result onto the colour target."""
     pass_ = enc.begin_render_pass(color_attachments=[{
         "view": frame.target["color_view"], "load_op": "load", "store_op": "store"}])
-    pass_.set_pipeline(renderer.composite_pipeline(entry, frame.fmt, "premultiplied_over", layout))
+    pass_.set_pipeline(renderer.composite_pipeline(entry, frame.fmt, "premultiplied_over", layout,
+                                                   frame.scene.reversed_z))
     pass_.set_bind_group(0, bind)
     pass_.draw(3)
     pass_.end()
