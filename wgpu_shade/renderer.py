@@ -22,7 +22,8 @@ from .scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MESH_MODULES = ("structs", "bindings", "lighting", "fog", "mesh", "oit_weighted", "oit_peel")
-OPTIONAL_FEATURES = ("primitive-index", "float32-blendable")
+OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
+PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 _U = wgpu.BufferUsage
 _T = wgpu.TextureUsage
 
@@ -90,10 +91,7 @@ class Renderer:
         self.info = dict(self.adapter.info)
         dev = self.device
         self.limits = self.adapter.limits
-        mesh_src = wgsl_source(*MESH_MODULES)
-        if "primitive-index" in self.features:  # the exact mode's collect pass needs it
-            mesh_src = "enable primitive_index;\n" + mesh_src + wgsl_source("oit_exact")
-        self.module = dev.create_shader_module(code=mesh_src)
+        self._modules: dict = {}
         self.composite_module = dev.create_shader_module(code=wgsl_source("structs",
                                                                           "composite"))
         dt = struct_dtypes()
@@ -129,6 +127,18 @@ class Renderer:
         self.pass_state: dict = {}  # per transparency mode: its own targets and buffers
 
     # -- pipelines ------------------------------------------------------------------------
+    def mesh_module(self, precision: str):
+        """The mesh shader module, its lighting arithmetic in ``precision``."""
+        if precision not in self._modules:
+            enables = ["f16"] if precision == "f16" else []
+            src = wgsl_source(f"precision_{precision}", *MESH_MODULES)
+            if "primitive-index" in self.features:  # the exact mode's collect pass needs it
+                enables.append("primitive_index")
+                src += wgsl_source("oit_exact")
+            src = "".join(f"enable {e};\n" for e in enables) + src
+            self._modules[precision] = self.device.create_shader_module(code=src)
+        return self._modules[precision]
+
     def bind_layout(self, name: str, entries: list[dict] | None = None):
         """A bind group layout by name, made once per device from ``entries``."""
         if name not in self._bind_layouts:
@@ -151,7 +161,8 @@ class Renderer:
         depth = depth if depth is not None else (r.depth_test, r.depth_write)
         if frame.scene.reversed_z:
             depth = (_REVERSED_TEST.get(depth[0], depth[0]), depth[1])
-        key = (r.shading, tuple(sorted(frame.plan.constants.items())), gm.vertex_colors,
+        key = (r.shading, r.precision, tuple(sorted(frame.plan.constants.items())),
+               gm.vertex_colors,
                frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout)
         pipe = self._pipelines.get(key)
         if pipe is not None:
@@ -159,10 +170,11 @@ class Renderer:
         consts = dict(frame.plan.constants)
         consts["VERTEX_COLORS"] = float(gm.vertex_colors)
         entry = r.shading + (f"_{kind}" if kind else "")
+        module = self.mesh_module(r.precision)
         pipe = self.device.create_render_pipeline(
             layout=self._pipeline_layout(("frame", "draw") + ((extra_layout,) if extra_layout
                                                               else ())),
-            vertex={"module": self.module, "entry_point": f"vs_{r.shading}",
+            vertex={"module": module, "entry_point": f"vs_{r.shading}",
                     "constants": consts, "buffers": _vertex_layouts(r.shading == "flat",
                                                                     gm.vertex_colors)},
             primitive={"topology": "triangle-list", "front_face": r.front_face,
@@ -170,7 +182,7 @@ class Renderer:
             depth_stencil={"format": "depth32float", "depth_write_enabled": depth[1],
                            "depth_compare": depth[0]},
             multisample={"count": frame.samples},
-            fragment={"module": self.module, "entry_point": f"fs_{entry}", "constants": consts,
+            fragment={"module": module, "entry_point": f"fs_{entry}", "constants": consts,
                       "targets": [{"format": f, "blend": BLENDS[b]} for f, b in targets]},
         )
         self._pipelines[key] = pipe
@@ -320,6 +332,12 @@ class Renderer:
         if r.width > lim or r.height > lim:
             raise SceneError(f"render.width/height: {r.width}x{r.height} exceeds this device's "
                              f"limit of {lim} pixels a side (allowed range 1..{lim})")
+        need = PRECISION_FEATURE.get(r.precision)
+        if need and need not in self.features:
+            raise SceneError(f"render.precision: {r.precision!r} needs the device feature "
+                             f"{need}, which this adapter lacks (allowed here: f32"
+                             + "".join(f", {p}" for p, f in PRECISION_FEATURE.items()
+                                       if f in self.features) + ")")
         if scene.transparency == "exact" and "primitive-index" not in self.features:
             raise SceneError("render.transparency: 'exact' needs the device feature "
                              "primitive-index, which this adapter lacks (use peel:N)")
