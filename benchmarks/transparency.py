@@ -26,6 +26,7 @@ import os
 import platform
 import shlex
 import statistics
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -265,7 +266,7 @@ def observations(runs: list[SceneRun]) -> list[str]:
         per_pass = (p16.median - p4.median) / 12
         ep = median_parts(exact.parts)
         wt = run.get("weighted")
-        s = (f"**{run.n} layers** (max depth complexity {run.depth_max}, mean "
+        s = (f"- **{run.n} layers** (max depth complexity {run.depth_max}, mean "
              f"{run.depth_mean_covered:.1f} where covered): the opaque frame takes {base:.1f} ms "
              f"(of which {median_parts(run.baseline.parts)['prepare']:.1f} ms is Python "
              f"preparation, parse and plan of {run.n + 1} meshes, common to every mode). "
@@ -363,6 +364,19 @@ def markdown(runs: list[SceneRun], meta: dict[str, str]) -> str:
     return "\n".join(out) + "\n"
 
 
+def commit() -> str:
+    """The checkout's commit, and whether the package or shaders differ from it."""
+    try:
+        git = ["git", "-C", str(ROOT)]
+        head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run([*git, "status", "--porcelain", "wgpu_shade", "wgsl"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + (" (wgpu_shade/ or wgsl/ modified)" if dirty else "")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=20, help="timed frames per mode (>= 20)")
@@ -385,6 +399,7 @@ def main(argv: list[str] | None = None) -> None:
     meta = {
         "command": shlex.join(["python", *sys.argv]),
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "commit": commit(),
         "adapter": runs[0].adapter,
         "CPU count": str(os.cpu_count()),
         "platform": f"{platform.platform()}, Python {platform.python_version()}, "

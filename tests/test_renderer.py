@@ -205,3 +205,13 @@ def test_cli_reports_bad_scene(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2
     assert "materials.m.shininess" in res.stderr and "greater than or equal to 0" in res.stderr
+
+
+def test_ubershader_renders_the_same(renderer):
+    """specialize = false switches every feature on (the benchmark's ubershader): same image."""
+    scene = small(shading="phong")
+    a = renderer.render(scene)
+    scene["render"]["specialize"] = False
+    b = renderer.render(scene)
+    assert a.info["variant"] != b.info["variant"]
+    assert np.abs(a.color.astype(int) - b.color.astype(int)).max() <= 1

@@ -141,5 +141,8 @@ def make_plan(scene: Scene) -> Plan:
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
         "REVERSED_Z": scene.reversed_z,
     }
+    if not r.specialize:  # the ubershader: every switch on, the per-light data decides
+        constants.update(HAS_POSITIONAL=True, HAS_DIRECTIONAL=True, HAS_SPOT=True,
+                         ATTENUATION_FORMS=7, USE_SPECULAR=True)
     constants = {k: float(v) for k, v in constants.items()}
     return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj)

@@ -319,6 +319,8 @@ class RenderSettings(_Model):
     depth_test: Literal["less", "less-equal", "greater", "greater-equal", "equal",
                         "not-equal", "always", "never"] = "less"
     depth_write: bool = True
+    specialize: bool = Field(
+        True, description="false: an ubershader with every feature switched on (for measuring)")
     precision: Literal["f16", "f32", "f64"] = Field(
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
     reversed_z: bool | None = Field(
