@@ -57,12 +57,12 @@ def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
 
 def scene_materials(scene: Scene) -> list[Material]:
     """Row 0 is the default material; then named ones; then inline ones, each once."""
-    rows = [Material(), *scene.materials.values()]
+    rows = dict.fromkeys([Material(), *scene.materials.values()])  # ordered, each once
     for mesh in scene.meshes:
         for ref in (mesh.material, mesh.back_material):
-            if isinstance(ref, Material) and ref not in rows:
-                rows.append(ref)
-    return rows
+            if isinstance(ref, Material):
+                rows.setdefault(ref)
+    return list(rows)
 
 
 def make_plan(scene: Scene) -> Plan:

@@ -236,11 +236,11 @@ class Renderer:
                 p = Path(scene.base_dir) / p
             st = p.stat() if p.is_file() else None
             key = repr((str(p), st and st.st_mtime_ns, st and st.st_size, mesh.normal_mode))
-        else:
-            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}")
-            h = hashlib.blake2b(digest_size=16)
-            for a in (md.positions, md.normals, md.faces, md.colors):
-                h.update(b"-" if a is None else a.tobytes())
+        else:  # inline arrays: keyed by their content, built only when new
+            h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
+            for a, dt in ((mesh.vertices, np.float64), (mesh.faces, np.int64),
+                          (mesh.normals, np.float64), (mesh.colors, np.float64)):
+                h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
             key = h.hexdigest()
         key = (key, flat, scene.is_gl and flat)
         gm = self._meshes.get(key)
