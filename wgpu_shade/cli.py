@@ -1,4 +1,5 @@
-"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--reference] [--info]``."""
+"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--reference] [--info]`` and
+``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+from . import service
 from .gpu import NoAdapterError
 from .scene import Scene, SceneError
 
@@ -59,7 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--height", type=int)
     r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
     r.add_argument("--msaa", type=int, choices=[1, 4])
+    s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
+    service.add_arguments(s)
     args = p.parse_args(argv)
+    if args.command == "serve":
+        return service.main(args)
     try:
         return _render(args)
     except (SceneError, NoAdapterError) as e:

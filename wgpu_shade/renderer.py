@@ -152,10 +152,12 @@ class Renderer:
         return self._layouts[groups]
 
     def mesh_pipeline(self, frame: Frame, gm: GpuMesh, kind: str = "", targets=None,
-                      depth: tuple | None = None, extra_layout: str | None = None):
+                      depth: tuple | None = None, extra_layout: str | None = None,
+                      fragment: str | None = None):
         """The pipeline drawing ``gm`` for pass ``kind`` ("" opaque, "weighted", "peel",
         "exact"): ``targets`` are (format, blend name) pairs, ``depth`` (compare, write),
-        ``extra_layout`` the name of a third bind group layout (see ``bind_layout``)."""
+        ``extra_layout`` the name of a third bind group layout (see ``bind_layout``),
+        ``fragment`` a fragment entry point other than fs_<shading>[_<kind>]."""
         r = frame.scene.render
         targets = targets if targets is not None else ((frame.fmt, "replace"),)
         depth = depth if depth is not None else (r.depth_test, r.depth_write)
@@ -163,13 +165,13 @@ class Renderer:
             depth = (_REVERSED_TEST.get(depth[0], depth[0]), depth[1])
         key = (r.shading, r.precision, tuple(sorted(frame.plan.constants.items())),
                gm.vertex_colors,
-               frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout)
+               frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout, fragment)
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
         consts = dict(frame.plan.constants)
         consts["VERTEX_COLORS"] = float(gm.vertex_colors)
-        entry = r.shading + (f"_{kind}" if kind else "")
+        entry = fragment or ("fs_" + r.shading + (f"_{kind}" if kind else ""))
         module = self.mesh_module(r.precision)
         pipe = self.device.create_render_pipeline(
             layout=self._pipeline_layout(("frame", "draw") + ((extra_layout,) if extra_layout
@@ -182,7 +184,7 @@ class Renderer:
             depth_stencil={"format": "depth32float", "depth_write_enabled": depth[1],
                            "depth_compare": depth[0]},
             multisample={"count": frame.samples},
-            fragment={"module": module, "entry_point": f"fs_{entry}", "constants": consts,
+            fragment={"module": module, "entry_point": entry, "constants": consts,
                       "targets": [{"format": f, "blend": BLENDS[b]} for f, b in targets]},
         )
         self._pipelines[key] = pipe

@@ -1,13 +1,15 @@
 """The offscreen rendering service: ``wgpu-shade serve`` (FastAPI + uvicorn; the ``service`` extra).
 
 One device per process: a single worker thread owns the :class:`~wgpu_shade.Renderer` and takes
-jobs from a bounded queue.  Request handlers read the body (bounded), parse and validate the
-scene on the thread pool, queue the job (503 + Retry-After when the queue is full), wait for it
-(504 past the time limit; a client that goes away has its queued job dropped) and encode the
-result.  A wgpu error or device loss fails that one request with 500 and the worker makes a new
-Renderer.  Every limit is a :class:`ServiceConfig` field, set by ``WGPU_SHADE_<FIELD>`` or
-``wgpu-shade serve --<field>``.  No request names a path on disk: uploaded mesh files go into a
-private temporary directory that becomes the scene's ``base_dir`` and is removed afterwards.
+jobs from a bounded queue.  Request handlers read the body (bounded), run the cheap checks
+(sizes, numbers, file names, mesh arrays) on the thread pool, queue the job (503 + Retry-After
+when the queue is full), wait for it (504 past the time limit; a client that goes away has its
+queued job dropped) and encode the result; the device thread validates each scene against the
+schema just before rendering it.  A wgpu error or device loss fails that one request with 500
+and the worker makes a new Renderer.  Every limit is a :class:`ServiceConfig` field, set by
+``WGPU_SHADE_<FIELD>`` or ``wgpu-shade serve --<field>``.  No request names a path on disk:
+uploaded mesh files go into a private temporary directory that becomes the scene's
+``base_dir`` and is removed afterwards.
 
 FastAPI and uvicorn are imported only when an app is made, so the rest of the package (and
 ``wgpu-shade render``) does not need them.  (No ``from __future__ import annotations``: FastAPI
@@ -35,7 +37,7 @@ import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 
@@ -141,11 +143,12 @@ class DeviceUnavailable(RuntimeError):
 
 @dataclass(eq=False)
 class Job:
-    scene: Scene
+    make_scene: Callable[[], Scene]  # validation: runs on the device thread, see RenderWorker
     future: concurrent.futures.Future = field(default_factory=concurrent.futures.Future)
     submitted: float = field(default_factory=time.perf_counter)
     started: float = 0.0
     render_s: float = 0.0
+    scene: Scene | None = None
 
 
 class QueueFull(Exception):
@@ -153,7 +156,13 @@ class QueueFull(Exception):
 
 
 class RenderWorker:
-    """The process's one Renderer, used only from this worker's thread, fed by a bounded queue."""
+    """The process's one Renderer, used only from this worker's thread, fed by a bounded queue.
+
+    A job validates its scene here, just before rendering it, rather than on the request's
+    thread: the schema's validation is long GIL-holding native calls, and run beside a render it
+    stalls the render thread at every wgpu call (measured: 2.5× slower renders at 4 concurrent
+    requests on 2 cores).  Serialised here, each job costs what ``Renderer.render(dict)`` costs
+    in-process, and the request threads do only I/O, JSON, base64 and encoding."""
 
     def __init__(self, factory: Callable[[], "Renderer"], queue_size: int) -> None:
         self._factory = factory
@@ -162,11 +171,11 @@ class RenderWorker:
         self._cv = threading.Condition()
         self._closed = False
         self._thread = threading.Thread(target=self._run, name="wgpu-shade-device", daemon=True)
-        self.renderer: Renderer | None = None  # noqa: F821 (Renderer: typing only)
+        self.renderer: Renderer | None = None
         self.error: str | None = None  # why there is no renderer
         self.busy = False
         self.resets = 0
-        self.mean_render_s = 0.05  # running mean, for Retry-After
+        self.mean_job_s = 0.05  # running mean, for Retry-After
 
     @property
     def depth(self) -> int:
@@ -188,8 +197,8 @@ class RenderWorker:
             self._cv.notify_all()
         self._thread.join(timeout)
 
-    def submit(self, scene: Scene) -> Job:
-        job = Job(scene)
+    def submit(self, make_scene: Callable[[], Scene]) -> Job:
+        job = Job(make_scene)
         with self._cv:
             if len(self._jobs) >= self._size:
                 raise QueueFull
@@ -231,21 +240,28 @@ class RenderWorker:
             self.busy = True
             job.started = time.perf_counter()
             try:
+                job.scene = job.make_scene()
+            except Exception as e:  # ApiError: invalid, or over a limit
+                job.future.set_exception(e)
+                self.busy = False
+                continue
+            try:
                 if self.renderer is None:
                     self._reset()
                 if self.renderer is None:
                     raise DeviceUnavailable(self.error)
+                t = time.perf_counter()
                 img = self.renderer.render(job.scene)
+                job.render_s = time.perf_counter() - t
             except (SceneError, DeviceUnavailable) as e:
                 job.future.set_exception(e)
             except Exception as e:
                 log.exception("render failed; making a new device")
-                job.future.set_exception(RenderFailed(f"{type(e).__name__}: {e}"))
                 self.resets += 1
-                self._reset()
+                self._reset()  # before replying: the next request finds the new device
+                job.future.set_exception(RenderFailed(f"{type(e).__name__}: {e}"))
             else:
-                job.render_s = time.perf_counter() - job.started
-                self.mean_render_s += 0.1 * (job.render_s - self.mean_render_s)
+                self.mean_job_s += 0.1 * (time.perf_counter() - job.started - self.mean_job_s)
                 job.future.set_result(img)
             finally:
                 self.busy = False
@@ -313,6 +329,8 @@ class Metrics:
 # -- request parsing and scene preparation ---------------------------------------------------
 
 Format = Literal["png", "png16", "hdr", "depth"]
+FORMAT_DOC = ("png: 8-bit RGBA; png16: 16-bit RGBA from the float colour; hdr: float32 RGBA "
+              ".npy, linear, unclamped; depth: float32 .npy, window depth in [0, 1]")
 MEDIA = {"png": "image/png", "png16": "image/png", "hdr": "application/x-npy",
          "depth": "application/x-npy"}
 MESH_SUFFIXES = (".obj", ".glb", ".ply", ".stl")
@@ -336,7 +354,8 @@ def parse_json(body: bytes) -> Any:
     try:
         return json.loads(body, parse_constant=no_constant)
     except RecursionError:
-        raise ApiError(400, "invalid_request", "body is not valid JSON: nested too deeply") from None
+        raise ApiError(400, "invalid_request", "body is not valid JSON: nested too deep") \
+            from None
     except ValueError as e:  # JSONDecodeError, bad UTF-8, NaN/Infinity, over-long integers
         raise ApiError(400, "invalid_request", f"body is not valid JSON: {e}") from None
 
@@ -402,8 +421,9 @@ def _prepare_mesh(m: dict, i: int, uploads: set[str], cfg: ServiceConfig) -> tup
             raise _invalid(f"meshes.{i}: give {name} or {name}_b64, not both")
         if key in m:
             value = m.pop(key)
-            n = len(value) // (16 if name == "colors" else 12) * 3 \
-                if isinstance(value, str) else len(value) if isinstance(value, list) else 0
+            width = _ARRAYS[name][1][-1] if key.endswith("_b64") else 1
+            n = len(value) * 3 // 4 // (4 * width) if isinstance(value, str) \
+                else len(value) if isinstance(value, list) else 0
             cap = "max_triangles" if name == "faces" else "max_vertices"
             _check(cfg, cap, n, f"len(meshes.{i}.{key})")  # before decoding it
             m[name] = _array(value, f"meshes.{i}.{key}", name, cfg)
@@ -421,9 +441,8 @@ def _check_tree(data: dict, cfg: ServiceConfig) -> None:
             continue
         if isinstance(v, (int, float)):
             if abs(v) > cfg.max_abs_number:
-                raise _limit("max_abs_number", float(abs(v)) if isinstance(v, float) else
-                             float("inf") if v.bit_length() > 1000 else float(abs(v)),
-                             cfg.max_abs_number, f"|{path}|")
+                raise _limit("max_abs_number", _json_number(abs(v)), cfg.max_abs_number,
+                             f"|{path}|")
             continue
         items = v.items() if isinstance(v, dict) else enumerate(v)
         if path in _BIG_LISTS:
@@ -446,10 +465,11 @@ def _triangles(m: Mesh, base_dir: str | None, i: int) -> int:
     return geometry.build(m, base_dir, f"meshes.{i}").n_triangles  # torus, files
 
 
-def prepare_scene(data: Any, fmt: str, cfg: ServiceConfig, base_dir: str | None = None,
-                  uploads: set[str] | frozenset[str] = frozenset()) -> Scene:
-    """A parsed JSON body (scene dict, base64 arrays allowed) -> a validated Scene within the
-    limits, with render.hdr / render.depth set as ``fmt`` needs.  Raises ApiError."""
+def precheck(data: Any, fmt: str, cfg: ServiceConfig,
+             uploads: set[str] | frozenset[str] = frozenset()) -> dict:
+    """The cheap checks of a parsed JSON body, before it is queued: sizes, numbers, file names,
+    inline (and base64) mesh arrays, which become numpy arrays.  Sets render.hdr / render.depth
+    as ``fmt`` needs.  Raises ApiError."""
     if not isinstance(data, dict):
         raise _invalid("a scene must be a JSON object")
     if "base_dir" in data:
@@ -465,9 +485,19 @@ def prepare_scene(data: Any, fmt: str, cfg: ServiceConfig, base_dir: str | None 
                 _check(cfg, "max_vertices", n_vert, "inline vertices")
                 _check(cfg, "max_triangles", n_face, "inline triangles")
     _check_tree(data, cfg)
-    if fmt in ("png16", "hdr", "depth") and isinstance(data.get("render", {}), dict):
-        flag = "depth" if fmt == "depth" else "hdr"
-        data["render"] = {**data.get("render", {}), flag: True}
+    render = data.get("render", {})
+    if isinstance(render, dict):
+        w, h = render.get("width", 1), render.get("height", 1)
+        if isinstance(w, int) and isinstance(h, int):
+            _check(cfg, "max_pixels", w * h, "render.width * render.height")
+        if fmt in ("png16", "hdr", "depth"):
+            data["render"] = {**render, "depth" if fmt == "depth" else "hdr": True}
+    return data
+
+
+def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Scene:
+    """The schema's validation of a prechecked body, and the limits that need it (pixels with
+    defaults, triangles of primitives and files).  Raises ApiError."""
     try:
         scene = Scene.parse(data, base_dir=base_dir)
     except RecursionError:
@@ -525,13 +555,13 @@ def encode(img: Image, fmt: str, output: str) -> bytes:
 
 # -- the app ------------------------------------------------------------------------------------
 
-def _default_factory() -> Renderer:
+def _default_factory() -> "Renderer":
     from .renderer import Renderer
 
     return Renderer()
 
 
-async def _read_body(request: Request, limit: int) -> bytes:
+async def _read_body(request: "Request", limit: int) -> bytes:
     declared = request.headers.get("content-length", "")
     if declared.isdigit() and int(declared) > limit:
         raise _limit("max_body_bytes", int(declared), limit, "Content-Length", 413)
@@ -544,7 +574,7 @@ async def _read_body(request: Request, limit: int) -> bytes:
     return b"".join(chunks)
 
 
-async def _read_multipart(request: Request, body: bytes, cfg: ServiceConfig,
+async def _read_multipart(request: "Request", body: bytes, cfg: ServiceConfig,
                           ) -> tuple[Any, dict[str, bytes]]:
     """(parsed scene, {file name: bytes}) from a multipart/form-data body."""
     from starlette.datastructures import UploadFile
@@ -558,8 +588,8 @@ async def _read_multipart(request: Request, body: bytes, cfg: ServiceConfig,
                                      max_fields=16, max_part_size=cfg.max_body_bytes).parse()
     except MultiPartException as e:
         if e.message.startswith("Too many files"):
-            raise _limit("max_upload_files", cfg.max_upload_files + 2, cfg.max_upload_files,
-                         "uploaded files", 413) from None
+            raise _limit("max_upload_files", f"more than {cfg.max_upload_files + 1}",
+                         cfg.max_upload_files, "uploaded files", 413) from None
         raise ApiError(400, "invalid_request", f"bad multipart body: {e.message}") from None
     try:
         scene = form.get("scene")
@@ -592,18 +622,20 @@ def _write_uploads(directory: str, files: dict[str, bytes]) -> None:
             f.write(data)
 
 
-def _scene_and_dir(data: Any, fmt: str, cfg: ServiceConfig, files: dict[str, bytes] | None,
-                   stack: Any) -> Scene:
-    """Writes the uploads (if any) into a private temporary directory owned by ``stack`` and
-    prepares the scene against it."""
+def _prepare(data: Any, fmt: str, cfg: ServiceConfig, files: dict[str, bytes] | None,
+             stack: contextlib.ExitStack) -> Callable[[], Scene]:
+    """Prechecks the body and writes the uploads (if any) into a private temporary directory
+    that ``stack`` removes; returns the job's validation, against that directory."""
     if files is None:
-        return prepare_scene(data, fmt, cfg)
+        data = precheck(data, fmt, cfg)
+        return lambda: validate(data, cfg)
+    data = precheck(data, fmt, cfg, set(files))
     tmp = stack.enter_context(tempfile.TemporaryDirectory(prefix="wgpu-shade-"))
     _write_uploads(tmp, files)
-    return prepare_scene(data, fmt, cfg, base_dir=tmp, uploads=set(files))
+    return lambda: validate(data, cfg, tmp)
 
 
-async def _wait(request: Request, worker: RenderWorker, job: Job, deadline: float) -> Image:
+async def _wait(request: "Request", worker: RenderWorker, job: Job, deadline: float) -> Image:
     """The job's image; 504 past the deadline; a client gone away drops the queued job."""
     fut = asyncio.wrap_future(job.future)
     try:
@@ -611,11 +643,13 @@ async def _wait(request: Request, worker: RenderWorker, job: Job, deadline: floa
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
                 raise ApiError(504, "timeout", "the render did not finish within "
-                               f"render_timeout_s", limit="render_timeout_s")
+                               "render_timeout_s", limit="render_timeout_s")
             done, _ = await asyncio.wait({fut}, timeout=min(0.05, remaining))
             if done:
                 try:
                     return fut.result()
+                except ApiError:
+                    raise
                 except SceneError as e:
                     raise _invalid(_short(str(e))) from None
                 except RenderFailed as e:
@@ -633,12 +667,10 @@ async def _wait(request: Request, worker: RenderWorker, job: Job, deadline: floa
 
 
 def create_app(config: ServiceConfig | None = None,
-               renderer_factory: Callable[[], Renderer] | None = None) -> FastAPI:
+               renderer_factory: Callable[[], "Renderer"] | None = None) -> "FastAPI":
     """The service as an ASGI app; ``uvicorn --factory wgpu_shade.service:create_app`` makes one
     per worker process from the environment.  ``renderer_factory`` is called on the device
     thread (tests pass one that fails on purpose)."""
-    import contextlib
-
     from fastapi import FastAPI, Query, Request
     from fastapi.openapi.utils import get_openapi
     from fastapi.responses import JSONResponse, PlainTextResponse, Response
@@ -673,13 +705,12 @@ def create_app(config: ServiceConfig | None = None,
                   "description": "mesh files (OBJ + MTL, GLB, PLY, STL), any field name"}}}
 
     @app.post("/render", response_class=Response, responses={
-        200: {"description": "the image", "content": {m: {} for m in set(MEDIA.values())}},
+        200: {"description": "the image", "content": dict.fromkeys(MEDIA.values(), {})},
         **errors}, openapi_extra={"requestBody": {"required": True, "content": {
             "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}},
             "multipart/form-data": {"schema": multipart}}}})
-    async def render(request: Request, format: Format = Query(
-            "png", description="png (8-bit RGBA), png16 (16-bit RGBA from float colour), "
-            "hdr (float32 RGBA .npy, linear), depth (float32 .npy, window depth)")) -> Response:
+    async def render(request: Request,
+                     format: Annotated[Format, Query(description=FORMAT_DOC)] = "png") -> Response:
         """Render a scene (JSON, or multipart/form-data with uploaded mesh files)."""
         t0 = time.perf_counter()
         try:
@@ -690,16 +721,16 @@ def create_app(config: ServiceConfig | None = None,
                     data, files = await _read_multipart(request, body, cfg)
                 else:
                     data, files = await run_in_threadpool(parse_json, body), None
-                scene = await run_in_threadpool(_scene_and_dir, data, format, cfg, files, stack)
+                make_scene = await run_in_threadpool(_prepare, data, format, cfg, files, stack)
                 try:
-                    job = worker.submit(scene)
+                    job = worker.submit(make_scene)
                 except QueueFull:
-                    wait = math.ceil((worker.depth + 1) * worker.mean_render_s)
+                    wait = math.ceil((worker.depth + 1) * worker.mean_job_s)
                     raise ApiError(503, "overloaded", f"the render queue is full "
                                    f"(queue_size {cfg.queue_size})", {"Retry-After":
                                    str(max(1, wait))}, limit="queue_size") from None
                 img = await _wait(request, worker, job, t0 + cfg.render_timeout_s)
-            content = await run_in_threadpool(encode, img, format, scene.output)
+            content = await run_in_threadpool(encode, img, format, job.scene.output)
         except ApiError as e:
             metrics.failures[e.error] += 1
             raise
@@ -721,9 +752,10 @@ def create_app(config: ServiceConfig | None = None,
     @app.get("/readyz", responses={503: {"description": "no device yet (or it failed)"}})
     async def readyz() -> JSONResponse:
         """The device is ready to render."""
-        if not worker.ready:
+        renderer = worker.renderer
+        if renderer is None:
             return JSONResponse({"ready": False, "error": worker.error}, 503)
-        return JSONResponse({"ready": True, "adapter": worker.renderer.info.get("device"),
+        return JSONResponse({"ready": True, "adapter": renderer.info.get("device"),
                              "queue_depth": worker.depth})
 
     @app.get("/metrics", response_class=PlainTextResponse)
@@ -739,10 +771,10 @@ def create_app(config: ServiceConfig | None = None,
             scene = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
             defs = scene.pop("$defs", {})
             defs["Mesh"]["properties"].update({
-                f"{k}_b64": {"type": "string", "format": "byte", "description":
-                             f"{k} as base64 of little-endian {'uint32' if k == 'faces' else
-                             'float32'} rows ({'4' if k == 'colors' else '3'} a row)"}
-                for k in _ARRAYS})
+                f"{k}_b64": {"type": "string", "format": "byte",
+                             "description": f"{k}: base64 of little-endian {dtype[1:]} rows, "
+                                            f"{widths[-1]} a row"}
+                for k, (_, widths, dtype) in _ARRAYS.items()})
             schema.setdefault("components", {}).setdefault("schemas", {}).update(
                 defs, Scene=scene)
             app.openapi_schema = schema
@@ -760,27 +792,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1,
                    help="worker processes, each with its own device (default 1)")
     p.add_argument("--log-level", default="info")
+    p.add_argument("--no-access-log", dest="access_log", action="store_false",
+                   help="do not log each request")
     for f in fields(ServiceConfig):
         p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), metavar="N",
                        help=f"default {f.default} (env {ENV_PREFIX}{f.name.upper()})")
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1,
-          config: ServiceConfig | None = None, log_level: str = "info") -> None:
+          config: ServiceConfig | None = None, log_level: str = "info",
+          access_log: bool = True) -> None:
     import uvicorn
 
     config = config or ServiceConfig.from_env()
+    kw = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
     if workers == 1:
-        uvicorn.run(create_app(config), host=host, port=port, log_level=log_level)
+        uvicorn.run(create_app(config), **kw)
     else:  # each worker process builds its app (and device) from the environment
         os.environ.update(config.to_env())
-        uvicorn.run(f"{__name__}:create_app", factory=True, host=host, port=port,
-                    workers=workers, log_level=log_level)
+        uvicorn.run(f"{__name__}:create_app", factory=True, workers=workers, **kw)
 
 
 def main(args: argparse.Namespace) -> int:
     given = {f.name: getattr(args, f.name) for f in fields(ServiceConfig)
              if getattr(args, f.name) is not None}
     config = replace(ServiceConfig.from_env(), **given)
-    serve(args.host, args.port, args.workers, config, args.log_level)
+    serve(args.host, args.port, args.workers, config, args.log_level, args.access_log)
     return 0

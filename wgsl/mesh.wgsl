@@ -20,21 +20,21 @@ struct FlatIn {
 }
 
 struct FlatOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
     @location(0) @interpolate(flat) front: vec4<f32>,
     @location(1) @interpolate(flat) back: vec4<f32>,
     @location(2) depth: f32,
 }
 
 struct SmoothOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
     @location(0) front: vec4<f32>,
     @location(1) back: vec4<f32>,
     @location(2) depth: f32,
 }
 
 struct PhongOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
     @location(0) eye_position: vec3<f32>,
     @location(1) eye_normal: vec3<f32>,
     @location(2) color: vec4<f32>,
