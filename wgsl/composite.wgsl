@@ -55,32 +55,41 @@ fn before(a: Node, b: Node) -> bool {
     return a.primitive < b.primitive;
 }
 
+// a before b, for node indices with their depths at hand (the nodes are read only on ties)
+fn before_at(da: f32, a: u32, db: f32, b: u32) -> bool {
+    if (da != db) {
+        return nearer(da, db);
+    }
+    return before(list_nodes[a], list_nodes[b]);
+}
+
 @fragment
 fn fs_exact(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let head = list_heads[u32(pos.y) * resolve.width + u32(pos.x)];
     if (head == 0u) {
         discard;
     }
+    // gather the list sorted (insertion as it is walked), depths in registers
+    var depths: array<f32, MAX_SORTED>;
     var order: array<u32, MAX_SORTED>;
     var n = 0u;
     for (var i = head; i != 0u; i = list_nodes[i - 1u].next) {
         if (n < MAX_SORTED) {
-            order[n] = i - 1u;
+            let d = list_nodes[i - 1u].depth;
+            var j = n;
+            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u])) {
+                depths[j] = depths[j - 1u];
+                order[j] = order[j - 1u];
+                j--;
+            }
+            depths[j] = d;
+            order[j] = i - 1u;
         }
         n++;
     }
     var c = vec3<f32>(0.0);
     var t = 1.0;
     if (n <= MAX_SORTED) {
-        for (var i = 1u; i < n; i++) {  // insertion sort
-            let key = order[i];
-            var j = i;
-            while (j > 0u && before(list_nodes[key], list_nodes[order[j - 1u]])) {
-                order[j] = order[j - 1u];
-                j--;
-            }
-            order[j] = key;
-        }
         for (var i = 0u; i < n; i++) {
             let f = list_nodes[order[i]].color;
             c += t * f.a * f.rgb;
