@@ -417,7 +417,8 @@ class Renderer:
         info = {
             "adapter": self.info.get("device"),
             "variant": variant_name(r.shading, plan.constants),
-            "transparency": mode if transparent else "none needed",
+            "transparency": mode,
+            "transparent_meshes": len(transparent) + len(blended),
             "pipelines_compiled": self.pipelines_compiled - compiled,
             "triangles": sum(m.n_triangles for m in meshes),
             **frame.info,
