@@ -48,7 +48,26 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench(argv: list[str]) -> int:
+    """Run benchmarks/tradeoff.py's main (a source checkout and the ``bench`` extra)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "tradeoff.py"
+    if not path.is_file():
+        print(f"wgpu-shade: bench needs a source checkout ({path} not found)", file=sys.stderr)
+        return 2
+    spec = importlib.util.spec_from_file_location("wgpu_shade_tradeoff", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    module.main(argv, prog="wgpu-shade bench")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["bench"]:  # every later argument is the benchmark's own
+        return _bench(argv[1:])
     p = argparse.ArgumentParser(prog="wgpu-shade", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a scene (default: the built-in one) to PNG or .npy")
@@ -63,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--msaa", type=int, choices=[1, 4])
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
     service.add_arguments(s)
+    sub.add_parser("bench", add_help=False,
+                   help="speed against accuracy benchmark (benchmarks/tradeoff.py; "
+                        "`wgpu-shade bench --help`)")
     args = p.parse_args(argv)
     if args.command == "serve":
         return service.main(args)

@@ -23,6 +23,7 @@ import binascii
 import collections
 import concurrent.futures
 import contextlib
+import gc
 import io
 import json
 import logging
@@ -34,7 +35,7 @@ import tempfile
 import threading
 import time
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -158,11 +159,11 @@ class QueueFull(Exception):
 class RenderWorker:
     """The process's one Renderer, used only from this worker's thread, fed by a bounded queue.
 
-    A job validates its scene here, just before rendering it, rather than on the request's
-    thread: the schema's validation is long GIL-holding native calls, and run beside a render it
-    stalls the render thread at every wgpu call (measured: 2.5× slower renders at 4 concurrent
-    requests on 2 cores).  Serialised here, each job costs what ``Renderer.render(dict)`` costs
-    in-process, and the request threads do only I/O, JSON, base64 and encoding."""
+    A job validates its scene here, just before rendering it, rather than on a request thread:
+    the schema's validation is GIL-bound, and run beside a render it stalls the render thread
+    at its wgpu calls (measured: renders 2.5× slower at 4 concurrent requests on 2 cores).
+    Serialised here, a job costs what ``Renderer.render(dict)`` costs in-process, and the
+    request threads do only I/O, JSON, base64 and encoding."""
 
     def __init__(self, factory: Callable[[], "Renderer"], queue_size: int) -> None:
         self._factory = factory
@@ -234,6 +235,11 @@ class RenderWorker:
 
     def _run(self) -> None:
         self._reset()
+        # The start-up objects (app, device, pipelines) stay for good: freezing them keeps the
+        # full collections that scene validation's many small objects trigger from scanning them
+        # (in the benchmark: p99 57 -> 24 ms, throughput +20 %).
+        gc.collect()
+        gc.freeze()
         while (job := self._take()) is not None:
             if not job.future.set_running_or_notify_cancel():
                 continue  # cancelled while queued
@@ -290,7 +296,7 @@ class Histogram:
 
 
 FAILURE_KINDS = ("invalid_request", "invalid_scene", "limit_exceeded", "overloaded", "timeout",
-                 "cancelled", "render_failed", "unavailable")
+                 "cancelled", "render_failed", "unavailable", "internal_error")
 
 
 class Metrics:
@@ -403,7 +409,8 @@ def _array(value: Any, path: str, name: str, cfg: ServiceConfig) -> np.ndarray |
     return arr.astype(np.int64 if kind == "i" else np.float64)
 
 
-def _prepare_mesh(m: dict, i: int, uploads: set[str], cfg: ServiceConfig) -> tuple[int, int]:
+def _prepare_mesh(m: dict, i: int, uploads: Collection[str], cfg: ServiceConfig,
+                  ) -> tuple[int, int]:
     """Checks a raw mesh in place; returns its (inline vertices, inline faces)."""
     if "file" in m:
         name, path = m["file"], f"meshes.{i}.file"
@@ -465,8 +472,7 @@ def _triangles(m: Mesh, base_dir: str | None, i: int) -> int:
     return geometry.build(m, base_dir, f"meshes.{i}").n_triangles  # torus, files
 
 
-def precheck(data: Any, fmt: str, cfg: ServiceConfig,
-             uploads: set[str] | frozenset[str] = frozenset()) -> dict:
+def precheck(data: Any, fmt: str, cfg: ServiceConfig, uploads: Collection[str] = ()) -> dict:
     """The cheap checks of a parsed JSON body, before it is queued: sizes, numbers, file names,
     inline (and base64) mesh arrays, which become numpy arrays.  Sets render.hdr / render.depth
     as ``fmt`` needs.  Raises ApiError."""
@@ -480,7 +486,7 @@ def precheck(data: Any, fmt: str, cfg: ServiceConfig,
         _check(cfg, "max_meshes", len(meshes), "len(meshes)")
         for i, m in enumerate(meshes):
             if isinstance(m, dict):
-                v, f = _prepare_mesh(m, i, set(uploads), cfg)
+                v, f = _prepare_mesh(m, i, uploads, cfg)
                 n_vert, n_face = n_vert + v, n_face + f
                 _check(cfg, "max_vertices", n_vert, "inline vertices")
                 _check(cfg, "max_triangles", n_face, "inline triangles")
@@ -522,32 +528,37 @@ def _short(msg: str, limit: int = 4000) -> str:
 
 # -- encoding ---------------------------------------------------------------------------------
 
-def png16(rgba: np.ndarray, output: str) -> bytes:
-    """A 16-bit RGBA PNG of linear float colour, sRGB-encoded (not alpha) for output 'srgb'."""
-    c = np.clip(np.asarray(rgba, np.float64), 0.0, 1.0)
-    if output == "srgb":
-        c[..., :3] = srgb_encode(c[..., :3])
-    h, w = c.shape[:2]
-    rows = np.zeros((h, 1 + 8 * w), np.uint8)  # filter byte 0, then big-endian samples
-    rows[:, 1:] = np.floor(c * 65535 + 0.5).astype(">u2").view(np.uint8).reshape(h, -1)
+def png(rgba: np.ndarray) -> bytes:
+    """An RGBA PNG of (H, W, 4) uint8 (8-bit) or uint16 (16-bit) samples: zlib level 1 on rows
+    with PNG's "sub" filter, about twice as fast as Pillow's encoder at a similar size."""
+    h, w, _ = rgba.shape
+    bits = 8 * rgba.dtype.itemsize
+    data = np.ascontiguousarray(rgba, f">u{rgba.dtype.itemsize}").view(np.uint8).reshape(h, -1)
+    bpp = 4 * rgba.dtype.itemsize
+    rows = np.empty((h, 1 + data.shape[1]), np.uint8)
+    rows[:, 0] = 1  # sub: each byte minus the same byte of the pixel to its left, modulo 256
+    rows[:, 1:1 + bpp] = data[:, :bpp]
+    np.subtract(data[:, bpp:], data[:, :-bpp], out=rows[:, 1 + bpp:])
 
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(
-            ">I", zlib.crc32(kind + data))
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(
+            ">I", zlib.crc32(kind + body))
 
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, 6, 0, 0, 0))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, bits, 6, 0, 0, 0))
             + chunk(b"IDAT", zlib.compress(rows.tobytes(), 1)) + chunk(b"IEND", b""))
 
 
-def encode(img: Image, fmt: str, output: str) -> bytes:
-    if fmt == "png":
-        from PIL import Image as PILImage
+def to_16bit(rgba: np.ndarray, output: str) -> np.ndarray:
+    """Linear float colour -> uint16, sRGB-encoded (not alpha) for output 'srgb'."""
+    c = np.clip(np.asarray(rgba, np.float64), 0.0, 1.0)
+    if output == "srgb":
+        c[..., :3] = srgb_encode(c[..., :3])
+    return np.floor(c * 65535 + 0.5).astype(np.uint16)
 
-        buf = io.BytesIO()
-        PILImage.fromarray(img.color, "RGBA").save(buf, "PNG", compress_level=1)
-        return buf.getvalue()
-    if fmt == "png16":
-        return png16(img.hdr, output)
+
+def encode(img: Image, fmt: str, output: str) -> bytes:
+    if fmt in ("png", "png16"):
+        return png(img.color if fmt == "png" else to_16bit(img.hdr, output))
     buf = io.BytesIO()
     np.save(buf, img.hdr if fmt == "hdr" else img.depth, allow_pickle=False)
     return buf.getvalue()
@@ -575,8 +586,8 @@ async def _read_body(request: "Request", limit: int) -> bytes:
 
 
 async def _read_multipart(request: "Request", body: bytes, cfg: ServiceConfig,
-                          ) -> tuple[Any, dict[str, bytes]]:
-    """(parsed scene, {file name: bytes}) from a multipart/form-data body."""
+                          ) -> tuple[bytes, dict[str, bytes]]:
+    """(scene JSON, {file name: bytes}) from a multipart/form-data body."""
     from starlette.datastructures import UploadFile
     from starlette.formparsers import MultiPartException, MultiPartParser
 
@@ -613,7 +624,7 @@ async def _read_multipart(request: "Request", body: bytes, cfg: ServiceConfig,
             _check(cfg, "max_upload_bytes", sum(map(len, files.values())), "uploaded bytes", 413)
     finally:
         await form.close()
-    return parse_json(text), files
+    return text, files
 
 
 def _write_uploads(directory: str, files: dict[str, bytes]) -> None:
@@ -622,14 +633,13 @@ def _write_uploads(directory: str, files: dict[str, bytes]) -> None:
             f.write(data)
 
 
-def _prepare(data: Any, fmt: str, cfg: ServiceConfig, files: dict[str, bytes] | None,
+def _prepare(text: bytes, fmt: str, cfg: ServiceConfig, files: dict[str, bytes] | None,
              stack: contextlib.ExitStack) -> Callable[[], Scene]:
-    """Prechecks the body and writes the uploads (if any) into a private temporary directory
-    that ``stack`` removes; returns the job's validation, against that directory."""
+    """Parses and prechecks the scene JSON and writes the uploads (if any) into a private
+    temporary directory that ``stack`` removes; returns the job's validation, against it."""
+    data = precheck(parse_json(text), fmt, cfg, files or ())
     if files is None:
-        data = precheck(data, fmt, cfg)
         return lambda: validate(data, cfg)
-    data = precheck(data, fmt, cfg, set(files))
     tmp = stack.enter_context(tempfile.TemporaryDirectory(prefix="wgpu-shade-"))
     _write_uploads(tmp, files)
     return lambda: validate(data, cfg, tmp)
@@ -671,11 +681,15 @@ def create_app(config: ServiceConfig | None = None,
     """The service as an ASGI app; ``uvicorn --factory wgpu_shade.service:create_app`` makes one
     per worker process from the environment.  ``renderer_factory`` is called on the device
     thread (tests pass one that fails on purpose)."""
+    import trimesh
     from fastapi import FastAPI, Query, Request
     from fastapi.openapi.utils import get_openapi
     from fastapi.responses import JSONResponse, PlainTextResponse, Response
     from starlette.concurrency import run_in_threadpool
 
+    if int(trimesh.__version__.split(".")[0]) < 5:  # 4.x resolves references anywhere on disk
+        raise RuntimeError("the service needs trimesh >= 5, which keeps the files a mesh file "
+                           "refers to (MTL, textures, glTF buffers) inside the upload directory")
     cfg = config or ServiceConfig.from_env()
     worker = RenderWorker(renderer_factory or _default_factory, cfg.queue_size)
     metrics = Metrics()
@@ -718,10 +732,10 @@ def create_app(config: ServiceConfig | None = None,
             ctype = request.headers.get("content-type", "")
             with contextlib.ExitStack() as stack:
                 if ctype.startswith("multipart/form-data"):
-                    data, files = await _read_multipart(request, body, cfg)
+                    text, files = await _read_multipart(request, body, cfg)
                 else:
-                    data, files = await run_in_threadpool(parse_json, body), None
-                make_scene = await run_in_threadpool(_prepare, data, format, cfg, files, stack)
+                    text, files = body, None
+                make_scene = await run_in_threadpool(_prepare, text, format, cfg, files, stack)
                 try:
                     job = worker.submit(make_scene)
                 except QueueFull:
@@ -734,6 +748,10 @@ def create_app(config: ServiceConfig | None = None,
         except ApiError as e:
             metrics.failures[e.error] += 1
             raise
+        except Exception as e:  # a bug: still a JSON reply, and counted
+            log.exception("internal error")
+            metrics.failures["internal_error"] += 1
+            raise ApiError(500, "internal_error", f"{type(e).__name__}: {e}") from None
         metrics.renders += 1
         metrics.latency.observe(time.perf_counter() - t0)
         metrics.render.observe(job.render_s)
