@@ -357,8 +357,9 @@ def markdown(runs: list[SceneRun], meta: dict[str, str]) -> str:
             "(its error is the transparency it ignores). `weighted` approximates the order-"
             "dependent product with a depth-weighted average: its error grows with depth "
             "complexity whatever the weight or precision. `peel:N` is exact up to N layers per "
-            "pixel and pays for N full geometry passes (each re-shading every transparent "
-            "fragment) plus N full-screen composites, even where fewer layers exist; `exact` "
+            "pixel and pays for 2N geometry passes (a depth-only pass finding each layer, a "
+            "colour pass with depth test equal shading just that layer), even where fewer "
+            "layers exist; `exact` "
             "shades each fragment once and pays in the per-pixel list sort of the resolve pass "
             "and in node memory (32 bytes a fragment, the pool doubling on overflow)."]
     return "\n".join(out) + "\n"
