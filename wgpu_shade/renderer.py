@@ -21,6 +21,7 @@ from .plan import Plan, make_plan
 from .scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
+MAX_TARGETS = 8  # image size / format / sample count combinations kept
 MESH_MODULES = ("structs", "bindings", "lighting", "fog", "mesh", "oit_weighted", "oit_peel")
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
@@ -122,7 +123,7 @@ class Renderer:
         self._pipelines: dict = {}
         self._meshes: OrderedDict = OrderedDict()
         self._max_meshes = max_cached_meshes
-        self._targets: dict = {}
+        self._targets: OrderedDict = OrderedDict()  # least recently used first
         self.pipelines_compiled = 0
         self.pass_state: dict = {}  # per transparency mode: its own targets and buffers
 
@@ -285,10 +286,12 @@ class Renderer:
     def _target(self, w: int, h: int, fmt: str, samples: int, want_depth: bool):
         key = (w, h, fmt, samples)
         t = self._targets.get(key)
-        if t is None:
-            if len(self._targets) > 4:
-                self._targets.clear()
-                self.pass_state.clear()
+        if t is not None:
+            self._targets.move_to_end(key)
+        else:
+            if len(self._targets) >= MAX_TARGETS:  # drop the least recently used size
+                old, _ = self._targets.popitem(last=False)
+                self.pass_state = {k: v for k, v in self.pass_state.items() if k[1] != old}
             dev = self.device
             size = (w, h, 1)
             color = dev.create_texture(size=size, format=fmt,

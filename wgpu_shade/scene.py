@@ -320,7 +320,9 @@ class RenderSettings(_Model):
                         "not-equal", "always", "never"] = "less"
     depth_write: bool = True
     specialize: bool = Field(
-        True, description="false: an ubershader with every feature switched on (for measuring)")
+        True, description="false: an ubershader, every feature-presence switch on (light kinds, "
+        "attenuation forms, specular); behaviour switches (fog mode, two-sided, viewer, "
+        "specular model, clamping) stay constants")
     precision: Literal["f16", "f32", "f64"] = Field(
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
     reversed_z: bool | None = Field(
