@@ -15,13 +15,16 @@ struct WeightedOut {
 
 fn oit_weight(alpha: f32, eye_depth: f32, window_depth: f32) -> f32 {
     let z = frame.oit_weight.x * eye_depth + frame.oit_weight.y;
+    let far2 = (z / 200.0) * (z / 200.0);  // integer powers as products: no pow()
     var f = 1.0;
     if (OIT_WEIGHT == 1u) {
-        f = clamp(10.0 / (1e-5 + pow(z / 5.0, 2.0) + pow(z / 200.0, 6.0)), 1e-2, 3e3);
+        let near = z / 5.0;
+        f = clamp(10.0 / (1e-5 + near * near + far2 * far2 * far2), 1e-2, 3e3);
     } else if (OIT_WEIGHT == 2u) {
-        f = clamp(10.0 / (1e-5 + pow(z / 10.0, 3.0) + pow(z / 200.0, 6.0)), 1e-2, 3e3);
+        let near = z / 10.0;
+        f = clamp(10.0 / (1e-5 + near * near * near + far2 * far2 * far2), 1e-2, 3e3);
     } else if (OIT_WEIGHT == 3u) {
-        f = clamp(0.03 / (1e-5 + pow(z / 200.0, 4.0)), 1e-2, 3e3);
+        f = clamp(0.03 / (1e-5 + far2 * far2), 1e-2, 3e3);
     } else if (OIT_WEIGHT == 4u) {
         let d = select(1.0 - window_depth, window_depth, REVERSED_Z);  // 1 − OpenGL depth
         f = max(1e-2, 3e3 * d * d * d);
