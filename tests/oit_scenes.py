@@ -77,3 +77,19 @@ def intersecting(size: int = 96, mode: str = "exact", **render) -> dict:
         quad([-0.4, -0.3, -1.5], 2, [1, 0.2, 0.8], 0.7),
     ]
     return s
+
+
+def occluded(size: int = 96, mode: str = "exact", **render) -> dict:
+    """A transparent closed sphere (front and back faces) with an opaque torus passing through
+    it: opaque surfaces in front of some transparent fragments and behind others."""
+    s = base(size, mode, **render)
+    s["meshes"] += [
+        {"primitive": "sphere", "subdivisions": 3,
+         "material": {"diffuse": [0.3, 0.6, 1.0], "specular": [1, 1, 1], "shininess": 60,
+                      "alpha": 0.4},
+         "transform": {"translate": [0.3, 0, 0.5]}},
+        {"primitive": "torus", "subdivisions": 3,
+         "material": {"diffuse": [0.8, 0.4, 0.2], "shininess": 4},
+         "transform": {"translate": [-0.5, 0, 0.3], "rotate": [60, 1, 0, 0]}},
+    ]
+    return s

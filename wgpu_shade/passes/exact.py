@@ -1,5 +1,6 @@
 """transparency = exact: per-pixel linked lists.  A collect pass appends every transparent
-fragment in front of the opaque depth to its pixel's list (an atomic counter hands out nodes);
+fragment in front of the opaque depth (tested in the shader, see oit_exact.wgsl) to its pixel's
+list (an atomic counter hands out nodes);
 a full-screen resolve sorts each list by (depth, draw, primitive) and composites exactly.
 
 No fragment is dropped silently: the counter keeps counting past the node pool; after the frame
@@ -36,23 +37,27 @@ def _state(renderer, frame) -> dict:
         st["capacity"] = limit
         st.pop("nodes", None)
     if "nodes" not in st:
-        _allocate(renderer, st, w, h)
+        _allocate(renderer, st, w, h, frame.target["depth"].create_view())
     return st
 
 
-def _allocate(renderer, st: dict, w: int, h: int) -> None:
+def _allocate(renderer, st: dict, w: int, h: int, opaque_depth) -> None:
     dev = renderer.device
     frag = wgpu.ShaderStage.FRAGMENT
+    st["opaque_depth"] = opaque_depth
     st["heads"] = dev.create_buffer(size=4 * w * h, usage=_U.STORAGE | _U.COPY_DST)
     st["nodes"] = dev.create_buffer(size=NODE_BYTES * st["capacity"], usage=_U.STORAGE)
     st["count"] = dev.create_buffer(size=4, usage=_U.STORAGE | _U.COPY_DST | _U.COPY_SRC)
     st["count_read"] = dev.create_buffer(size=4, usage=_U.COPY_DST | _U.MAP_READ)
     storage = {"visibility": frag, "buffer": {"type": "storage"}}
-    layout = renderer.bind_layout("exact", [{"binding": i, **storage} for i in range(3)])
+    layout = renderer.bind_layout("exact", [
+        *({"binding": i, **storage} for i in range(3)),
+        {"binding": 3, "visibility": frag, "texture": {"sample_type": "depth"}}])
     st["bind"] = dev.create_bind_group(layout=layout, entries=[
         {"binding": 0, "resource": {"buffer": st["heads"]}},
         {"binding": 1, "resource": {"buffer": st["nodes"]}},
-        {"binding": 2, "resource": {"buffer": st["count"]}}])
+        {"binding": 2, "resource": {"buffer": st["count"]}},
+        {"binding": 3, "resource": st["opaque_depth"]}])
     ro = {"visibility": frag, "buffer": {"type": "read-only-storage"}}
     resolve = renderer.bind_layout("resolve", [
         {"binding": 2, **ro}, {"binding": 3, **ro},
@@ -70,8 +75,9 @@ def encode(renderer, frame, enc) -> None:
     st = _state(renderer, frame)
     enc.clear_buffer(st["heads"])
     enc.clear_buffer(st["count"])
+    # the opaque depth, read-only: the shader also samples it (see oit_exact.wgsl)
     pass_ = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
-        "view": frame.target["depth_view"], "depth_load_op": "load", "depth_store_op": "store"})
+        "view": frame.target["depth_view"], "depth_read_only": True})
     pass_.set_bind_group(2, st["bind"])
     depth = (frame.scene.render.depth_test, False)
     renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
@@ -95,5 +101,6 @@ def needs_rerun(renderer, frame) -> bool:
         return False
     st["capacity"] = min(1 << (count - 1).bit_length(), limit)
     del st["nodes"]
-    _allocate(renderer, st, frame.target["width"], frame.target["height"])
+    _allocate(renderer, st, frame.target["width"], frame.target["height"],
+              st["opaque_depth"])
     return True
