@@ -7,8 +7,8 @@ SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 need=()
 # lavapipe renders; libosmesa6 (Mesa's fixed-function OpenGL) is what the tests check the gl
-# profile against
-for pkg in mesa-vulkan-drivers libosmesa6; do
+# profile against; chromium (headless) opens the example gallery in tests/test_gallery.py
+for pkg in mesa-vulkan-drivers libosmesa6 chromium; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 python3 -c "import ensurepip, venv" >/dev/null 2>&1 || need+=(python3-venv)

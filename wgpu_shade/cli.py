@@ -1,5 +1,6 @@
-"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--reference] [--info]`` and
-``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra)."""
+"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--reference] [--info]``,
+``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra) and
+``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from . import service
+from . import gallery, service
 from .gpu import NoAdapterError
 from .scene import Scene, SceneError
 
@@ -85,9 +86,18 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("bench", add_help=False,
                    help="speed against accuracy benchmark (benchmarks/tradeoff.py; "
                         "`wgpu-shade bench --help`)")
+    g = sub.add_parser("gallery", help="render the example gallery (examples/gallery/) to PNGs "
+                                       "and an offline index.html")
+    gallery.add_arguments(g)
     args = p.parse_args(argv)
     if args.command == "serve":
         return service.main(args)
+    if args.command == "gallery":
+        try:
+            return gallery.run(args)
+        except NoAdapterError as e:
+            print(f"wgpu-shade: {e}", file=sys.stderr)
+            return 2
     try:
         return _render(args)
     except (SceneError, NoAdapterError) as e:
