@@ -32,7 +32,9 @@ if TYPE_CHECKING:
     from .renderer import Renderer
 
 ROOT = Path(__file__).resolve().parent.parent
-GALLERY_DIR = ROOT / "examples" / "gallery"
+# an installed wheel carries the scenes inside the package; a source checkout has examples/
+_PACKAGED = Path(__file__).resolve().parent / "examples" / "gallery"
+GALLERY_DIR = _PACKAGED if _PACKAGED.is_dir() else ROOT / "examples" / "gallery"
 GOLDEN_DIR = ROOT / "tests" / "golden"
 GOLDEN_SIZE = 96  # the size tests/test_gallery.py renders at
 
