@@ -78,6 +78,7 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
     let ks = vec3<real>(m.specular.rgb);
     let shininess = real(m.shininess);
     var c = vec3<real>(m.emission.rgb) + ka * vec3<real>(frame.global_ambient.rgb);
+    let on_surface = real(ON_SURFACE) * length(p);  // lights nearer than this have no direction
     for (var i = 0u; i < N_LIGHTS; i++) {
         let light = lights[i];
         var l = vec3<real>(light.position.xyz);
@@ -89,7 +90,7 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
         if (positional) {
             let to_light = vec3<real>(light.position.xyz) - p;
             let d = length(to_light);
-            l = select(vec3<real>(0.0), to_light / d, d > real(ON_SURFACE) * length(p));
+            l = select(vec3<real>(0.0), to_light / d, d > on_surface);
             scale = attenuation(light, d);
         }
         if (HAS_SPOT) {
