@@ -10,7 +10,7 @@ import numpy as np
 
 from . import transforms
 from .layout import wgsl_constants, zeros
-from .scene import Material, Scene
+from .scene import MAX_MATERIALS, Material, Scene, SceneError
 
 _ATT_BIT = {"gl": "ATT_GL", "clamped": "ATT_CLAMPED", "inverse_square": "ATT_INVERSE_SQUARE"}
 _FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
@@ -95,6 +95,9 @@ def make_plan(scene: Scene) -> Plan:
             forms |= 1 << c[_ATT_BIT[light.attenuation]]
 
     mats = scene_materials(scene)
+    if len(mats) > MAX_MATERIALS:  # file materials (assets.py) are added after validation
+        raise SceneError(f"materials: {len(mats)} distinct materials, files' included "
+                         f"(allowed up to {MAX_MATERIALS}, one of them the default)")
     mat_arr = zeros("Material", len(mats))
     for i, m in enumerate(mats):
         mat_arr[i]["ambient"] = m.ambient

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import geometry, transforms
+from .assets import expand_file_materials
 from .image import Image, to_8bit
 from .scene import Material, Scene
 
@@ -301,7 +302,7 @@ def _is_transparent(scene: Scene, mesh, md) -> bool:
 def render_reference(scene: Scene | dict | str) -> Image:
     """The exact image of ``scene`` in float64."""
     t0 = time.perf_counter()
-    scene = Scene.parse(scene)
+    scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
     r = scene.render
     w, h = r.width, r.height
     view = transforms.view_matrix(scene.camera)

@@ -14,6 +14,7 @@ import numpy as np
 import wgpu
 
 from . import geometry, gpu, transforms
+from .assets import expand_file_materials
 from .image import Image, to_8bit
 from .layout import struct_dtypes, wgsl_source
 from .passes import BLENDS
@@ -357,7 +358,7 @@ class Renderer:
 
     def render(self, scene: Scene | dict | str | Path) -> Image:
         t0 = time.perf_counter()
-        scene = Scene.parse(scene)
+        scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
         self.check(scene)
         r = scene.render
         plan = make_plan(scene)

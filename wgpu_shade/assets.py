@@ -1,0 +1,266 @@
+"""Scene preparation for mesh files that carry their own materials (OBJ + MTL).
+
+:func:`expand_file_materials` turns every ``file`` mesh whose OBJ names MTL materials into one
+inline mesh per material, each with a :class:`~wgpu_shade.scene.Material` made from the MTL:
+
+* ``Ka`` → ambient, ``Kd`` → diffuse, ``Ks`` → specular, ``Ke`` → emission, ``Ns`` → shininess
+  (clamped to >= 0).  Keys the MTL leaves out keep the Material defaults.
+* alpha: ``d`` (dissolve) when given; otherwise 1 − ``Tr``; with both, ``d`` wins (``Tr`` is
+  ignored); clamped to [0, 1].
+* ``illum`` 0 (constant colour): emission = Kd and ambient, diffuse and specular black, so the
+  surface shows Kd whatever the lights; 1: specular black (Lambert only); 2: as given (the
+  scene's ``render.specular`` model, Blinn–Phong by default).  Any other value is mapped to 2
+  (3–10 are model 2 plus reflection / refraction / shadow effects this renderer does not have)
+  with a ``warnings.warn``.
+
+A scene material whose name equals the MTL material's name overrides it; a mesh that names
+``material`` keeps it for all its parts.  New materials are added as ``"<file stem>/<name>"``.
+
+trimesh 5.2 is worked around: the MTL text is parsed here (trimesh drops lines with a trailing
+``# comment`` and keeps ``d`` / ``Tr`` only in ``material.kwargs``), and the OBJ text is
+pre-processed before trimesh sees it (tabs and runs of whitespace normalised, so ``v<TAB>x y z``
+lines are kept; negative, relative face indices resolved to positive ones).
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Material, Mesh, Scene, SceneError
+
+_CACHE: dict = {}
+_CACHE_MAX = 64
+
+
+# -- OBJ / MTL text ---------------------------------------------------------------------------
+
+def preprocess_obj(text: str) -> str:
+    """Normalise whitespace and resolve negative (relative) indices in f / l / p lines."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    out = []
+    for raw in text.splitlines():
+        parts = raw.split()  # any whitespace: tabs, runs of spaces
+        if not parts:
+            out.append("")
+            continue
+        key = parts[0]
+        if key in counts:
+            counts[key] += 1
+        elif key in ("f", "l", "p"):
+            refs = []
+            for ref in parts[1:]:
+                if ref.startswith("#"):
+                    break
+                idx = ref.split("/")
+                for k, kind in enumerate(("v", "vt", "vn")):
+                    if k < len(idx) and idx[k].lstrip("-").isdigit() and int(idx[k]) < 0:
+                        idx[k] = str(counts[kind] + 1 + int(idx[k]))
+                refs.append("/".join(idx))
+            parts = [key, *refs]
+        out.append(" ".join(parts))
+    return "\n".join(out) + "\n"
+
+
+def _floats(values: list[str]) -> list[float] | None:
+    try:
+        return [float(v) for v in values]
+    except ValueError:
+        return None
+
+
+def parse_mtl(text: str) -> dict[str, dict]:
+    """{material name: {"Ka": (r, g, b), ..., "Ns": n, "d": d, "Tr": tr, "illum": i}}, read
+    from the text directly (comments after ``#`` removed, any whitespace, keys case-blind)."""
+    names = {"ka": "Ka", "kd": "Kd", "ks": "Ks", "ke": "Ke", "ns": "Ns", "d": "d", "tr": "Tr",
+             "illum": "illum"}
+    out: dict[str, dict] = {}
+    cur = None
+    for raw in text.splitlines():
+        parts = raw.split("#", 1)[0].split()
+        if not parts:
+            continue
+        key = parts[0].lower()
+        if key == "newmtl":
+            cur = out.setdefault(" ".join(parts[1:]), {})
+            continue
+        if cur is None or key not in names:
+            continue
+        vals = _floats(parts[1:])
+        if not vals:
+            continue  # e.g. "Ka spectral file.rfl": not supported, ignored
+        name = names[key]
+        if name in ("Ka", "Kd", "Ks", "Ke"):
+            cur[name] = tuple(vals[:3]) if len(vals) >= 3 else (vals[0],) * 3
+        elif name == "illum":
+            cur[name] = int(vals[0])
+        else:
+            cur[name] = vals[0]
+    return out
+
+
+def mtl_material(values: dict, where: str = "material") -> Material:
+    """The Material for one MTL entry (the rules in the module docstring)."""
+    if "d" in values:
+        alpha = values["d"]
+    elif "Tr" in values:
+        alpha = 1.0 - values["Tr"]
+    else:
+        alpha = 1.0
+    alpha = min(max(float(alpha), 0.0), 1.0)
+    d = Material()
+    ka = values.get("Ka", d.ambient[:3])
+    kd = values.get("Kd", d.diffuse[:3])
+    ks = values.get("Ks", d.specular[:3])
+    ke = values.get("Ke", d.emission[:3])
+    illum = values.get("illum", 2)
+    if illum not in (0, 1, 2):
+        warnings.warn(f"{where}: MTL illum {illum} is not supported; rendered as illum 2 "
+                      f"(Blinn–Phong / the scene's specular model)", stacklevel=3)
+        illum = 2
+    if illum == 0:
+        ke, ka, kd, ks = kd, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3
+    elif illum == 1:
+        ks = (0.0,) * 3
+    return Material(ambient=(*ka, 1.0), diffuse=(*kd, alpha), specular=(*ks, 1.0),
+                    emission=(*ke, 1.0), shininess=max(float(values.get("Ns", 0.0)), 0.0),
+                    alpha=alpha)
+
+
+# -- per-file work, cached --------------------------------------------------------------------
+
+def _stat(p: Path):
+    st = p.stat()
+    return (st.st_mtime_ns, st.st_size)
+
+
+def load_obj(path: Path):
+    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it)."""
+    import trimesh
+
+    class Confined(trimesh.resolvers.FilePathResolver):
+        """Files next to the OBJ only (the service's uploads must not reach other files)."""
+
+        def get(self, name):
+            if _inside(path.parent, name) is None:
+                raise FileNotFoundError(name)
+            return super().get(name)
+
+    text = preprocess_obj(path.read_text(errors="replace"))
+    resolver = Confined(str(path.parent))
+    return trimesh.load(file_obj=io.StringIO(text), file_type="obj", resolver=resolver,
+                        process=False)
+
+
+def _inside(directory: Path, name: str) -> Path | None:
+    """``directory / name`` if it stays inside ``directory`` (no absolute or ``..`` escape)."""
+    base = directory.resolve()
+    p = (base / name).resolve()
+    return p if p.is_relative_to(base) and p != base else None
+
+
+def _mtl_files(path: Path) -> list[Path]:
+    """The OBJ's mtllib files; names that leave the OBJ's directory are ignored."""
+    libs = []
+    for line in path.read_text(errors="replace").splitlines():
+        parts = line.split("#", 1)[0].split()
+        if parts and parts[0] == "mtllib":
+            libs += [p for name in parts[1:] if (p := _inside(path.parent, name)) is not None]
+    return libs
+
+
+def _file_parts(path: Path):
+    """[(mtl name, Material, Mesh fields dict)] for an OBJ with MTL materials, else None."""
+    from .geometry import _parts
+
+    libs = _mtl_files(path)
+    mtl: dict[str, dict] = {}
+    for lib in libs:
+        if lib.is_file():
+            mtl.update(parse_mtl(lib.read_text(errors="replace")))
+    if not mtl:
+        return None
+    try:
+        loaded = load_obj(path)
+    except Exception as e:  # trimesh raises many kinds
+        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
+    out = []
+    for g, m in _parts(loaded):
+        mat = getattr(getattr(g, "visual", None), "material", None)
+        name = getattr(mat, "name", None)
+        if name not in mtl:
+            return None  # a part without a file material: leave the whole file alone
+        v = np.asarray(g.vertices, np.float64) @ m[:3, :3].T + m[:3, 3]
+        f = np.asarray(g.faces, np.int64)
+        cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
+        n = (None if cached is None or len(cached) != len(v)
+             else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
+        if n is None:  # weld corners at the same point so vertex normals see the adjacency
+            _, first, inverse = np.unique(v, axis=0, return_index=True, return_inverse=True)
+            v, f = v[first], inverse.reshape(-1)[f]
+        fields = {"vertices": v, "faces": f, "normals": n}
+        base = Mesh(**{k: a for k, a in fields.items() if a is not None})
+        material = mtl_material(mtl[name], f"{path.name}: material {name!r}")
+        out.append((name, material, base))
+    return out or None
+
+
+def _cached_parts(path: Path):
+    try:
+        key = (str(path.resolve()), *_stat(path))
+    except OSError:
+        return None  # geometry.build reports the missing file
+    hit = _CACHE.get(key)
+    if hit is not None:
+        libs, stats, parts = hit
+        try:
+            if [_stat(p) if p.is_file() else None for p in libs] == stats:
+                return parts
+        except OSError:
+            pass
+    libs = _mtl_files(path)
+    stats = [_stat(p) if p.is_file() else None for p in libs]
+    parts = _file_parts(path)
+    if len(_CACHE) >= _CACHE_MAX:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = (libs, stats, parts)
+    return parts
+
+
+def expand_file_materials(scene: Scene) -> Scene:
+    """``scene`` with every OBJ ``file`` mesh that has MTL materials split into one inline mesh
+    per material (see the module docstring).  Other meshes pass through unchanged; a scene
+    without such meshes is returned as it is."""
+    meshes, materials, changed = [], dict(scene.materials), False
+    for mesh in scene.meshes:
+        parts = None
+        if mesh.file is not None and Path(mesh.file).suffix.lower() == ".obj":
+            p = Path(mesh.file)
+            if not p.is_absolute() and scene.base_dir:
+                p = Path(scene.base_dir) / p
+            parts = _cached_parts(p)
+        if not parts:
+            meshes.append(mesh)
+            continue
+        changed = True
+        stem = Path(mesh.file).stem
+        for name, material, base in parts:
+            if mesh.material is not None:
+                ref = mesh.material
+            elif name in scene.materials:
+                ref = name  # the scene's own material overrides the file's by name
+            else:
+                ref, k = f"{stem}/{name}", 1
+                while ref in materials and materials[ref] != material:
+                    k += 1
+                    ref = f"{stem}/{name}#{k}"
+                materials[ref] = material
+            meshes.append(base.model_copy(update={
+                "transform": mesh.transform, "normal_mode": mesh.normal_mode,
+                "material": ref, "back_material": mesh.back_material}))
+    if not changed:
+        return scene
+    return scene.model_copy(update={"meshes": meshes, "materials": materials})
