@@ -159,3 +159,17 @@ def test_mtllib_outside_the_obj_directory_is_not_read(tmp_path):
                    "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n")
     s = Scene.parse({"meshes": [{"file": str(obj)}]})
     assert expand_file_materials(s) is s
+
+
+def test_obj_traps_fixed_without_materials_too(tmp_path):
+    """An OBJ with no MTL goes through the same pre-processing: tab-separated vertices and
+    negative (relative) face indices load right."""
+    from wgpu_shade.geometry import build
+    from wgpu_shade.scene import Mesh
+
+    path = tmp_path / "plain.obj"
+    path.write_text("v\t0 0 0\nv\t1 0 0\nv\t0 1 0\nv 1 1 0\nf -4 -3 -2\nf -3 -1 -2\n")
+    md = build(Mesh(file=str(path)))
+    triangles = md.positions[md.faces].tolist()  # (vertex order may change: corners welded)
+    assert len(md.positions) == 4
+    assert triangles == [[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[1, 0, 0], [1, 1, 0], [0, 1, 0]]]

@@ -157,8 +157,14 @@ def _load_file(path: Path):
     if not path.is_file():
         raise SceneError(f"mesh file not found: {path}")
     try:
-        # no force="mesh": concatenating a Scene that way drops the file's vertex normals
-        loaded = trimesh.load(str(path), process=False)
+        # no force="mesh": concatenating a Scene that way drops the file's vertex normals;
+        # OBJ text goes through assets.load_obj, which fixes trimesh's OBJ traps first
+        if path.suffix.lower() == ".obj":
+            from .assets import load_obj
+
+            loaded = load_obj(path)
+        else:
+            loaded = trimesh.load(str(path), process=False)
     except Exception as e:  # trimesh raises many kinds
         raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
     parts = _parts(loaded)
