@@ -39,6 +39,7 @@ class GpuMesh:
     n_triangles: int
     min_vertex_alpha: float
     center: np.ndarray  # model-space bounding-box centre; buffers hold positions relative to it
+    half_size: np.ndarray  # model-space bounding-box half extents
 
 
 @dataclass
@@ -55,6 +56,26 @@ class Frame:
     fmt: str
     samples: int
     info: dict = field(default_factory=dict)
+
+    def transparent_rect(self) -> tuple[int, int, int, int]:
+        """The window rectangle (x, y, w, h) holding every transparent mesh: the full-screen
+        composites need run only there."""
+        w, h = self.target["width"], self.target["height"]
+        lo, hi = np.array([w, h], float), np.zeros(2)
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        for i in self.transparent:
+            gm, mesh = self.meshes[i], self.scene.meshes[i]
+            corners = gm.center + signs * gm.half_size
+            clip = (self.plan.projection @ self.plan.view @ mesh.transform.to_matrix()
+                    @ np.c_[corners, np.ones(8)].T)
+            if (clip[3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound
+                return 0, 0, w, h
+            ndc = clip[:2] / clip[3]
+            px = np.stack([(ndc[0] + 1) * 0.5 * w, (1 - ndc[1]) * 0.5 * h])
+            lo, hi = np.minimum(lo, px.min(1)), np.maximum(hi, px.max(1))
+        x0, y0 = (int(max(np.floor(v) - 1, 0)) for v in lo)
+        x1, y1 = int(min(np.ceil(hi[0]) + 1, w)), int(min(np.ceil(hi[1]) + 1, h))
+        return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)) if x1 > x0 and y1 > y0 else (0, 0, 0, 0)
 
     @property
     def far_depth(self) -> float:
@@ -271,7 +292,7 @@ class Renderer:
         lo, hi = md.positions.min(0), md.positions.max(0)
         centre = (lo + hi) / 2
         min_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
-        meta = (md.n_triangles, min_alpha, centre)
+        meta = (md.n_triangles, min_alpha, centre, (hi - lo) / 2)
         if flat:
             pos, sp, sn, col = geometry.flat_arrays(md, gl)
             bufs = [vb(pos - centre), vb(sn), vb(col) if col is not None else self._white,

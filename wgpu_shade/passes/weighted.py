@@ -54,9 +54,14 @@ def encode(renderer, frame, enc) -> None:
 
 
 def composite(renderer, frame, enc, entry: str, layout: str, bind) -> None:
-    """Full-screen premultiplied "over" of the transparent result onto the colour target."""
+    """Full-screen premultiplied "over" of the transparent result onto the colour target,
+    scissored to the transparent meshes' window rectangle."""
+    rect = frame.transparent_rect()
+    if rect[2] == 0 or rect[3] == 0:
+        return  # nothing transparent on screen
     pass_ = enc.begin_render_pass(color_attachments=[{
         "view": frame.target["color_view"], "load_op": "load", "store_op": "store"}])
+    pass_.set_scissor_rect(*rect)
     pass_.set_pipeline(renderer.composite_pipeline(entry, frame.fmt, "premultiplied_over", layout,
                                                    frame.scene.reversed_z))
     pass_.set_bind_group(0, bind)
