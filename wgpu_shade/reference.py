@@ -294,9 +294,8 @@ def composite_exact(fragments: dict, under: np.ndarray) -> np.ndarray:
 def _is_transparent(scene: Scene, mesh, md) -> bool:
     if scene.transparency == "none":
         return False
-    opacity = min(scene.material_of(mesh.material).opacity,
-                  scene.material_of(mesh.back_material or mesh.material).opacity)
-    return opacity < 1 or (md.colors is not None and bool((md.colors[:, 3] < 1).any()))
+    vertex_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
+    return min(scene.material_opacity(mesh), vertex_alpha) < 1
 
 
 def render_reference(scene: Scene | dict | str) -> Image:

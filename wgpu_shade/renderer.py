@@ -459,9 +459,7 @@ class Renderer:
         mode = scene.transparency
         opaque, transparent = [], []
         for i, (m, gm) in enumerate(zip(scene.meshes, meshes, strict=True)):
-            alpha = min(scene.material_of(m.material).opacity,
-                        scene.material_of(m.back_material or m.material).opacity,
-                        gm.min_vertex_alpha)
+            alpha = min(scene.material_opacity(m), gm.min_vertex_alpha)
             (transparent if alpha < 1 and mode != "none" else opaque).append(i)
         if mode == "sorted" and transparent:
             def eye_depth(i):

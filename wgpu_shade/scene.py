@@ -430,6 +430,11 @@ class Scene(_Model):
             return Material()
         return self.materials[ref] if isinstance(ref, str) else ref
 
+    def material_opacity(self, mesh: Mesh) -> float:
+        """The lower opacity of the mesh's front and back materials (vertex colours aside)."""
+        return min(self.material_of(mesh.material).opacity,
+                   self.material_of(mesh.back_material or mesh.material).opacity)
+
     # -- construction ---------------------------------------------------------------------
     @classmethod
     def parse(cls, data: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
