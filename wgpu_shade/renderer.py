@@ -49,6 +49,7 @@ class Frame:
     scene: Scene
     plan: Plan
     meshes: list[GpuMesh]
+    models: list[np.ndarray]  # per mesh: model matrix of its uploaded (centred) positions
     opaque: list[int]  # mesh indices drawn in the opaque pass
     transparent: list[int]  # mesh indices left to the transparency pass
     blended: list[int]  # mesh indices the opaque pass alpha-blends (transparency = sorted)
@@ -64,9 +65,8 @@ class Frame:
         lo, hi = np.array([w, h], float), np.zeros(2)
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         for i in self.transparent:
-            gm, mesh = self.meshes[i], self.scene.meshes[i]
-            corners = gm.center + signs * gm.half_size
-            clip = (self.plan.projection @ self.plan.view @ mesh.transform.to_matrix()
+            corners = signs * self.meshes[i].half_size
+            clip = (self.plan.projection @ self.plan.view @ self.models[i]
                     @ np.c_[corners, np.ones(8)].T)
             if (clip[3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound
                 return 0, 0, w, h
@@ -387,7 +387,9 @@ class Renderer:
         compiled = self.pipelines_compiled
         flat = r.shading == "flat"
         meshes = [self._mesh(m, i, scene, flat) for i, m in enumerate(scene.meshes)]
-        opaque, transparent, blended = self._split(scene, plan, meshes)
+        models = [m.transform.to_matrix() @ transforms.translation(gm.center)
+                  for m, gm in zip(scene.meshes, meshes, strict=True)]
+        opaque, transparent, blended = self._split(scene, plan, meshes, models)
         t1 = time.perf_counter()
 
         q = self.device.queue
@@ -398,14 +400,14 @@ class Renderer:
             self._draws_buffer(len(meshes))
             draws = np.zeros((len(meshes), DRAW_STRIDE), np.uint8)
             for i, m in enumerate(scene.meshes):
-                model = m.transform.to_matrix() @ transforms.translation(meshes[i].center)
-                d = plan.draw(model, scene.material_of(m.material),
+                d = plan.draw(models[i], scene.material_of(m.material),
                               scene.material_of(m.back_material or m.material), i)
                 draws[i, : d.nbytes] = np.frombuffer(d.tobytes(), np.uint8)
             q.write_buffer(self._draw_buf, 0, draws.tobytes())
 
         tgt = self._target(r.width, r.height, fmt, r.msaa, r.depth)
-        frame = Frame(scene, plan, meshes, opaque, transparent, blended, tgt, fmt, r.msaa)
+        frame = Frame(scene, plan, meshes, models, opaque, transparent, blended, tgt, fmt,
+                      r.msaa)
         mode = scene.transparency
         for _attempt in range(3):  # the exact mode may grow its pool and render again
             enc = self.device.create_command_encoder()
@@ -415,7 +417,8 @@ class Renderer:
             dtgt = tgt
             if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
                 dtgt = self._target(r.width, r.height, fmt, 1, True)
-                depth_frame = Frame(scene, plan, meshes, opaque, [], blended, dtgt, fmt, 1)
+                depth_frame = Frame(scene, plan, meshes, models, opaque, [], blended, dtgt,
+                                    fmt, 1)
                 self._opaque_pass(enc, depth_frame, dtgt, 1)
             self._copy_out(enc, tgt, dtgt, r)
             q.submit([enc.finish()])
@@ -453,7 +456,7 @@ class Renderer:
         return Image(color, hdr, depth, info)
 
     @staticmethod
-    def _split(scene: Scene, plan: Plan, meshes: list[GpuMesh]):
+    def _split(scene: Scene, plan: Plan, meshes: list[GpuMesh], models: list[np.ndarray]):
         """Opaque, transparent and blended mesh indices: ``sorted`` moves the transparent ones
         into the opaque pass, blended, back to front after the opaque meshes."""
         mode = scene.transparency
@@ -462,9 +465,8 @@ class Renderer:
             alpha = min(scene.material_opacity(m), gm.min_vertex_alpha)
             (transparent if alpha < 1 and mode != "none" else opaque).append(i)
         if mode == "sorted" and transparent:
-            def eye_depth(i):
-                c = plan.view @ scene.meshes[i].transform.to_matrix() @ [*meshes[i].center, 1]
-                return c[2]  # eye z: more negative is farther
+            def eye_depth(i):  # of the bounding-box centre: more negative is farther
+                return (plan.view @ models[i])[2, 3]
 
             blended = sorted(transparent, key=eye_depth)
             return opaque + blended, [], blended

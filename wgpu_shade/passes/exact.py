@@ -14,7 +14,7 @@ import numpy as np
 import wgpu
 
 from ..layout import struct_dtypes
-from .weighted import composite
+from . import composite
 
 _U = wgpu.BufferUsage
 NODE_BYTES = struct_dtypes()["Node"].itemsize

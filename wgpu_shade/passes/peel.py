@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import wgpu
 
-from .weighted import composite
+from . import composite
 
 _T = wgpu.TextureUsage
 

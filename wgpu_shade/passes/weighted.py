@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import wgpu
 
+from . import composite
+
 _T = wgpu.TextureUsage
 
 
@@ -51,19 +53,3 @@ def encode(renderer, frame, enc) -> None:
     pass_.end()
     composite(renderer, frame, enc, "fs_weighted", "weighted", st["bind"])
     frame.info["oit_memory_bytes"] = st["bytes"]
-
-
-def composite(renderer, frame, enc, entry: str, layout: str, bind) -> None:
-    """Full-screen premultiplied "over" of the transparent result onto the colour target,
-    scissored to the transparent meshes' window rectangle."""
-    rect = frame.transparent_rect()
-    if rect[2] == 0 or rect[3] == 0:
-        return  # nothing transparent on screen
-    pass_ = enc.begin_render_pass(color_attachments=[{
-        "view": frame.target["color_view"], "load_op": "load", "store_op": "store"}])
-    pass_.set_scissor_rect(*rect)
-    pass_.set_pipeline(renderer.composite_pipeline(entry, frame.fmt, "premultiplied_over", layout,
-                                                   frame.scene.reversed_z))
-    pass_.set_bind_group(0, bind)
-    pass_.draw(3)
-    pass_.end()
