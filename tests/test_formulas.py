@@ -66,22 +66,29 @@ def test_lambert_rgb(renderer):
     check(renderer, scene, np.multiply(ia, ka) + np.multiply(ip, kd) * 0.5)
 
 
-@pytest.mark.parametrize("form", ["gl", "clamped", "inverse_square"])
+@pytest.mark.parametrize("form", ["gl", "clamped", "inverse_square", "range_window"])
 def test_attenuation(renderer, form):
     """I = f_att I_p k_d (N·L) under a point light 1.5 above the origin:
-    f_att = 1/(c1 + c2 d + c3 d²), its min(·, 1), or 1/d²."""
-    h, c1, c2, c3 = 1.5, 0.2, 0.3, 0.15
+    f_att = 1/(c1 + c2 d + c3 d²), its min(·, 1), 1/d², or glTF's range window
+    max(min(1 − (d/range)⁴, 1), 0)/d² with range 1.9 (the corners, d ≈ 2.1, get nothing)."""
+    h, c1, c2, c3, rng = 1.5, 0.2, 0.3, 0.15, 1.9
     d = np.sqrt(X**2 + Y**2 + h**2)
     n_dot_l = h / d
     f = {"gl": 1 / (c1 + c2 * d + c3 * d**2),
          "clamped": np.minimum(1 / (c1 + c2 * d + c3 * d**2), 1),
-         "inverse_square": 1 / d**2}[form]
+         "inverse_square": 1 / d**2,
+         "range_window": np.maximum(np.minimum(1 - (d / rng) ** 4, 1), 0) / d**2}[form]
     kd = np.array([0.5, 0.4, 0.3])
-    scene = quad_scene([{"position": [0, 0, h, 1], "constant_attenuation": c1,
-                         "linear_attenuation": c2, "quadratic_attenuation": c3,
-                         "attenuation": form}], {"ambient": [0, 0, 0], "diffuse": kd})
+    light = {"position": [0, 0, h, 1], "attenuation": form}
+    if form == "range_window":
+        light["range"] = rng
+    else:
+        light.update(constant_attenuation=c1, linear_attenuation=c2, quadratic_attenuation=c3)
+    scene = quad_scene([light], {"ambient": [0, 0, 0], "diffuse": kd})
     if form == "clamped":
         assert (f == 1).any() and (f < 1).any()  # the clamp is exercised
+    if form == "range_window":
+        assert (f == 0).any() and (f > 0.1).any()  # the window cuts off inside the frame
     check(renderer, scene, (f * n_dot_l)[..., None] * kd)
 
 
@@ -145,6 +152,23 @@ def test_spot_falloff(renderer):
     assert inside.any() and (~inside).any()
     assert not boundary.any()
     assert np.abs(img.hdr[..., :3] - expected).max() < 1e-5
+
+
+def test_smooth_spot_cone(renderer):
+    """KHR_lights_punctual's spot: t² with t = clamp((−L·L' − cos θ_o)/(cos θ_i − cos θ_o), 0, 1),
+    1 inside the inner cone, 0 outside the outer one, smooth in between."""
+    h, inner, outer = 1.2, 15.0, 40.0
+    d = np.sqrt(X**2 + Y**2 + h**2)
+    cos_a = h / d
+    cos_i, cos_o = math.cos(math.radians(inner)), math.cos(math.radians(outer))
+    t = np.clip((cos_a - cos_o) / (cos_i - cos_o), 0, 1)
+    kd = np.array([0.7, 0.6, 0.5])
+    scene = quad_scene([{"position": [0, 0, h, 1], "spot_direction": [0, 0, -1],
+                         "spot_inner_angle": inner, "spot_outer_angle": outer,
+                         "attenuation": "inverse_square"}],
+                       {"ambient": [0, 0, 0], "diffuse": kd})
+    assert (t == 1).any() and (t == 0).any() and ((t > 0.2) & (t < 0.8)).any()
+    check(renderer, scene, (t**2 / d**2 * (h / d))[..., None] * kd)
 
 
 @pytest.mark.parametrize("fog,s", [

@@ -12,7 +12,16 @@ from . import transforms
 from .layout import wgsl_constants, zeros
 from .scene import MAX_MATERIALS, Material, Scene, SceneError
 
-_ATT_BIT = {"gl": "ATT_GL", "clamped": "ATT_CLAMPED", "inverse_square": "ATT_INVERSE_SQUARE"}
+_ATT_BIT = {"gl": "ATT_GL", "clamped": "ATT_CLAMPED", "inverse_square": "ATT_INVERSE_SQUARE",
+            "range_window": "ATT_RANGE_WINDOW"}
+
+
+def cone_scale_offset(inner_deg: float, outer_deg: float) -> tuple[float, float]:
+    """KHR_lights_punctual's smooth cone t = clamp(cos_a * scale + offset, 0, 1), as the
+    extension's text computes it (the 0.001 keeps a zero-width cone finite)."""
+    cos_in, cos_out = math.cos(math.radians(inner_deg)), math.cos(math.radians(outer_deg))
+    scale = 1.0 / max(0.001, cos_in - cos_out)
+    return scale, -cos_out * scale
 _FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
 
 
@@ -85,11 +94,15 @@ def make_plan(scene: Scene) -> Plan:
         row["spot_exponent"] = light.spot_exponent
         row["spot_cos_cutoff"] = math.cos(math.radians(light.spot_cutoff))
         row["attenuation"] = (
-            light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation
+            (light.range, 0.0, 0.0) if light.attenuation == "range_window" else
+            (light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation)
         )
         row["flags"] = (0 if light.directional else c["LIGHT_POSITIONAL"]) | (
             c["LIGHT_SPOT"] if light.is_spot else 0
-        )
+        ) | (c["LIGHT_SMOOTH_CONE"] if light.smooth_cone else 0)
+        if light.smooth_cone:
+            row["cone_scale"], row["cone_offset"] = cone_scale_offset(
+                light.spot_inner_angle, light.spot_outer_angle)
         row["attenuation_form"] = c[_ATT_BIT[light.attenuation]]
         if not light.directional:
             forms |= 1 << c[_ATT_BIT[light.attenuation]]
@@ -134,6 +147,7 @@ def make_plan(scene: Scene) -> Plan:
         "HAS_POSITIONAL": any(not light.directional for light in scene.lights),
         "HAS_DIRECTIONAL": any(light.directional for light in scene.lights),
         "HAS_SPOT": any(light.is_spot for light in scene.lights),
+        "HAS_SMOOTH_CONE": any(light.smooth_cone for light in scene.lights),
         "ATTENUATION_FORMS": forms,
         "USE_SPECULAR": any_spec_light and any(any(m.specular[:3]) for m in used),
         "SPECULAR_BLINN": r.specular == "blinn",
@@ -146,6 +160,7 @@ def make_plan(scene: Scene) -> Plan:
     }
     if not r.specialize:  # the ubershader: every switch on, the per-light data decides
         constants.update(HAS_POSITIONAL=True, HAS_DIRECTIONAL=True, HAS_SPOT=True,
-                         ATTENUATION_FORMS=7, USE_SPECULAR=True)
+                         HAS_SMOOTH_CONE=True, ATTENUATION_FORMS=(1 << len(_ATT_BIT)) - 1,
+                         USE_SPECULAR=True)
     constants = {k: float(v) for k, v in constants.items()}
     return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj)

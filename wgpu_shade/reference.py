@@ -20,6 +20,7 @@ import numpy as np
 
 from . import geometry, transforms
 from .assets import expand_file_materials
+from .gltf_lights import add_file_lights
 from .image import Image, to_8bit
 from .scene import Material, Scene
 
@@ -53,6 +54,7 @@ class _Lights:
     spot_cutoff: np.ndarray
     k: np.ndarray
     form: list
+    light: list  # the scene's Light of each row
 
 
 def _eye_lights(scene: Scene, view: np.ndarray) -> _Lights:
@@ -67,7 +69,7 @@ def _eye_lights(scene: Scene, view: np.ndarray) -> _Lights:
                      lt.attenuation))
     cols = list(zip(*rows, strict=True)) if rows else [[]] * 9
     arr = [np.asarray(c, float) for c in cols[:8]]
-    return _Lights(*arr, list(cols[8]))
+    return _Lights(*arr, list(cols[8]), list(scene.lights))
 
 
 def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, mat: Material,
@@ -97,6 +99,9 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
             l_dir = np.where(on_surface[:, None], 0.0, _unit(vp))
             if lights.form[i] == "inverse_square":
                 scale = 1.0 / np.maximum(d * d, 1e-30)
+            elif lights.form[i] == "range_window":  # KHR_lights_punctual
+                window = np.clip(1.0 - (d / lights.light[i].range) ** 4, 0.0, 1.0)
+                scale = window / np.maximum(d * d, 1e-30)
             else:
                 c1, c2, c3 = lights.k[i]
                 scale = 1.0 / np.maximum(c1 + c2 * d + c3 * d * d, 1e-30)
@@ -104,7 +109,13 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
                     scale = np.minimum(scale, 1.0)
         else:
             l_dir = np.broadcast_to(_unit(lp[:3]), (k, 3))
-        if lights.spot_cutoff[i] != 180:
+        if lights.light[i].smooth_cone:  # KHR_lights_punctual's text, 0.001 included
+            cos_a = (-l_dir) @ lights.spot_dir[i]
+            cos_out = math.cos(math.radians(lights.light[i].spot_outer_angle))
+            cos_in = math.cos(math.radians(lights.light[i].spot_inner_angle))
+            t = np.clip((cos_a - cos_out) / max(0.001, cos_in - cos_out), 0.0, 1.0)
+            scale = scale * t * t
+        elif lights.spot_cutoff[i] != 180:
             cos_a = (-l_dir) @ lights.spot_dir[i]
             inside = cos_a >= math.cos(math.radians(lights.spot_cutoff[i]))
             scale = scale * np.where(inside, np.maximum(cos_a, 0.0) ** lights.spot_exp[i], 0.0)
@@ -301,7 +312,8 @@ def _is_transparent(scene: Scene, mesh, md) -> bool:
 def render_reference(scene: Scene | dict | str) -> Image:
     """The exact image of ``scene`` in float64."""
     t0 = time.perf_counter()
-    scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
+    # files' materials (OBJ + MTL: one mesh a material) and lights (glTF)
+    scene = add_file_lights(expand_file_materials(Scene.parse(scene)))
     r = scene.render
     w, h = r.width, r.height
     view = transforms.view_matrix(scene.camera)

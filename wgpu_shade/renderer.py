@@ -15,6 +15,7 @@ import wgpu
 
 from . import geometry, gpu, transforms
 from .assets import expand_file_materials
+from .gltf_lights import add_file_lights
 from .image import Image, to_8bit
 from .layout import struct_dtypes, wgsl_source
 from .passes import BLENDS
@@ -379,7 +380,8 @@ class Renderer:
 
     def render(self, scene: Scene | dict | str | Path) -> Image:
         t0 = time.perf_counter()
-        scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
+        # files' materials (OBJ + MTL: one mesh a material) and lights (glTF)
+        scene = add_file_lights(expand_file_materials(Scene.parse(scene)))
         self.check(scene)
         r = scene.render
         plan = make_plan(scene)

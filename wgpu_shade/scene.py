@@ -155,10 +155,16 @@ class Light(_Model):
 
     ``attenuation`` picks the distance law for positional lights:
     ``gl`` 1/(c1 + c2·d + c3·d²) with c1..c3 = constant/linear/quadratic_attenuation;
-    ``clamped`` min(that, 1), the lecture's form; ``inverse_square`` 1/d².
+    ``clamped`` min(that, 1), the lecture's form; ``inverse_square`` 1/d²;
+    ``range_window`` max(min(1 − (d/range)⁴, 1), 0)/d², glTF KHR_lights_punctual's (needs
+    ``range``: the light reaches nothing beyond it).
     ``space`` = ``world`` (glLight after gluLookAt) or ``camera`` (a headlight: position and
     spot direction are in eye coordinates, as with an identity modelview).
-    A spot light is any light with ``spot_cutoff`` != 180 (degrees, in [0, 90]).
+    A spot light is any light with ``spot_cutoff`` != 180 (degrees, in [0, 90]): OpenGL's
+    cone, (−L·L')^p inside, 0 outside; or any light with ``spot_outer_angle``: KHR_lights_punctual's
+    smooth cone, t² with t = clamp((−L·L' − cos outer)/(cos inner − cos outer), 0, 1), angles in
+    degrees with 0 <= ``spot_inner_angle`` < ``spot_outer_angle`` <= 90 (it replaces
+    ``spot_exponent`` and ``spot_cutoff``).
     """
 
     position: Vec4 = (0.0, 0.0, 1.0, 0.0)
@@ -171,16 +177,30 @@ class Light(_Model):
     constant_attenuation: NonNeg = 1.0
     linear_attenuation: NonNeg = 0.0
     quadratic_attenuation: NonNeg = 0.0
-    attenuation: Literal["gl", "clamped", "inverse_square"] = "gl"
+    attenuation: Literal["gl", "clamped", "inverse_square", "range_window"] = "gl"
+    range: Annotated[Finite, Field(gt=0)] | None = None
+    spot_inner_angle: Annotated[Finite, Field(ge=0, lt=90)] = 0.0
+    spot_outer_angle: Annotated[Finite, Field(gt=0, le=90)] | None = None
     space: Literal["world", "camera"] = "world"
 
     @model_validator(mode="after")
     def _check(self) -> Light:
         if 90 < self.spot_cutoff < 180:
             raise ValueError(f"spot_cutoff ({self.spot_cutoff}) must be in [0, 90] or exactly 180")
-        if self.spot_cutoff != 180 and not any(self.spot_direction):
+        if self.spot_outer_angle is not None:
+            if self.spot_cutoff != 180:
+                raise ValueError("give spot_cutoff (OpenGL cone) or spot_outer_angle (smooth "
+                                 "cone), not both")
+            if not self.spot_inner_angle < self.spot_outer_angle:
+                raise ValueError(f"spot_inner_angle ({self.spot_inner_angle}) must be less than "
+                                 f"spot_outer_angle ({self.spot_outer_angle})")
+        elif self.spot_inner_angle:
+            raise ValueError("spot_inner_angle needs spot_outer_angle (the smooth cone)")
+        if self.is_spot and not any(self.spot_direction):
             raise ValueError("spot_direction must be non-zero for a spot light")
-        if self.position[3] != 0 and self.attenuation != "inverse_square":
+        if (self.attenuation == "range_window") != (self.range is not None):
+            raise ValueError("range goes with attenuation = range_window (and it needs one)")
+        if self.position[3] != 0 and self.attenuation in ("gl", "clamped"):
             k = (self.constant_attenuation, self.linear_attenuation, self.quadratic_attenuation)
             if not any(k):
                 raise ValueError("constant/linear/quadratic_attenuation must not all be 0")
@@ -194,7 +214,11 @@ class Light(_Model):
 
     @property
     def is_spot(self) -> bool:
-        return self.spot_cutoff != 180
+        return self.spot_cutoff != 180 or self.spot_outer_angle is not None
+
+    @property
+    def smooth_cone(self) -> bool:
+        return self.spot_outer_angle is not None
 
 
 class LightModel(_Model):
@@ -258,6 +282,9 @@ class Mesh(_Model):
 
     Per-vertex ``colors`` replace the material's ambient and diffuse colour, like
     glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE).
+
+    ``file_lights``: a glTF file's KHR_lights_punctual lights join the scene's lights
+    (see :mod:`wgpu_shade.gltf_lights`); false leaves them out.
     """
 
     primitive: Literal["sphere", "cube", "plane", "torus"] | None = None
@@ -270,6 +297,7 @@ class Mesh(_Model):
     normals: Annotated[list[Vec3], Listed] | None = None
     colors: Annotated[list[RGBA], Listed] | None = None
     file: str | None = None
+    file_lights: bool = True
     normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
     material: str | Material | None = None
     back_material: str | Material | None = None

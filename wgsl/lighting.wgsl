@@ -6,8 +6,9 @@
 override N_LIGHTS: u32 = 0u;
 override HAS_POSITIONAL: bool = true;   // any light with w != 0
 override HAS_DIRECTIONAL: bool = true;  // any light with w = 0 (both: a test per light)
-override HAS_SPOT: bool = true;         // any light with spot_cutoff != 180
-override ATTENUATION_FORMS: u32 = 7u;   // bit ATT_* set for each form a light uses
+override HAS_SPOT: bool = true;         // any light with spot_cutoff != 180 or a smooth cone
+override HAS_SMOOTH_CONE: bool = true;  // any light with KHR_lights_punctual's smooth cone
+override ATTENUATION_FORMS: u32 = 15u;   // bit ATT_* set for each form a light uses
 override USE_SPECULAR: bool = true;     // false when no material and light has a specular colour
 override SPECULAR_BLINN: bool = true;   // (N.H)^n; false: (R.V)^n
 override LOCAL_VIEWER: bool = false;    // V towards the eye; false: V = (0, 0, 1)
@@ -49,6 +50,13 @@ fn attenuation(light: Light, d: real) -> real {
         }
     }
     let k = vec3<real>(light.attenuation);
+    if ((ATTENUATION_FORMS & (1u << ATT_RANGE_WINDOW)) != 0u) {
+        if (form == ATT_RANGE_WINDOW) {  // KHR_lights_punctual: k.x is the range
+            let q = d / k.x;
+            let w = clamp(real(1.0) - (q * q) * (q * q), real(0.0), real(1.0));
+            return w / max(d * d, REAL_TINY);
+        }
+    }
     let a = real(1.0) / max(k.x + (k.y + k.z * d) * d, REAL_TINY);
     if ((ATTENUATION_FORMS & (1u << ATT_CLAMPED)) != 0u) {
         if (form == ATT_CLAMPED) {
@@ -96,7 +104,15 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
         if (HAS_SPOT) {
             if ((light.flags & LIGHT_SPOT) != 0u) {
                 let cos_a = dot(-l, vec3<real>(light.spot_direction));
-                if (cos_a < real(light.spot_cos_cutoff)) {
+                var smooth_cone = false;
+                if (HAS_SMOOTH_CONE) {
+                    smooth_cone = (light.flags & LIGHT_SMOOTH_CONE) != 0u;
+                }
+                if (smooth_cone) {
+                    let t = clamp(cos_a * real(light.cone_scale) + real(light.cone_offset),
+                                  real(0.0), real(1.0));
+                    scale *= t * t;
+                } else if (cos_a < real(light.spot_cos_cutoff)) {
                     scale = real(0.0);
                 } else {
                     scale *= power(cos_a, real(light.spot_exponent));

@@ -15,12 +15,14 @@ fn nearer(a: f32, b: f32) -> bool {
 
 // Light.flags bits
 const LIGHT_POSITIONAL: u32 = 1u;  // position.w != 0
-const LIGHT_SPOT: u32 = 2u;        // spot_cutoff != 180
+const LIGHT_SPOT: u32 = 2u;        // spot_cutoff != 180 or a smooth cone
+const LIGHT_SMOOTH_CONE: u32 = 4u; // KHR_lights_punctual's cone: cone_scale, cone_offset
 
 // Light.attenuation_form (also the bit index in ATTENUATION_FORMS)
 const ATT_GL: u32 = 0u;            // 1 / (c1 + c2 d + c3 d^2)
 const ATT_CLAMPED: u32 = 1u;       // min(1 / (c1 + c2 d + c3 d^2), 1)
 const ATT_INVERSE_SQUARE: u32 = 2u; // 1 / d^2
+const ATT_RANGE_WINDOW: u32 = 3u;  // clamp(1 - (d / range)^4, 0, 1) / d^2, range in attenuation.x
 
 struct Light {
     position: vec4<f32>,       // w = 1: a point; w = 0: unit direction towards the light
@@ -29,12 +31,12 @@ struct Light {
     specular: vec4<f32>,
     spot_direction: vec3<f32>, // unit
     spot_exponent: f32,
-    attenuation: vec3<f32>,    // c1, c2, c3
+    attenuation: vec3<f32>,    // c1, c2, c3 (ATT_RANGE_WINDOW: range, 0, 0)
     spot_cos_cutoff: f32,
     flags: u32,
     attenuation_form: u32,
-    _pad0: u32,
-    _pad1: u32,
+    cone_scale: f32,           // smooth cone: t = clamp(cos_a * cone_scale + cone_offset, 0, 1)
+    cone_offset: f32,
 }
 
 struct Material {
