@@ -71,6 +71,16 @@ def test_khr_lights_against_reference(renderer, shading):
     assert (img.sum(-1) == 0).sum() < img.shape[0] * img.shape[1] * 0.5  # not a black image
 
 
+def test_ubershader_agrees(renderer):
+    """specialize: false (every light kind and form compiled in, chosen per light) gives the
+    specialised image to 1 LSB."""
+    scene = lit_scene()
+    uber = {**scene, "render": {**scene["render"], "specialize": False}}
+    a = renderer.render(scene).color.astype(int)
+    b = renderer.render(uber).color.astype(int)
+    assert np.abs(a - b).max() <= 1 and a.max() > 100
+
+
 def test_smooth_cone_and_range_window_in_the_image(renderer):
     """Only the spot, then only the bulb: the spot's rim is smooth (many grey levels between
     its full inner disc and the dark outside), the bulb lights nothing beyond its range."""
