@@ -215,6 +215,8 @@ UPLOADS = {
     "box.glb": trimesh.creation.box().export(file_type="glb"),
     "ball.ply": trimesh.creation.icosphere(2).export(file_type="ply"),
     "ball.stl": trimesh.creation.icosphere(2).export(file_type="stl"),
+    # a glTF with KHR_lights_punctual lights: they join the scene's lights
+    "lights.gltf": (Path(__file__).parent / "data" / "khr_lights.gltf").read_bytes(),
 }
 
 
@@ -224,7 +226,7 @@ def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
 
 
 @pytest.mark.parametrize("names", [("box.obj", "box.mtl"), ("box.glb",), ("ball.ply",),
-                                   ("ball.stl",)])
+                                   ("ball.stl",), ("lights.gltf",)])
 def test_uploaded_mesh_files(client, renderer, tmp_path, names):
     files = {n: UPLOADS[n] for n in names}
     scene = {**SMALL, "meshes": [{"file": names[0], "transform": {"rotate": [30, 1, 1, 0]}}]}
@@ -289,7 +291,8 @@ def test_uploads_cannot_reach_other_files(client, tmp_path):
     try:
         for files, mesh in (({"x.obj": obj, "box.mtl": mtl}, "x.obj"),
                             ({"box.obj": OBJ, "box.mtl": mtl}, "box.obj"),
-                            ({"x.ply": ply}, "x.ply"), ({"x.glb": glb}, "x.glb")):
+                            ({"x.ply": ply}, "x.ply"), ({"x.glb": glb}, "x.glb"),
+                            ({"x.gltf": gltf}, "x.gltf")):
             r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": mesh}]}, files))
             assert r.status_code in (200, 422), r.text
     finally:

@@ -339,8 +339,8 @@ FORMAT_DOC = ("png: 8-bit RGBA; png16: 16-bit RGBA from the float colour; hdr: f
               ".npy, linear, unclamped; depth: float32 .npy, window depth in [0, 1]")
 MEDIA = {"png": "image/png", "png16": "image/png", "hdr": "application/x-npy",
          "depth": "application/x-npy"}
-MESH_SUFFIXES = (".obj", ".glb", ".ply", ".stl")
-UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl")
+MESH_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl")
+UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl", ".bin")  # .bin: a .gltf file's buffers
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
 # inline mesh arrays: (numpy kind, allowed row widths, base64 dtype)
 _ARRAYS = {"vertices": ("f", (3,), "<f4"), "normals": ("f", (3,), "<f4"),
