@@ -130,6 +130,38 @@ def test_msaa_matches_reference(renderer, name):
     assert (c.diff > 1).sum() <= 0.001 * c.compared, c
 
 
+@pytest.mark.parametrize("shading", ["flat", "phong"])
+def test_msaa_resolves_clamped_samples(renderer, shading):
+    """An 8-bit MSAA target stores each sample clamped to [0, 1] before the resolve averages
+    them, so a pixel shared by a highlight (> 1) and a dark face is not the clamped average of
+    the unclamped samples.  The reference models that; without it 214 of 13,962 pixels of this
+    spot.obj were off by up to 28 LSB.  With hdr the samples stay unclamped in both."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from wgpu_shade.reference import render_reference
+
+    mesh = Path(__file__).resolve().parent.parent / "examples" / "meshes" / "spot.obj"
+    scene = {"camera": {"eye": [0, 0.3, 2.6], "center": [0, 0.2, 0], "fovy": 45},
+             "render": {"width": 128, "height": 128, "shading": shading, "msaa": 4,
+                        "output": "linear"},
+             "lights": [{"position": [1, 2, 3, 0], "diffuse": [0.9, 0.8, 0.7],
+                         "specular": [2.5, 2.5, 2.5]},
+                        {"position": [-2, 0.5, 1, 0], "diffuse": [0.3, 0.3, 0.5]}],
+             "meshes": [{"file": str(mesh), "material": {
+                 "diffuse": [0.7, 0.6, 0.5], "specular": [0.8, 0.8, 0.8], "shininess": 12}}]}
+    hdr = render_reference({**scene, "render": {**scene["render"], "hdr": True}}).hdr
+    assert (hdr[..., :3] > 1).mean() > 0.01  # highlights beyond the 8-bit range
+    c = compare(renderer, scene)
+    assert c.excluded_share < 0.01, c
+    assert (c.diff > 1).sum() <= 0.001 * c.compared, c
+    gpu = renderer.render({**scene, "render": {**scene["render"], "hdr": True}}).hdr
+    covered = render_reference(scene).info["mesh_id"] >= 0
+    err = np.abs(gpu[..., :3] - hdr[..., :3]).max(-1)[covered]
+    assert (err > 2e-3 * np.maximum(hdr[..., :3].max(-1)[covered], 1)).mean() < 0.002
+
+
 def test_reference_images_are_not_blank(renderer):
     """Guard against comparing two black images: the scenes have real contrast."""
     from wgpu_shade.reference import render_reference

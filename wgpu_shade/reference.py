@@ -421,7 +421,10 @@ def render_reference(scene: Scene | dict | str) -> Image:
     hdr[:] = scene.background
     sel = np.nonzero(ras.tri >= 0)
     hdr[sel] = shade(ras.tri[sel], ras.bary[sel])
-    hdr_px = hdr[: ras.n_color].mean(0)
+    samples = hdr[: ras.n_color]
+    if not r.hdr:  # an 8-bit target stores every sample clamped to [0, 1]; then the resolve
+        samples = np.clip(samples, 0.0, 1.0)
+    hdr_px = samples.mean(0)
     layers = np.zeros((h, w), np.int64)  # transparent depth complexity per pixel
     if pending:
         frags = {k: [] for k in ("row", "col", "depth", "draw", "primitive", "tid", "bary")}
