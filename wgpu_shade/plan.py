@@ -4,11 +4,11 @@ light, material, frame and per-draw arrays.  Nothing here knows about wgpu."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import transforms
+from . import spectral, transforms
 from .layout import wgsl_constants, zeros
 from .scene import MAX_MATERIALS, Material, Scene, SceneError
 
@@ -25,6 +25,7 @@ class Plan:
     material_index: dict  # Material -> row in ``materials``
     view: np.ndarray  # float64 world -> eye
     projection: np.ndarray  # float64 eye -> clip
+    tables: np.ndarray = field(default_factory=lambda: np.zeros(4, np.float32))  # spectral.py
 
     def draw(self, model: np.ndarray, front: Material, back: Material, index: int) -> np.ndarray:
         d = zeros("Draw")
@@ -89,7 +90,7 @@ def make_plan(scene: Scene) -> Plan:
         )
         row["flags"] = (0 if light.directional else c["LIGHT_POSITIONAL"]) | (
             c["LIGHT_SPOT"] if light.is_spot else 0
-        )
+        ) | (c["LIGHT_DISTRIBUTION"] if light.distribution is not None else 0)
         row["attenuation_form"] = c[_ATT_BIT[light.attenuation]]
         if not light.directional:
             forms |= 1 << c[_ATT_BIT[light.attenuation]]
@@ -106,6 +107,7 @@ def make_plan(scene: Scene) -> Plan:
         mat_arr[i]["emission"] = m.emission
         mat_arr[i]["shininess"] = m.shininess
         mat_arr[i]["alpha"] = m.opacity
+        mat_arr[i]["spectrum_row"] = i
 
     frame = zeros("Frame")
     frame["projection"] = proj.T
@@ -135,7 +137,8 @@ def make_plan(scene: Scene) -> Plan:
         "HAS_DIRECTIONAL": any(light.directional for light in scene.lights),
         "HAS_SPOT": any(light.is_spot for light in scene.lights),
         "ATTENUATION_FORMS": forms,
-        "USE_SPECULAR": any_spec_light and any(any(m.specular[:3]) for m in used),
+        "USE_SPECULAR": any_spec_light and any(any(m.specular[:3]) or m.specular_spectrum
+                                               is not None for m in used),
         "SPECULAR_BLINN": r.specular == "blinn",
         "LOCAL_VIEWER": scene.local_viewer,
         "CLAMP_COLOR": scene.clamp_color,
@@ -144,8 +147,14 @@ def make_plan(scene: Scene) -> Plan:
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
         "REVERSED_Z": scene.reversed_z,
     }
+    # spectral colour and intensity diagrams: set only where used (rgb variants keep their names)
+    if r.spectral_bins:
+        constants["SPECTRAL_BINS"] = r.spectral_bins
+    if any(light.distribution is not None for light in scene.lights):
+        constants["HAS_DISTRIBUTION"] = True
     if not r.specialize:  # the ubershader: every switch on, the per-light data decides
         constants.update(HAS_POSITIONAL=True, HAS_DIRECTIONAL=True, HAS_SPOT=True,
                          ATTENUATION_FORMS=7, USE_SPECULAR=True)
     constants = {k: float(v) for k, v in constants.items()}
-    return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj)
+    return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj,
+                spectral.gpu_tables(scene, mats))

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import geometry, transforms
+from . import geometry, photometry, spectral, transforms
 from .assets import expand_file_materials
 from .image import Image, to_8bit
-from .scene import Material, Scene
+from .scene import Material, Scene, SceneError
 
 # Vulkan's standard sample positions (pixel-relative): 1 sample at the centre, 4 in a rotated grid
 SAMPLES = {1: [(0.5, 0.5)], 4: [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]}
@@ -53,6 +53,7 @@ class _Lights:
     spot_cutoff: np.ndarray
     k: np.ndarray
     form: list
+    distribution: list  # per light: photometry table or None
 
 
 def _eye_lights(scene: Scene, view: np.ndarray) -> _Lights:
@@ -67,7 +68,12 @@ def _eye_lights(scene: Scene, view: np.ndarray) -> _Lights:
                      lt.attenuation))
     cols = list(zip(*rows, strict=True)) if rows else [[]] * 9
     arr = [np.asarray(c, float) for c in cols[:8]]
-    return _Lights(*arr, list(cols[8]))
+    nb = scene.render.spectral_bins
+    if nb and rows:  # spectral: the colours are per-bin spectra
+        terms = np.stack([spectral.light_terms(scene, i, nb) for i in range(len(rows))])
+        arr[1:4] = terms[:, 0], terms[:, 1], terms[:, 2]
+    dist = [spectral.distribution_table(scene, i) for i in range(len(rows))]
+    return _Lights(*arr, list(cols[8]), dist)
 
 
 def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, mat: Material,
@@ -81,9 +87,15 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
         ka = kd = vcolor[:, :3]
         alpha = vcolor[:, 3]
     ks, ke = np.asarray(mat.specular[:3]), np.asarray(mat.emission[:3])
+    global_ambient = np.asarray(scene.light_model.ambient[:3])
+    nb = scene.render.spectral_bins
+    if nb:  # the same equation per wavelength bin, integrated to linear sRGB at the end
+        ka, kd, ks, ke = spectral.material_terms(mat, nb)
+        ka, kd = np.broadcast_to(ka, (k, nb)), np.broadcast_to(kd, (k, nb))
+        global_ambient = spectral.global_ambient(scene, nb)
     n = _unit(n)
     v = _unit(-p) if scene.local_viewer else np.broadcast_to([0.0, 0.0, 1.0], (k, 3))
-    c = ke + ka * np.asarray(scene.light_model.ambient[:3])
+    c = ke + ka * global_ambient
     blinn = scene.render.specular == "blinn"
     for i in range(len(lights.pos)):
         lp = lights.pos[i]
@@ -108,6 +120,8 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
             cos_a = (-l_dir) @ lights.spot_dir[i]
             inside = cos_a >= math.cos(math.radians(lights.spot_cutoff[i]))
             scale = scale * np.where(inside, np.maximum(cos_a, 0.0) ** lights.spot_exp[i], 0.0)
+        if lights.distribution[i] is not None:
+            scale = scale * photometry.lookup(lights.distribution[i], (-l_dir) @ lights.spot_dir[i])
         ndl = (n * l_dir).sum(1)
         term = ka * lights.ambient[i] + np.maximum(ndl, 0)[:, None] * kd * lights.diffuse[i]
         if blinn:
@@ -117,6 +131,8 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
         spec = np.where(ndl > SPECULAR_GATE, s**mat.shininess, 0.0)  # numpy: 0**0 == 1 (GL)
         term = term + spec[:, None] * ks * lights.specular[i]
         c = c + scale[:, None] * term
+    if nb:
+        c = c @ spectral.weights(nb)
     if scene.clamp_color:
         c = np.clip(c, 0.0, 1.0)
     return np.concatenate([c, alpha[:, None]], 1)
@@ -302,6 +318,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     """The exact image of ``scene`` in float64."""
     t0 = time.perf_counter()
     scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
+    scene = spectral.prepare(scene)  # rgb: spectra reduced to RGB
     r = scene.render
     w, h = r.width, r.height
     view = transforms.view_matrix(scene.camera)
@@ -316,6 +333,9 @@ def render_reference(scene: Scene | dict | str) -> Image:
     gl_flat = scene.is_gl
     for mi, mesh in enumerate(scene.meshes):
         md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}")
+        if r.spectral_bins and md.colors is not None:
+            raise SceneError(f"meshes.{mi}: per-vertex colours need render.color 'rgb' "
+                             f"(got {r.color!r})")
         transparent = _is_transparent(scene, mesh, md)
         mv = view @ mesh.transform.to_matrix()
         nm = np.linalg.inv(mv[:3, :3]).T

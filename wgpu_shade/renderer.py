@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from . import geometry, gpu, transforms
+from . import geometry, gpu, spectral, transforms
 from .assets import expand_file_materials
 from .image import Image, to_8bit
 from .layout import struct_dtypes, wgsl_source
@@ -128,18 +128,15 @@ class Renderer:
         self._bind_layouts: dict = {}
         self._bgl0 = self.bind_layout("frame", [
             {"binding": i, "visibility": vis, "buffer": {"type": "uniform"}} for i in range(3)
-        ])
+        ] + [{"binding": 3, "visibility": vis, "buffer": {"type": "read-only-storage"}}])
         self._bgl1 = self.bind_layout("draw", [{
             "binding": 0, "visibility": vis,
             "buffer": {"type": "uniform", "has_dynamic_offset": True,
                        "min_binding_size": dt["Draw"].itemsize},
         }])
         self._layouts: dict = {}
-        self._bind0 = dev.create_bind_group(layout=self._bgl0, entries=[
-            {"binding": 0, "resource": {"buffer": self._frame_buf}},
-            {"binding": 1, "resource": {"buffer": self._light_buf}},
-            {"binding": 2, "resource": {"buffer": self._mat_buf}},
-        ])
+        self._tables_buf = None
+        self._tables_buffer(16)
         white = np.ones(4, np.float32)
         self._white = dev.create_buffer_with_data(data=white.tobytes(), usage=_U.VERTEX)
         self._pipelines: dict = {}
@@ -340,6 +337,20 @@ class Renderer:
                                                         usage=_U.COPY_DST | _U.MAP_READ)
         return t
 
+    def _tables_buffer(self, nbytes: int):
+        """The ``tables`` storage buffer (spectra, intensity diagrams), grown as needed; group 0
+        is rebuilt around it."""
+        if self._tables_buf is not None and self._tables_buf.size >= nbytes:
+            return
+        size = max(nbytes, 2 * (self._tables_buf.size if self._tables_buf else 0), 16)
+        self._tables_buf = self.device.create_buffer(size=size, usage=_U.STORAGE | _U.COPY_DST)
+        self._bind0 = self.device.create_bind_group(layout=self._bgl0, entries=[
+            {"binding": 0, "resource": {"buffer": self._frame_buf}},
+            {"binding": 1, "resource": {"buffer": self._light_buf}},
+            {"binding": 2, "resource": {"buffer": self._mat_buf}},
+            {"binding": 3, "resource": {"buffer": self._tables_buf}},
+        ])
+
     def _draws_buffer(self, n: int):
         if n > self._draw_capacity:
             self._draw_capacity = max(n, 2 * self._draw_capacity, 16)
@@ -380,6 +391,7 @@ class Renderer:
     def render(self, scene: Scene | dict | str | Path) -> Image:
         t0 = time.perf_counter()
         scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
+        scene = spectral.prepare(scene)  # rgb: spectra reduced to RGB
         self.check(scene)
         r = scene.render
         plan = make_plan(scene)
@@ -387,6 +399,10 @@ class Renderer:
         compiled = self.pipelines_compiled
         flat = r.shading == "flat"
         meshes = [self._mesh(m, i, scene, flat) for i, m in enumerate(scene.meshes)]
+        if r.spectral_bins and any(gm.vertex_colors for gm in meshes):
+            i = next(i for i, gm in enumerate(meshes) if gm.vertex_colors)
+            raise SceneError(f"meshes.{i}: the mesh file's per-vertex colours need render.color "
+                             f"'rgb' (got {r.color!r})")
         models = [m.transform.to_matrix() @ transforms.translation(gm.center)
                   for m, gm in zip(scene.meshes, meshes, strict=True)]
         opaque, transparent, blended = self._split(scene, plan, meshes, models)
@@ -396,6 +412,8 @@ class Renderer:
         q.write_buffer(self._frame_buf, 0, plan.frame.tobytes())
         q.write_buffer(self._light_buf, 0, plan.lights.tobytes())
         q.write_buffer(self._mat_buf, 0, plan.materials.tobytes())
+        self._tables_buffer(plan.tables.nbytes)
+        q.write_buffer(self._tables_buf, 0, plan.tables.tobytes())
         if meshes:
             self._draws_buffer(len(meshes))
             draws = np.zeros((len(meshes), DRAW_STRIDE), np.uint8)

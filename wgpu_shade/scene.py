@@ -37,6 +37,7 @@ from pydantic import (
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MAX_MATERIALS = 256
+MIN_BINS, MAX_BINS = 4, 81  # render.color = spectral:N
 
 
 class SceneError(ValueError):
@@ -119,6 +120,101 @@ class Camera(_Model):
         return self
 
 
+def _spectrum_shorthand(v: Any) -> Any:
+    """A list is ``values``; a string names a built-in spectrum."""
+    v = _listed(v)
+    if isinstance(v, (list, tuple)):
+        return {"values": v}
+    if isinstance(v, str):
+        return {"named": v}
+    return v
+
+
+class Spectrum(_Model):
+    """A function of wavelength (nm), one of: ``values`` evenly spaced over 380–780 nm (at least
+    2; a list is accepted for the whole object), ``wavelengths`` + ``values`` (increasing, in
+    300–900 nm), ``named`` ``D65`` / ``E`` (equal energy), or a Gaussian band ``peak_nm`` with
+    ``fwhm_nm`` (narrow-band sources: sodium lamps, lasers).  Values are linear between samples
+    and held at the ends.  For lights and emission they are relative spectral power (normalised to
+    the luminance of D65); for reflectances the reflectance itself."""
+
+    values: Annotated[tuple[NonNeg, ...], Listed] | None = None
+    wavelengths: Annotated[tuple[Finite, ...], Listed] | None = None
+    named: Literal["D65", "E"] | None = None
+    peak_nm: Annotated[Finite, Field(ge=300, le=900)] | None = None
+    fwhm_nm: Annotated[Finite, Field(gt=0, le=1000)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> Spectrum:
+        kinds = [self.values is not None, self.named is not None, self.peak_nm is not None]
+        if sum(kinds) != 1:
+            raise ValueError("give exactly one of values (+ wavelengths), named, or peak_nm "
+                             "(+ fwhm_nm)")
+        if (self.peak_nm is None) != (self.fwhm_nm is None):
+            raise ValueError("peak_nm and fwhm_nm go together")
+        if self.values is not None:
+            if len(self.values) < 2:
+                raise ValueError(f"values needs at least 2 samples (got {len(self.values)})")
+            if self.wavelengths is not None:
+                wl = np.asarray(self.wavelengths)
+                if len(wl) != len(self.values):
+                    raise ValueError(f"wavelengths has {len(wl)} entries, values "
+                                     f"{len(self.values)}: need one per value")
+                if np.any(np.diff(wl) <= 0) or wl[0] < 300 or wl[-1] > 900:
+                    raise ValueError("wavelengths must increase, within 300..900 nm")
+        elif self.wavelengths is not None:
+            raise ValueError("wavelengths belong with values")
+        return self
+
+    def sampled(self) -> tuple[np.ndarray, np.ndarray]:
+        """(wavelengths, values) to interpolate linearly."""
+        from .colorimetry import LAMBDA_MAX, LAMBDA_MIN, tables
+
+        if self.named == "D65":
+            wl, _, d65 = tables()
+            return wl, d65
+        if self.named == "E":
+            return np.array([LAMBDA_MIN, LAMBDA_MAX]), np.ones(2)
+        if self.peak_nm is not None:
+            wl = np.arange(300.0, 900.01, 0.25)
+            sigma = self.fwhm_nm / (2 * math.sqrt(2 * math.log(2)))
+            return wl, np.exp(-0.5 * ((wl - self.peak_nm) / sigma) ** 2)
+        v = np.asarray(self.values, float)
+        wl = (np.asarray(self.wavelengths, float) if self.wavelengths is not None
+              else np.linspace(LAMBDA_MIN, LAMBDA_MAX, len(v)))
+        return wl, v
+
+
+SpectrumField = Annotated[Spectrum, BeforeValidator(_spectrum_shorthand)]
+
+
+class Distribution(_Model):
+    """A light's intensity diagram about its ``spot_direction`` (axially symmetric): a table
+    ``angles_deg`` (increasing, 0..180) with ``intensity`` (>= 0, any unit), or ``ies``, an IES
+    LM-63 file (relative paths: relative to the scene file; several horizontal planes are
+    averaged over the azimuth).  It multiplies the light by I(θ) / max I (see photometry.py)."""
+
+    angles_deg: Annotated[tuple[Finite, ...], Listed] | None = None
+    intensity: Annotated[tuple[NonNeg, ...], Listed] | None = None
+    ies: str | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> Distribution:
+        table = self.angles_deg is not None or self.intensity is not None
+        if table == (self.ies is not None):
+            raise ValueError("give angles_deg + intensity, or ies")
+        if table:
+            a, i = self.angles_deg or (), self.intensity or ()
+            if len(a) < 2 or len(a) != len(i):
+                raise ValueError(f"angles_deg and intensity need the same length >= 2 "
+                                 f"(got {len(a)} and {len(i)})")
+            if np.any(np.diff(a) <= 0) or a[0] < 0 or a[-1] > 180:
+                raise ValueError("angles_deg must increase, within 0..180")
+            if not any(i):
+                raise ValueError("intensity must not be all 0")
+        return self
+
+
 class Material(_Model):
     """glMaterial: colours are RGBA (RGB accepted).  The fragment's alpha is the diffuse alpha,
     overridden by ``alpha`` when given, or derived from Beer–Lambert absorption: a slab of
@@ -135,6 +231,12 @@ class Material(_Model):
     absorption: NonNeg | None = None
     thickness: NonNeg = 1.0
     alpha_model: Literal["exponential", "linear"] = "exponential"
+    # spectra (render.color = spectral:N): reflectances replace the RGB of ambient / diffuse /
+    # specular; the emission spectrum is coloured by ``emission`` as a light's is (see Light)
+    ambient_spectrum: SpectrumField | None = None
+    diffuse_spectrum: SpectrumField | None = None
+    specular_spectrum: SpectrumField | None = None
+    emission_spectrum: SpectrumField | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Material:
@@ -159,6 +261,10 @@ class Light(_Model):
     ``space`` = ``world`` (glLight after gluLookAt) or ``camera`` (a headlight: position and
     spot direction are in eye coordinates, as with an identity modelview).
     A spot light is any light with ``spot_cutoff`` != 180 (degrees, in [0, 90]).
+    ``spectrum``: the light's spectral power (relative, scaled to D65's luminance; default D65,
+    which is white); its ambient, diffuse and specular colours filter it (their reflectance-like
+    spectra multiply it), so white colours give the spectrum itself.  ``distribution``: an
+    intensity diagram about ``spot_direction``, multiplying the spot term.
     """
 
     position: Vec4 = (0.0, 0.0, 1.0, 0.0)
@@ -173,9 +279,13 @@ class Light(_Model):
     quadratic_attenuation: NonNeg = 0.0
     attenuation: Literal["gl", "clamped", "inverse_square"] = "gl"
     space: Literal["world", "camera"] = "world"
+    spectrum: SpectrumField | None = None
+    distribution: Distribution | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Light:
+        if self.distribution is not None and not any(self.spot_direction):
+            raise ValueError("spot_direction must be non-zero for a light with a distribution")
         if 90 < self.spot_cutoff < 180:
             raise ValueError(f"spot_cutoff ({self.spot_cutoff}) must be in [0, 90] or exactly 180")
         if self.spot_cutoff != 180 and not any(self.spot_direction):
@@ -302,6 +412,14 @@ class Mesh(_Model):
         return self
 
 
+def _color_mode(c: str) -> str:
+    n = c.removeprefix("spectral:")
+    if c != "rgb" and not (c.startswith("spectral:") and n.isdigit()
+                           and MIN_BINS <= int(n) <= MAX_BINS):
+        raise ValueError(f"must be rgb or spectral:N with N in {MIN_BINS}..{MAX_BINS}")
+    return c
+
+
 class RenderSettings(_Model):
     width: Annotated[int, Field(ge=1, le=16384)] = 512
     height: Annotated[int, Field(ge=1, le=16384)] = 512
@@ -332,6 +450,9 @@ class RenderSettings(_Model):
     oit_weight: Literal["alpha", "eq7", "eq8", "eq9", "eq10"] = "eq7"
     oit_precision: Literal["f16", "f32"] = "f16"
     oit_max_fragments: Annotated[int, Field(ge=1)] = 1 << 24
+    color: Annotated[str, AfterValidator(_color_mode)] = Field(
+        "rgb", description="rgb | spectral:N (N wavelength bins, 4..81): lighting per "
+        "wavelength, integrated with the CIE 1931 observer")
 
     @model_validator(mode="after")
     def _check(self) -> RenderSettings:
@@ -344,6 +465,11 @@ class RenderSettings(_Model):
         if t not in (None, "none", "sorted") and self.msaa != 1:
             raise ValueError(f"transparency {t!r} needs msaa 1 (sorted works with msaa 4)")
         return self
+
+    @property
+    def spectral_bins(self) -> int:
+        """Wavelength bins of ``color`` (0: rgb)."""
+        return 0 if self.color == "rgb" else int(self.color.removeprefix("spectral:"))
 
     @property
     def peel_layers(self) -> int:

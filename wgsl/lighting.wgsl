@@ -13,6 +13,24 @@ override SPECULAR_BLINN: bool = true;   // (N.H)^n; false: (R.V)^n
 override LOCAL_VIEWER: bool = false;    // V towards the eye; false: V = (0, 0, 1)
 override CLAMP_COLOR: bool = false;     // clamp lit colours to [0, 1] as fixed-function GL does
 override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient and diffuse
+override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N wavelength bins; 0: rgb
+override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
+
+// `tables` (bindings.wgsl), f32, in this order (wgpu_shade/spectral.py fills it): the per-bin
+// weights to linear sRGB (3 a bin), the global ambient spectrum, each light's ambient, diffuse and
+// specular spectra, then (HAS_DISTRIBUTION) each light's intensity diagram, then each material's
+// ambient, diffuse, specular and emission spectra.  N = 0 leaves only the diagrams.
+fn light_spectra_base() -> u32 {
+    return 4u * SPECTRAL_BINS;
+}
+
+fn distribution_base() -> u32 {
+    return light_spectra_base() + 3u * SPECTRAL_BINS * N_LIGHTS;
+}
+
+fn material_spectra_base() -> u32 {
+    return distribution_base() + select(0u, DISTRIBUTION_SAMPLES * N_LIGHTS, HAS_DISTRIBUTION);
+}
 
 // The arithmetic runs in `real`, the scene's render.precision: the renderer puts a prelude
 // before this file (wgsl/precision_f16.wgsl, _f32 or _f64) that defines `real`, REAL_TINY (a
@@ -58,8 +76,76 @@ fn attenuation(light: Light, d: real) -> real {
     return a;
 }
 
+// Light i's intensity diagram at cos_a (the cosine of the angle from its axis), linear in the
+// angle; acos in f32 (SPIR-V has no f64 acos)
+fn distribution(i: u32, cos_a: real) -> real {
+    let x = degrees(acos(clamp(f32(cos_a), -1.0, 1.0))) * f32(DISTRIBUTION_SAMPLES - 1u) / 180.0;
+    let j = min(u32(floor(x)), DISTRIBUTION_SAMPLES - 2u);
+    let base = distribution_base() + i * DISTRIBUTION_SAMPLES + j;
+    return real(mix(tables[base], tables[base + 1u], x - f32(j)));
+}
+
+// The wavelength-independent factors of light i at point p: attenuation x spot (x intensity
+// diagram), max(N·L, 0), and the specular factor f·(N·H)^n (0 without USE_SPECULAR).
+struct LightFactors {
+    scale: real,
+    diffuse: real,
+    specular: real,
+}
+
+fn light_factors(i: u32, p: vec3<real>, n: vec3<real>, v: vec3<real>, on_surface: real,
+                 shininess: real) -> LightFactors {
+    let light = lights[i];
+    var l = vec3<real>(light.position.xyz);
+    var scale = real(1.0);
+    var positional = HAS_POSITIONAL;
+    if (HAS_POSITIONAL && HAS_DIRECTIONAL) {
+        positional = (light.flags & LIGHT_POSITIONAL) != 0u;
+    }
+    if (positional) {
+        let to_light = vec3<real>(light.position.xyz) - p;
+        let d = length(to_light);
+        l = select(vec3<real>(0.0), to_light / d, d > on_surface);
+        scale = attenuation(light, d);
+    }
+    if (HAS_SPOT) {
+        if ((light.flags & LIGHT_SPOT) != 0u) {
+            let cos_a = dot(-l, vec3<real>(light.spot_direction));
+            if (cos_a < real(light.spot_cos_cutoff)) {
+                scale = real(0.0);
+            } else {
+                scale *= power(cos_a, real(light.spot_exponent));
+            }
+        }
+    }
+    if (HAS_DISTRIBUTION) {
+        let g = distribution(i, dot(-l, vec3<real>(light.spot_direction)));
+        scale *= select(real(1.0), g, (light.flags & LIGHT_DISTRIBUTION) != 0u);
+    }
+    let n_dot_l = dot(n, l);
+    var spec = real(0.0);
+    // branch-free: data-dependent branches around pow() here segfault lavapipe's (Mesa 22.3)
+    // vertex-shader compiler, so the N.L > 0 rule is a factor, not an if
+    if (USE_SPECULAR) {
+        var s: real;
+        if (SPECULAR_BLINN) {
+            s = max(dot(n, safe_normalize(l + v)), real(0.0));
+        } else {
+            s = max(dot(real(2.0) * n_dot_l * n - l, v), real(0.0));
+        }
+        let f = select(real(0.0), real(1.0), n_dot_l > real(SPECULAR_GATE));
+        spec = f * power(s, shininess);
+    }
+    return LightFactors(scale, max(n_dot_l, real(0.0)), spec);
+}
+
+fn bin_weight(b: u32) -> vec3<real> {
+    return vec3<real>(real(tables[3u * b]), real(tables[3u * b + 1u]), real(tables[3u * b + 2u]));
+}
+
 // Colour (rgb) and alpha of surface point p (eye space) with normal n (any length) under all
-// lights, for material m; vcolor is the vertex colour (used when VERTEX_COLORS).
+// lights, for material m; vcolor is the vertex colour (used when VERTEX_COLORS).  Spectral mode
+// evaluates the same equation per wavelength bin and integrates it to linear sRGB.
 fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> vec4<f32> {
     var ka = vec3<real>(m.ambient.rgb);
     var kd = vec3<real>(m.diffuse.rgb);
@@ -77,48 +163,39 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
     }
     let ks = vec3<real>(m.specular.rgb);
     let shininess = real(m.shininess);
-    var c = vec3<real>(m.emission.rgb) + ka * vec3<real>(frame.global_ambient.rgb);
     let on_surface = real(ON_SURFACE) * length(p);  // lights nearer than this have no direction
-    for (var i = 0u; i < N_LIGHTS; i++) {
-        let light = lights[i];
-        var l = vec3<real>(light.position.xyz);
-        var scale = real(1.0);
-        var positional = HAS_POSITIONAL;
-        if (HAS_POSITIONAL && HAS_DIRECTIONAL) {
-            positional = (light.flags & LIGHT_POSITIONAL) != 0u;
+    var c = vec3<real>(0.0);
+    if (SPECTRAL_BINS == 0u) {
+        c = vec3<real>(m.emission.rgb) + ka * vec3<real>(frame.global_ambient.rgb);
+        for (var i = 0u; i < N_LIGHTS; i++) {
+            let light = lights[i];
+            let g = light_factors(i, p, n, v, on_surface, shininess);
+            var term = ka * vec3<real>(light.ambient.rgb)
+                     + g.diffuse * kd * vec3<real>(light.diffuse.rgb);
+            if (USE_SPECULAR) {
+                term += g.specular * ks * vec3<real>(light.specular.rgb);
+            }
+            c += g.scale * term;
         }
-        if (positional) {
-            let to_light = vec3<real>(light.position.xyz) - p;
-            let d = length(to_light);
-            l = select(vec3<real>(0.0), to_light / d, d > on_surface);
-            scale = attenuation(light, d);
+    } else {
+        let nb = SPECTRAL_BINS;
+        let mb = material_spectra_base() + m.spectrum_row * 4u * nb;  // ka, kd, ks, emission
+        for (var b = 0u; b < nb; b++) {  // emission + ka x global ambient
+            c += (real(tables[mb + 3u * nb + b])
+                  + real(tables[mb + b]) * real(tables[3u * nb + b])) * bin_weight(b);
         }
-        if (HAS_SPOT) {
-            if ((light.flags & LIGHT_SPOT) != 0u) {
-                let cos_a = dot(-l, vec3<real>(light.spot_direction));
-                if (cos_a < real(light.spot_cos_cutoff)) {
-                    scale = real(0.0);
-                } else {
-                    scale *= power(cos_a, real(light.spot_exponent));
+        for (var i = 0u; i < N_LIGHTS; i++) {
+            let g = light_factors(i, p, n, v, on_surface, shininess);
+            let lb = light_spectra_base() + i * 3u * nb;  // ambient, diffuse, specular
+            for (var b = 0u; b < nb; b++) {
+                var e = real(tables[mb + b]) * real(tables[lb + b])
+                      + g.diffuse * real(tables[mb + nb + b]) * real(tables[lb + nb + b]);
+                if (USE_SPECULAR) {
+                    e += g.specular * real(tables[mb + 2u * nb + b]) * real(tables[lb + 2u * nb + b]);
                 }
+                c += (g.scale * e) * bin_weight(b);
             }
         }
-        let n_dot_l = dot(n, l);
-        var term = ka * vec3<real>(light.ambient.rgb)
-                 + max(n_dot_l, real(0.0)) * kd * vec3<real>(light.diffuse.rgb);
-        // branch-free: data-dependent branches around pow() here segfault lavapipe's (Mesa 22.3)
-        // vertex-shader compiler, so the N.L > 0 rule is a factor, not an if
-        if (USE_SPECULAR) {
-            var s: real;
-            if (SPECULAR_BLINN) {
-                s = max(dot(n, safe_normalize(l + v)), real(0.0));
-            } else {
-                s = max(dot(real(2.0) * n_dot_l * n - l, v), real(0.0));
-            }
-            let f = select(real(0.0), real(1.0), n_dot_l > real(SPECULAR_GATE));
-            term += f * power(s, shininess) * ks * vec3<real>(light.specular.rgb);
-        }
-        c += scale * term;
     }
     if (CLAMP_COLOR) {
         c = clamp(c, vec3<real>(0.0), vec3<real>(1.0));

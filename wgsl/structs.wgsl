@@ -16,6 +16,9 @@ fn nearer(a: f32, b: f32) -> bool {
 // Light.flags bits
 const LIGHT_POSITIONAL: u32 = 1u;  // position.w != 0
 const LIGHT_SPOT: u32 = 2u;        // spot_cutoff != 180
+const LIGHT_DISTRIBUTION: u32 = 4u; // an intensity diagram (wgpu_shade/photometry.py)
+
+const DISTRIBUTION_SAMPLES: u32 = 361u;  // a diagram's table: θ = 0..180° in 0.5° steps
 
 // Light.attenuation_form (also the bit index in ATTENUATION_FORMS)
 const ATT_GL: u32 = 0u;            // 1 / (c1 + c2 d + c3 d^2)
@@ -44,7 +47,7 @@ struct Material {
     emission: vec4<f32>,
     shininess: f32,
     alpha: f32,
-    _pad0: f32,
+    spectrum_row: u32,         // spectral mode: the material's row of spectra in `tables`
     _pad1: f32,
 }
 
