@@ -91,10 +91,21 @@ def load(directory: Path = GALLERY_DIR) -> tuple[str, list[Group]]:
     manifest = json.loads((directory / "gallery.json").read_text())
     groups = []
     for g in manifest["groups"]:
-        entries = tuple(Entry(g["id"], Path(s["file"]).stem, s["label"],
-                              Scene.parse(directory / s["file"])) for s in g["scenes"])
+        entries = tuple(Entry(g["id"], s.get("name", Path(s["file"]).stem), s["label"],
+                              _scene(directory, s)) for s in g["scenes"])
         groups.append(Group(g["id"], g["title"], g["caption"], entries))
     return manifest["title"], groups
+
+
+def _scene(directory: Path, entry: dict) -> Scene:
+    """An entry's scene: its file, with the entry's ``render`` settings (if any) over its own
+    (one scene shown in several modes; the entry then needs its own ``name``)."""
+    path = directory / entry["file"]
+    if "render" not in entry:
+        return Scene.parse(path)
+    data = json.loads(path.read_text())
+    data["render"] = {**data.get("render", {}), **entry["render"]}
+    return Scene.parse(data, base_dir=path.resolve().parent)
 
 
 def settings_of(scene: Scene) -> dict[str, str]:
@@ -104,6 +115,8 @@ def settings_of(scene: Scene) -> dict[str, str]:
          "output": scene.output, "msaa": str(r.msaa), "lights": str(len(scene.lights))}
     if scene.fog_mode != "none":
         s["fog"] = scene.fog_mode
+    if r.color != "rgb":
+        s["color"] = r.color
     if any(scene.material_of(m.material).opacity < 1 for m in scene.meshes):
         s["transparency"] = scene.transparency
     return s
