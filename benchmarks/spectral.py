@@ -184,7 +184,7 @@ def markdown(rows: list[dict], extra: dict, meta: dict) -> str:
         lines.append(f"| `{r['mode']}` | {r['delta_e']:.2f} | {r['delta_e_p95']:.2f} | "
                      f"{r['ms']:.2f} | {r['ms_p10']:.1f}–{r['ms_p90']:.1f} |")
     lines += ["", f"GPU `spectral:81` against the float64 reference's `spectral:81`: mean ΔE2000 "
-              f"{extra['gpu_vs_reference_delta_e']:.4f}.", "",
+              f"{extra['gpu_vs_reference_delta_e']:.1e}.", "",
               "![colour error and time against N](spectral.png)", ""]
     return "\n".join(lines)
 
