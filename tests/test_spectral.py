@@ -251,6 +251,25 @@ def test_table_distribution_against_reference_spectral(renderer):
     assert c.compared > 4000 and c.max_lsb <= 1, str(c)
 
 
+def test_every_spectrum_kind_against_reference(renderer):
+    """All four material spectra, two materials, light spectra, and a second light with a
+    distribution (so every section of the GPU's tables is indexed), two-sided, spectral:12."""
+    s = rgb_scene("spectral:12", "phong")
+    s["light_model"]["two_side"] = True
+    s["lights"][0]["spectrum"] = {"wavelengths": [400, 500, 600, 700], "values": [0.2, 1, 0.6, 1]}
+    s["lights"][1]["distribution"] = {"angles_deg": [0, 30, 60], "intensity": [1, 0.4, 0]}
+    s["lights"][2]["spectrum"] = {"peak_nm": 620, "fwhm_nm": 60}
+    s["materials"]["red"].update(ambient_spectrum=[0.1, 0.05, 0.2],
+                                 diffuse_spectrum=[0.1, 0.8, 0.2, 0.7],
+                                 specular_spectrum="E", emission=[0.1, 0.1, 0.1],
+                                 emission_spectrum={"peak_nm": 450, "fwhm_nm": 30})
+    s["meshes"][1]["back_material"] = {"diffuse_spectrum": [0.9, 0.1]}
+    c = compare(renderer, s)
+    assert c.compared > 1000 and c.max_lsb <= 1, str(c)
+    plain = renderer.render(rgb_scene("spectral:12", "phong")).color.astype(int)
+    assert np.abs(renderer.render(s).color.astype(int) - plain).max() > 30
+
+
 # -- schema -----------------------------------------------------------------------------------
 @pytest.mark.parametrize("patch, where, says", [
     ({"render": {"color": "spectral:3"}}, "render.color", "4..81"),
