@@ -20,6 +20,7 @@ class MeshData:
     normals: np.ndarray  # (V, 3) float64, unit or zero
     faces: np.ndarray  # (F, 3) int64
     colors: np.ndarray | None  # (V, 4) float64 or None
+    uv: np.ndarray | None = None  # (V, 2) float64 texture coordinates, when asked for
 
     @property
     def n_triangles(self) -> int:
@@ -88,12 +89,12 @@ def _plane(size: float, cells: int):
     x, y = np.meshgrid(t, t, indexing="ij")
     pos = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
     nrm = np.tile([0.0, 0.0, 1.0], (len(pos), 1))
-    return pos, nrm, _grid(cells, cells)
+    return pos, nrm, _grid(cells, cells), pos[:, :2] / size + 0.5
 
 
 def _cube(size: float):
     """24 vertices (4 per face) so each face keeps its own normal, 12 triangles."""
-    pos, nrm, faces = [], [], []
+    pos, nrm, faces, uv = [], [], [], []
     h = size / 2
     for axis in range(3):
         for sign in (1.0, -1.0):
@@ -106,8 +107,9 @@ def _cube(size: float):
             for du, dw in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
                 pos.append((n + du * u + dw * w) * h)
                 nrm.append(n)
+                uv.append(((du + 1) / 2, (dw + 1) / 2))
             faces += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
-    return np.array(pos), np.array(nrm), np.array(faces, np.int64)
+    return np.array(pos), np.array(nrm), np.array(faces, np.int64), np.array(uv, np.float64)
 
 
 def _torus(radius: float, tube: float, subdivisions: int):
@@ -119,14 +121,36 @@ def _torus(radius: float, tube: float, subdivisions: int):
     ring = np.stack([np.cos(uu), np.sin(uu), np.zeros_like(uu)], -1)
     nrm = ring * np.cos(vv)[..., None] + np.array([0, 0, 1.0]) * np.sin(vv)[..., None]
     pos = ring * radius + nrm * tube
-    return pos.reshape(-1, 3), nrm.reshape(-1, 3), _grid(nu, nv)
+    uv = np.stack([uu / (2 * math.pi), vv / (2 * math.pi)], -1)
+    return pos.reshape(-1, 3), nrm.reshape(-1, 3), _grid(nu, nv), uv.reshape(-1, 2)
 
 
-def _primitive(mesh: Mesh):
+def sphere_uv(v: np.ndarray, f: np.ndarray):
+    """Longitude / latitude texture coordinates of a unit sphere's vertices (see Mesh), with
+    the vertices of triangles across the u = 0 / 1 seam and at the poles split: (vertices,
+    faces, uv), vertices rows taken from ``v``."""
+    u = 0.5 + np.arctan2(v[:, 0], v[:, 2]) / (2 * math.pi)
+    w = 0.5 + np.arcsin(np.clip(v[:, 1], -1, 1)) / math.pi
+    cu = u[f]  # (F, 3) per corner
+    wraps = cu.max(1) - cu.min(1) > 0.5
+    cu = np.where(wraps[:, None] & (cu < 0.5), cu + 1.0, cu)  # repeat wrapping makes u+1 = u
+    pole = np.abs(v[f][:, :, 1]) > 1 - 1e-12
+    others = np.where(pole, 0.0, cu).sum(1) / np.maximum((~pole).sum(1), 1)
+    cu = np.where(pole, others[:, None], cu)  # a pole's u: the mean of its triangle's others
+    keys = np.stack([f.ravel(), np.round(cu.ravel() * 2**30)], 1)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    vert = f.ravel()[first]
+    return vert, inverse.reshape(f.shape), np.stack([cu.ravel()[first], w[vert]], 1)
+
+
+def _primitive(mesh: Mesh, want_uv: bool = False):
     s = mesh.subdivisions
     if mesh.primitive == "sphere":
         v, f = _icosphere(3 if s is None else s)
-        return v * mesh.radius, v.copy(), f
+        if want_uv:
+            rows, f, uv = sphere_uv(v, f)
+            return v[rows] * mesh.radius, v[rows].copy(), f, uv
+        return v * mesh.radius, v.copy(), f, None
     if mesh.primitive == "cube":
         return _cube(mesh.size)
     if mesh.primitive == "plane":
@@ -170,9 +194,10 @@ def _load_file(path: Path):
     parts = _parts(loaded)
     if not parts:
         raise SceneError(f"mesh file {path.name} holds no triangle mesh")
-    pos, nrm, faces, cols = [], [], [], []
+    pos, nrm, faces, cols, uvs = [], [], [], [], []
     offset = 0
     for g, m in parts:
+        uvs.append(mesh_uv(g))
         v = np.asarray(g.vertices, np.float64)
         pos.append(v @ m[:3, :3].T + m[:3, 3])
         faces.append(np.asarray(g.faces, np.int64) + offset)
@@ -185,43 +210,60 @@ def _load_file(path: Path):
         cols.append(np.asarray(vc, np.float64) / 255.0 if kind == "vertex" else None)
     normals = None if any(n is None for n in nrm) else np.concatenate(nrm)
     colors = None if any(c is None for c in cols) else np.concatenate(cols)
+    uv = None if any(t is None for t in uvs) else np.concatenate(uvs)
     pos, faces = np.concatenate(pos), np.concatenate(faces)
     if normals is None:
         # vertex normals need adjacency: weld corners that sit at the same point (STL stores
         # every triangle's corners separately)
-        key = pos if colors is None else np.c_[pos, colors]
+        key = np.c_[pos, *(a for a in (colors, uv) if a is not None)]
         _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
         pos, faces = pos[first], inverse.reshape(-1)[faces]
         colors = None if colors is None else colors[first]
-    return pos, normals, faces, colors
+        uv = None if uv is None else uv[first]
+    return pos, normals, faces, colors, uv
 
 
-def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh") -> MeshData:
-    """The mesh's arrays in model space. Raises SceneError naming ``where`` on bad data."""
-    colors = None
+def mesh_uv(g) -> np.ndarray | None:
+    """A trimesh part's texture coordinates (TextureVisuals.uv, one per vertex), else None."""
+    uv = getattr(getattr(g, "visual", None), "uv", None)
+    if getattr(g.visual, "kind", None) != "texture" or uv is None or len(uv) != len(g.vertices):
+        return None
+    return np.asarray(uv, np.float64)[:, :2]
+
+
+def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
+          uv: bool = False) -> MeshData:
+    """The mesh's arrays in model space (with texture coordinates when ``uv``; without, the
+    arrays of an untextured mesh stay as they were). Raises SceneError naming ``where``."""
+    colors = tex = None
     if mesh.primitive is not None:
-        pos, nrm, faces = _primitive(mesh)
+        pos, nrm, faces, tex = _primitive(mesh, uv)
     elif mesh.vertices is not None:
         pos = np.asarray(mesh.vertices, np.float64)
         faces = np.asarray(mesh.faces, np.int64)
         nrm = None if mesh.normals is None else np.asarray(mesh.normals, np.float64)
         if mesh.colors is not None:
             colors = np.asarray(mesh.colors, np.float64)
+        if mesh.uvs is not None:
+            tex = np.asarray(mesh.uvs, np.float64)
     else:
         p = Path(mesh.file)
         if not p.is_absolute() and base_dir is not None:
             p = Path(base_dir) / p
-        pos, nrm, faces, colors = _load_file(p)
+        pos, nrm, faces, colors, tex = _load_file(p)
         where = f"{where} ({p.name})"
-    return finish(pos, nrm, faces, colors, mesh.normal_mode, where)
+    if uv and tex is None:
+        raise SceneError(f"{where}: the material has a texture but the mesh has no texture "
+                         f"coordinates (give uvs, or a file with them)")
+    return finish(pos, nrm, faces, colors, mesh.normal_mode, where, tex if uv else None)
 
 
-def finish(pos, nrm, faces, colors, normal_mode: str, where: str) -> MeshData:
+def finish(pos, nrm, faces, colors, normal_mode: str, where: str, uv=None) -> MeshData:
     if len(faces) == 0:
         raise SceneError(f"{where}: mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(pos):
         raise SceneError(f"{where}: face indices outside 0..{len(pos) - 1}")
-    for name, arr in (("vertices", pos), ("normals", nrm), ("colors", colors)):
+    for name, arr in (("vertices", pos), ("normals", nrm), ("colors", colors), ("uvs", uv)):
         if arr is not None and not np.isfinite(arr).all():
             bad = int(np.argmax(~np.isfinite(arr).all(axis=1)))
             raise SceneError(f"{where}: {name}[{bad}] = {arr[bad].tolist()} is not finite")
@@ -229,12 +271,12 @@ def finish(pos, nrm, faces, colors, normal_mode: str, where: str) -> MeshData:
         nrm = vertex_normals(pos, faces, "face_sum" if normal_mode == "auto" else normal_mode)
     else:
         nrm = unit(nrm)
-    return MeshData(pos, nrm, faces, colors)
+    return MeshData(pos, nrm, faces, colors, uv)
 
 
 def flat_arrays(md: MeshData, gl_provoking: bool):
     """De-indexed triangles for flat shading: (positions, shade_points, shade_normals, colors),
-    each (3F, k).  Every corner of a face carries the same shade point and normal, so the colour
+    each (3F, k), and the corners' texture coordinates (or None).  Every corner of a face carries the same shade point and normal, so the colour
     is one per primitive.  ``gl_provoking``: OpenGL's rule, the last vertex's position, normal and
     colour; otherwise the face centroid and unit face normal (colour: the corners' mean)."""
     tri = md.faces
@@ -246,4 +288,5 @@ def flat_arrays(md: MeshData, gl_provoking: bool):
         sp, sn = pos.mean(1), unit(face_normals(md.positions, tri))
         col = None if md.colors is None else md.colors[tri].mean(1)
     rep = lambda a: None if a is None else np.repeat(a, 3, axis=0)  # noqa: E731
-    return pos.reshape(-1, 3), rep(sp), rep(sn), rep(col)
+    uv = None if md.uv is None else md.uv[tri].reshape(-1, 2)
+    return pos.reshape(-1, 3), rep(sp), rep(sn), rep(col), uv

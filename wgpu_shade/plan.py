@@ -106,6 +106,8 @@ def make_plan(scene: Scene) -> Plan:
         mat_arr[i]["emission"] = m.emission
         mat_arr[i]["shininess"] = m.shininess
         mat_arr[i]["alpha"] = m.opacity
+        mat_arr[i]["alpha_cutoff"] = m.alpha_cutoff
+        mat_arr[i]["alpha_mode"] = c["ALPHA_" + m.alpha_mode.upper()]
 
     frame = zeros("Frame")
     frame["projection"] = proj.T

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from . import geometry, gpu, transforms
+from . import geometry, gpu, textures, transforms
 from .assets import expand_file_materials
 from .image import Image, to_8bit
 from .layout import struct_dtypes, wgsl_source
@@ -24,6 +24,7 @@ from .scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_TARGETS = 8  # image size / format / sample count combinations kept
 MESH_MODULES = ("structs", "bindings", "lighting", "fog", "mesh", "oit_weighted", "oit_peel")
+TEXTURE_PRELUDE = {False: "texture_none", True: "texture_map"}  # put before MESH_MODULES
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 _U = wgpu.BufferUsage
@@ -32,7 +33,7 @@ _T = wgpu.TextureUsage
 
 @dataclass
 class GpuMesh:
-    buffers: list  # position, normal, color, [shade point]
+    buffers: list  # position, normal, color, [shade point], uv
     index: object | None  # uint32 index buffer, None for de-indexed (flat) meshes
     count: int  # indices or vertices to draw
     vertex_colors: bool
@@ -40,6 +41,7 @@ class GpuMesh:
     min_vertex_alpha: float
     center: np.ndarray  # model-space bounding-box centre; buffers hold positions relative to it
     half_size: np.ndarray  # model-space bounding-box half extents
+    textured: bool = False  # drawn with the texture shaders (wgsl/texture_map.wgsl)
 
 
 @dataclass
@@ -57,6 +59,7 @@ class Frame:
     fmt: str
     samples: int
     info: dict = field(default_factory=dict)
+    textures: list = field(default_factory=list)  # per mesh: its texture bind group or None
 
     def transparent_rect(self) -> tuple[int, int, int, int]:
         """The window rectangle (x, y, w, h) holding every transparent mesh: the full-screen
@@ -92,7 +95,7 @@ _REVERSED_TEST = {"less": "greater", "less-equal": "greater-equal", "greater": "
                   "greater-equal": "less-equal"}
 
 
-def _vertex_layouts(flat: bool, vertex_colors: bool) -> list[dict]:
+def _vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> list[dict]:
     def at(loc: int, fmt: str = "float32x3", stride: int = 12, step: str = "vertex"):
         return {"array_stride": stride, "step_mode": step,
                 "attributes": [{"format": fmt, "offset": 0, "shader_location": loc}]}
@@ -101,6 +104,8 @@ def _vertex_layouts(flat: bool, vertex_colors: bool) -> list[dict]:
     layouts = [at(0), at(1), at(2, "float32x4", 16, "vertex" if vertex_colors else "instance")]
     if flat:
         layouts.append(at(3))
+    # texture coordinates: untextured meshes get a one-element instance-rate (0, 0)
+    layouts.append(at(4, "float32x2", 8, "vertex" if textured else "instance"))
     return layouts
 
 
@@ -142,6 +147,20 @@ class Renderer:
         ])
         white = np.ones(4, np.float32)
         self._white = dev.create_buffer_with_data(data=white.tobytes(), usage=_U.VERTEX)
+        self._no_uv = dev.create_buffer_with_data(data=np.zeros(2, np.float32).tobytes(),
+                                                  usage=_U.VERTEX)
+        self.bind_layout("none", [])  # group 2 of textured pipelines in passes without one
+        self._empty_group = dev.create_bind_group(layout=self.bind_layout("none"), entries=[])
+        self.bind_layout("texture", [
+            {"binding": 0, "visibility": wgpu.ShaderStage.FRAGMENT,
+             "texture": {"sample_type": "float", "view_dimension": "2d"}},
+            {"binding": 1, "visibility": wgpu.ShaderStage.FRAGMENT,
+             "sampler": {"type": "filtering"}}])
+        self._sampler = dev.create_sampler(
+            address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
+            min_filter="linear", mipmap_filter="linear")
+        self._textures: OrderedDict = OrderedDict()  # Texture.key -> bind group
+        self._empty2: set[int] = set()  # ids of pipelines with the empty group 2
         self._pipelines: dict = {}
         self._meshes: OrderedDict = OrderedDict()
         self._max_meshes = max_cached_meshes
@@ -150,17 +169,19 @@ class Renderer:
         self.pass_state: dict = {}  # per transparency mode: its own targets and buffers
 
     # -- pipelines ------------------------------------------------------------------------
-    def mesh_module(self, precision: str):
-        """The mesh shader module, its lighting arithmetic in ``precision``."""
-        if precision not in self._modules:
+    def mesh_module(self, precision: str, textured: bool = False):
+        """The mesh shader module, its lighting arithmetic in ``precision``, with the texture
+        bindings when ``textured``."""
+        key = (precision, textured)
+        if key not in self._modules:
             enables = ["f16"] if precision == "f16" else []
-            src = wgsl_source(f"precision_{precision}", *MESH_MODULES)
+            src = wgsl_source(f"precision_{precision}", TEXTURE_PRELUDE[textured], *MESH_MODULES)
             if "primitive-index" in self.features:  # the exact mode's collect pass needs it
                 enables.append("primitive_index")
                 src += wgsl_source("oit_exact")
             src = "".join(f"enable {e};\n" for e in enables) + src
-            self._modules[precision] = self.device.create_shader_module(code=src)
-        return self._modules[precision]
+            self._modules[key] = self.device.create_shader_module(code=src)
+        return self._modules[key]
 
     def bind_layout(self, name: str, entries: list[dict] | None = None):
         """A bind group layout by name, made once per device from ``entries``."""
@@ -187,7 +208,7 @@ class Renderer:
         if frame.scene.reversed_z:
             depth = (_REVERSED_TEST.get(depth[0], depth[0]), depth[1])
         key = (r.shading, r.precision, tuple(sorted(frame.plan.constants.items())),
-               gm.vertex_colors,
+               gm.vertex_colors, gm.textured,
                frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout, fragment)
         pipe = self._pipelines.get(key)
         if pipe is not None:
@@ -195,13 +216,16 @@ class Renderer:
         consts = dict(frame.plan.constants)
         consts["VERTEX_COLORS"] = float(gm.vertex_colors)
         entry = fragment or ("fs_" + r.shading + (f"_{kind}" if kind else ""))
-        module = self.mesh_module(r.precision)
+        module = self.mesh_module(r.precision, gm.textured)
+        groups = ("frame", "draw") + ((extra_layout,) if extra_layout else ())
+        if gm.textured:
+            groups = ("frame", "draw", extra_layout or "none", "texture")
         pipe = self.device.create_render_pipeline(
-            layout=self._pipeline_layout(("frame", "draw") + ((extra_layout,) if extra_layout
-                                                              else ())),
+            layout=self._pipeline_layout(groups),
             vertex={"module": module, "entry_point": f"vs_{r.shading}",
                     "constants": consts, "buffers": _vertex_layouts(r.shading == "flat",
-                                                                    gm.vertex_colors)},
+                                                                    gm.vertex_colors,
+                                                                    gm.textured)},
             primitive={"topology": "triangle-list", "front_face": r.front_face,
                        "cull_mode": r.cull},
             depth_stencil={"format": "depth32float", "depth_write_enabled": depth[1],
@@ -211,6 +235,8 @@ class Renderer:
                       "targets": [{"format": f, "blend": BLENDS[b]} for f, b in targets]},
         )
         self._pipelines[key] = pipe
+        if gm.textured and not extra_layout:
+            self._empty2.add(id(pipe))
         self.pipelines_compiled += 1
         return pipe
 
@@ -238,8 +264,13 @@ class Renderer:
         pass_.set_bind_group(0, self._bind0)
         for i in which:
             gm = frame.meshes[i]
-            pass_.set_pipeline(pipeline_for(i, gm))
+            pipe = pipeline_for(i, gm)
+            pass_.set_pipeline(pipe)
             pass_.set_bind_group(1, self._bind1, [i * DRAW_STRIDE])
+            if gm.textured:
+                if id(pipe) in self._empty2:
+                    pass_.set_bind_group(2, self._empty_group)
+                pass_.set_bind_group(3, frame.textures[i])
             for slot, b in enumerate(gm.buffers):
                 pass_.set_vertex_buffer(slot, b)
             if gm.index is not None:
@@ -249,7 +280,8 @@ class Renderer:
                 pass_.draw(gm.count)
 
     # -- geometry and targets -------------------------------------------------------------
-    def _mesh(self, mesh: Mesh, index: int, scene: Scene, flat: bool) -> GpuMesh:
+    def _mesh(self, mesh: Mesh, index: int, scene: Scene, flat: bool,
+              textured: bool = False) -> GpuMesh:
         md = None
         if mesh.primitive is not None:
             src = mesh.model_dump(include={"primitive", "subdivisions", "radius", "tube_radius",
@@ -264,16 +296,17 @@ class Renderer:
         else:  # inline arrays: keyed by their content, built only when new
             h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
             for a, dt in ((mesh.vertices, np.float64), (mesh.faces, np.int64),
-                          (mesh.normals, np.float64), (mesh.colors, np.float64)):
+                          (mesh.normals, np.float64), (mesh.colors, np.float64),
+                          (mesh.uvs, np.float64)):
                 h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
             key = h.hexdigest()
-        key = (key, flat, scene.is_gl and flat)
+        key = (key, flat, scene.is_gl and flat, textured)
         gm = self._meshes.get(key)
         if gm is not None:
             self._meshes.move_to_end(key)
             return gm
         if md is None:
-            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}")
+            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
         gm = self._upload(md, flat, scene.is_gl)
         self._meshes[key] = gm
         if len(self._meshes) > self._max_meshes:
@@ -293,17 +326,42 @@ class Renderer:
         centre = (lo + hi) / 2
         min_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
         meta = (md.n_triangles, min_alpha, centre, (hi - lo) / 2)
+        textured = md.uv is not None
         if flat:
-            pos, sp, sn, col = geometry.flat_arrays(md, gl)
+            pos, sp, sn, col, uv = geometry.flat_arrays(md, gl)
             bufs = [vb(pos - centre), vb(sn), vb(col) if col is not None else self._white,
-                    vb(sp - centre)]
-            return GpuMesh(bufs, None, len(pos), col is not None, *meta)
+                    vb(sp - centre), vb(uv) if textured else self._no_uv]
+            return GpuMesh(bufs, None, len(pos), col is not None, *meta, textured)
         col = md.colors
         bufs = [vb(md.positions - centre), vb(md.normals),
-                vb(col) if col is not None else self._white]
+                vb(col) if col is not None else self._white,
+                vb(md.uv) if textured else self._no_uv]
         idx = dev.create_buffer_with_data(data=md.faces.astype(np.uint32).tobytes(),
                                           usage=_U.INDEX)
-        return GpuMesh(bufs, idx, md.faces.size, col is not None, *meta)
+        return GpuMesh(bufs, idx, md.faces.size, col is not None, *meta, textured)
+
+    def _texture_group(self, tex: textures.Texture):
+        """The bind group of a texture (its mip chain uploaded once, shared by content)."""
+        group = self._textures.get(tex.key)
+        if group is not None:
+            self._textures.move_to_end(tex.key)
+            return group
+        w, h = tex.size
+        gt = self.device.create_texture(size=(w, h, 1), format="rgba8unorm-srgb",
+                                        mip_level_count=len(tex.levels),
+                                        usage=_T.TEXTURE_BINDING | _T.COPY_DST)
+        for k, level in enumerate(tex.levels):
+            lh, lw = level.shape[:2]
+            self.device.queue.write_texture(
+                {"texture": gt, "mip_level": k, "origin": (0, 0, 0)}, level.tobytes(),
+                {"offset": 0, "bytes_per_row": 4 * lw, "rows_per_image": lh}, (lw, lh, 1))
+        group = self.device.create_bind_group(layout=self.bind_layout("texture"), entries=[
+            {"binding": 0, "resource": gt.create_view()},
+            {"binding": 1, "resource": self._sampler}])
+        self._textures[tex.key] = group
+        if len(self._textures) > self._max_meshes:
+            self._textures.popitem(last=False)
+        return group
 
     def _target(self, w: int, h: int, fmt: str, samples: int, want_depth: bool):
         key = (w, h, fmt, samples)
@@ -386,7 +444,12 @@ class Renderer:
         fmt = self.color_format(scene)
         compiled = self.pipelines_compiled
         flat = r.shading == "flat"
-        meshes = [self._mesh(m, i, scene, flat) for i, m in enumerate(scene.meshes)]
+        mapped = [textures.mesh_material(scene, m, f"meshes.{i}")
+                  for i, m in enumerate(scene.meshes)]
+        meshes = [self._mesh(m, i, scene, flat, mapped[i] is not None)
+                  for i, m in enumerate(scene.meshes)]
+        groups = [None if t is None else self._texture_group(
+            textures.load(t, scene.base_dir, f"meshes.{i}.material")) for i, t in enumerate(mapped)]
         models = [m.transform.to_matrix() @ transforms.translation(gm.center)
                   for m, gm in zip(scene.meshes, meshes, strict=True)]
         opaque, transparent, blended = self._split(scene, plan, meshes, models)
@@ -407,7 +470,7 @@ class Renderer:
 
         tgt = self._target(r.width, r.height, fmt, r.msaa, r.depth)
         frame = Frame(scene, plan, meshes, models, opaque, transparent, blended, tgt, fmt,
-                      r.msaa)
+                      r.msaa, textures=groups)
         mode = scene.transparency
         for _attempt in range(3):  # the exact mode may grow its pool and render again
             enc = self.device.create_command_encoder()
@@ -418,7 +481,7 @@ class Renderer:
             if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
                 dtgt = self._target(r.width, r.height, fmt, 1, True)
                 depth_frame = Frame(scene, plan, meshes, models, opaque, [], blended, dtgt,
-                                    fmt, 1)
+                                    fmt, 1, textures=groups)
                 self._opaque_pass(enc, depth_frame, dtgt, 1)
             self._copy_out(enc, tgt, dtgt, r)
             q.submit([enc.finish()])
@@ -462,7 +525,7 @@ class Renderer:
         mode = scene.transparency
         opaque, transparent = [], []
         for i, (m, gm) in enumerate(zip(scene.meshes, meshes, strict=True)):
-            alpha = min(scene.material_opacity(m), gm.min_vertex_alpha)
+            alpha = min(textures.mesh_opacity(scene, m, f"meshes.{i}"), gm.min_vertex_alpha)
             (transparent if alpha < 1 and mode != "none" else opaque).append(i)
         if mode == "sorted" and transparent:
             def eye_depth(i):  # of the bounding-box centre: more negative is farther

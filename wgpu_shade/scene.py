@@ -124,7 +124,16 @@ class Material(_Model):
     overridden by ``alpha`` when given, or derived from Beer–Lambert absorption: a slab of
     ``thickness`` t with absorption coefficient ``absorption`` σ passes e^(−σt) of the light
     behind it, so α = 1 − e^(−σt) (``alpha_model`` = ``exponential``), or the lecture's
-    linearisation α = min(σt, 1) (``linear``)."""
+    linearisation α = min(σt, 1) (``linear``).
+
+    Textures (see wgpu_shade/textures.py): ``diffuse_texture`` is an image file (PNG, JPEG, ...;
+    relative to the scene file, for the service an uploaded file), sRGB-encoded, mipmapped and
+    sampled trilinearly with repeat wrapping at the mesh's texture coordinates.  Its colour
+    multiplies k_a and k_d (the surface's colour), its alpha the fragment's alpha;
+    ``alpha_texture`` (MTL ``map_d``) is one more alpha factor.  Emission and specular are not
+    textured.  ``alpha_mode`` (glTF's): ``blend`` composites alpha < 1 (the transparency modes);
+    ``mask`` discards fragments whose alpha is below ``alpha_cutoff`` and draws the rest opaque;
+    ``opaque`` ignores alpha (drawn with alpha 1)."""
 
     ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
     diffuse: RGBA = (0.8, 0.8, 0.8, 1.0)
@@ -135,6 +144,10 @@ class Material(_Model):
     absorption: NonNeg | None = None
     thickness: NonNeg = 1.0
     alpha_model: Literal["exponential", "linear"] = "exponential"
+    diffuse_texture: Annotated[str, Field(min_length=1)] | None = None
+    alpha_texture: Annotated[str, Field(min_length=1)] | None = None
+    alpha_mode: Literal["blend", "mask", "opaque"] = "blend"
+    alpha_cutoff: Unit = 0.5
 
     @model_validator(mode="after")
     def _check(self) -> Material:
@@ -144,6 +157,10 @@ class Material(_Model):
 
     @property
     def opacity(self) -> float:
+        """The material's alpha (1 for ``alpha_mode`` opaque); for mask, the value the
+        cutoff tests (times the texture's alpha, per fragment)."""
+        if self.alpha_mode == "opaque":
+            return 1.0
         if self.absorption is not None:
             st = self.absorption * self.thickness
             return -math.expm1(-st) if self.alpha_model == "exponential" else min(st, 1.0)
@@ -249,8 +266,14 @@ class Mesh(_Model):
     """One of: ``primitive`` (sphere: icosphere of ``subdivisions`` 0..8 and ``radius``; cube of
     edge ``size``; plane in z = 0 facing +z, edge ``size``, ``subdivisions`` cells a side; torus of
     ``radius`` / ``tube_radius``, ``subdivisions`` scales its sections), inline arrays
-    (``vertices``, ``faces``, optional ``normals`` and ``colors``) or a ``file`` (OBJ, PLY, STL,
-    GLB, ... through trimesh; relative paths are relative to the scene file).
+    (``vertices``, ``faces``, optional ``normals``, ``colors`` and ``uvs``) or a ``file`` (OBJ,
+    PLY, STL, GLB, ... through trimesh; relative paths are relative to the scene file).
+
+    Texture coordinates (used when the material has a texture; (0, 0) is the image's lower-left
+    corner): inline ``uvs``, a file's own (OBJ ``vt``, glTF TEXCOORD_0), or the primitive's:
+    plane u, v = x / size + ½, y / size + ½; cube each face's square 0..1; torus u around the
+    ring, v around the tube; sphere u = ½ + atan2(x, z) / 2π, v = ½ + asin(y) / π (longitude /
+    latitude about +y; seam and pole vertices split so no triangle wraps).
 
     ``normal_mode``: ``auto`` keeps given normals (inline, file, or a primitive's exact ones) and
     otherwise uses ``face_sum``; ``face_sum`` is the lecture's N_v = ΣN_i/|ΣN_i| over unit face
@@ -269,6 +292,7 @@ class Mesh(_Model):
     faces: Annotated[list[tuple[int, int, int]], Listed] | None = None
     normals: Annotated[list[Vec3], Listed] | None = None
     colors: Annotated[list[RGBA], Listed] | None = None
+    uvs: Annotated[list[tuple[Finite, Finite]], Listed] | None = None
     file: str | None = None
     normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
     material: str | Material | None = None
@@ -293,12 +317,12 @@ class Mesh(_Model):
                     f"faces[{bad}] = {self.faces[bad]} indexes outside the {n} vertices "
                     f"(allowed range 0..{n - 1})"
                 )
-            for name in ("normals", "colors"):
+            for name in ("normals", "colors", "uvs"):
                 arr = getattr(self, name)
                 if arr is not None and len(arr) != n:
                     raise ValueError(f"{name} has {len(arr)} entries, need one per vertex ({n})")
-        elif self.faces is not None or self.normals is not None:
-            raise ValueError("faces / normals belong with inline vertices")
+        elif self.faces is not None or self.normals is not None or self.uvs is not None:
+            raise ValueError("faces / normals / uvs belong with inline vertices")
         return self
 
 
@@ -431,9 +455,11 @@ class Scene(_Model):
         return self.materials[ref] if isinstance(ref, str) else ref
 
     def material_opacity(self, mesh: Mesh) -> float:
-        """The lower opacity of the mesh's front and back materials (vertex colours aside)."""
-        return min(self.material_of(mesh.material).opacity,
-                   self.material_of(mesh.back_material or mesh.material).opacity)
+        """The lower opacity of the mesh's front and back materials (vertex colours and
+        textures aside); a mask material counts as 1: what its cutoff keeps is opaque."""
+        return min(1.0 if m.alpha_mode == "mask" else m.opacity
+                   for m in (self.material_of(mesh.material),
+                             self.material_of(mesh.back_material or mesh.material)))
 
     # -- construction ---------------------------------------------------------------------
     @classmethod

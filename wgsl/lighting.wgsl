@@ -61,6 +61,20 @@ fn attenuation(light: Light, d: real) -> real {
 // Colour (rgb) and alpha of surface point p (eye space) with normal n (any length) under all
 // lights, for material m; vcolor is the vertex colour (used when VERTEX_COLORS).
 fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> vec4<f32> {
+    return light_parts(p_in, n_in, m, vcolor).color;
+}
+
+// The lit colour and, for textured meshes (TEXTURED, from the texture prelude), the part of it
+// a diffuse texture scales: ka*Ia_global + sum_i att_i*spot_i*(ka*Ia_i + kd*Id_i*(N.L)), the
+// terms proportional to the surface colour (ka, kd); emission and specular are not in it (as
+// GL_MODULATE with GL_SEPARATE_SPECULAR_COLOR leaves the specular out).  Untextured shaders do
+// not compute it: their colour is the same arithmetic as before textures existed.
+struct Lit {
+    color: vec4<f32>,
+    modulated: vec3<f32>,
+}
+
+fn light_parts(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> Lit {
     var ka = vec3<real>(m.ambient.rgb);
     var kd = vec3<real>(m.diffuse.rgb);
     var alpha = m.alpha;
@@ -78,6 +92,10 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
     let ks = vec3<real>(m.specular.rgb);
     let shininess = real(m.shininess);
     var c = vec3<real>(m.emission.rgb) + ka * vec3<real>(frame.global_ambient.rgb);
+    var modulated = vec3<real>(0.0);
+    if (TEXTURED) {
+        modulated = ka * vec3<real>(frame.global_ambient.rgb);
+    }
     let on_surface = real(ON_SURFACE) * length(p);  // lights nearer than this have no direction
     for (var i = 0u; i < N_LIGHTS; i++) {
         let light = lights[i];
@@ -119,9 +137,13 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
             term += f * power(s, shininess) * ks * vec3<real>(light.specular.rgb);
         }
         c += scale * term;
+        if (TEXTURED) {
+            modulated += scale * (ka * vec3<real>(light.ambient.rgb)
+                                  + max(n_dot_l, real(0.0)) * kd * vec3<real>(light.diffuse.rgb));
+        }
     }
     if (CLAMP_COLOR) {
         c = clamp(c, vec3<real>(0.0), vec3<real>(1.0));
     }
-    return vec4<f32>(vec3<f32>(c), alpha);
+    return Lit(vec4<f32>(vec3<f32>(c), alpha), vec3<f32>(modulated));
 }

@@ -44,9 +44,14 @@ struct Material {
     emission: vec4<f32>,
     shininess: f32,
     alpha: f32,
-    _pad0: f32,
-    _pad1: f32,
+    alpha_cutoff: f32,         // alpha_mode mask: fragments with alpha below it are discarded
+    alpha_mode: u32,           // ALPHA_BLEND / ALPHA_MASK / ALPHA_OPAQUE (textured meshes)
 }
+
+// Material.alpha_mode
+const ALPHA_BLEND: u32 = 0u;
+const ALPHA_MASK: u32 = 1u;
+const ALPHA_OPAQUE: u32 = 2u;
 
 struct Frame {
     projection: mat4x4<f32>,

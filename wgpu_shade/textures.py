@@ -1,0 +1,225 @@
+"""Diffuse textures: one RGBA image per material, its mip chain, and the sampling rule both
+renderers follow.
+
+* A material's ``diffuse_texture`` gives rgb and alpha, its ``alpha_texture`` (MTL ``map_d``)
+  one more alpha factor: its alpha channel if it has one, else its first (grey) channel,
+  resampled (bilinear, PIL) to the diffuse texture's size.  The two become one RGBA image.
+* Colour is sRGB-encoded (8-bit PNG/JPEG convention) and decoded to linear light before any
+  filtering; alpha is linear.  The mip chain is made here, in float64 linear light, by 2×2
+  box filtering (odd sizes: the last row / column repeated), each level re-encoded to 8-bit
+  sRGB.  The GPU gets these 8-bit levels in an rgba8unorm-srgb texture; the reference decodes
+  the very same levels, so both filter the same data.
+* Rows are stored bottom row first, so texture coordinate (u, v) = (0, 0) is the image's
+  lower-left corner, as in OBJ and OpenGL (glTF's top-left origin is flipped by the loader).
+* Sampling is trilinear with repeat wrapping, as the GPU's sampler: λ = log2 ρ with
+  ρ = max(|∂(u·W, v·H)/∂x|, |∂(u·W, v·H)/∂y|) from window-space derivatives, clamped to
+  [0, levels − 1]; bilinear on levels ⌊λ⌋ and ⌊λ⌋ + 1, mixed by λ − ⌊λ⌋ (λ <= 0: level 0,
+  bilinear, the magnification filter).
+
+A reference ``"<file>.glb#<n>"`` names image n embedded in a glTF file (see gltf.py).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .image import srgb_encode
+from .scene import Material, Mesh, Scene, SceneError
+
+_CACHE: dict = {}
+_CACHE_MAX = 32
+MAX_TEXTURE_SIDE = 8192
+
+
+def srgb_decode(c: np.ndarray) -> np.ndarray:
+    """IEC 61966-2-1 decode of values in [0, 1]."""
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    key: str  # content hash: GPU textures are shared by it
+    levels: list[np.ndarray]  # (h, w, 4) uint8, sRGB colour + linear alpha, bottom row first
+    linear: list[np.ndarray]  # the same levels decoded, float64
+    min_alpha: float
+
+    @property
+    def size(self) -> tuple[int, int]:
+        h, w = self.levels[0].shape[:2]
+        return w, h
+
+
+def mip_chain(rgba8: np.ndarray) -> list[np.ndarray]:
+    """8-bit levels down to 1×1 from an 8-bit (h, w, 4) image (see the module docstring)."""
+    lin = rgba8.astype(np.float64) / 255.0
+    lin[..., :3] = srgb_decode(lin[..., :3])
+    levels = [rgba8]
+    while lin.shape[0] > 1 or lin.shape[1] > 1:
+        if lin.shape[0] % 2 and lin.shape[0] > 1:
+            lin = np.concatenate([lin, lin[-1:]], 0)
+        if lin.shape[1] % 2 and lin.shape[1] > 1:
+            lin = np.concatenate([lin, lin[:, -1:]], 1)
+        h, w = max(lin.shape[0] // 2, 1), max(lin.shape[1] // 2, 1)
+        lin = lin.reshape(h, lin.shape[0] // h, w, lin.shape[1] // w, 4).mean((1, 3))
+        enc = lin.copy()
+        enc[..., :3] = srgb_encode(enc[..., :3])
+        levels.append(np.floor(enc * 255.0 + 0.5).astype(np.uint8))
+    return levels
+
+
+def _decoded(level: np.ndarray) -> np.ndarray:
+    out = level.astype(np.float64) / 255.0
+    out[..., :3] = srgb_decode(out[..., :3])
+    return out
+
+
+def _pil_of(ref: str, base_dir: str | None, where: str):
+    """The PIL image a texture reference names (a file, or an image inside a glTF file)."""
+    from PIL import Image as PILImage
+
+    name, _, index = ref.partition("#")
+    p = Path(name)
+    if not p.is_absolute() and base_dir:
+        p = Path(base_dir) / p
+    if not p.is_file():
+        raise SceneError(f"{where}: texture file not found: {ref}")
+    if index:
+        from .gltf import embedded_image
+
+        return embedded_image(p, index, where)
+    try:
+        img = PILImage.open(p)
+        img.load()
+    except Exception as e:  # PIL raises many kinds
+        raise SceneError(f"{where}: cannot read texture {ref}: {e}") from None
+    return img
+
+
+def _stamp(ref: str | None, base_dir: str | None):
+    if ref is None:
+        return None
+    p = Path(ref.partition("#")[0])
+    if not p.is_absolute() and base_dir:
+        p = Path(base_dir) / p
+    try:
+        st = p.stat()
+    except OSError:
+        return (str(p), ref)
+    return (str(p.resolve()), ref, st.st_mtime_ns, st.st_size)
+
+
+def _rgba(img, where: str) -> np.ndarray:
+    w, h = img.size
+    if not (1 <= w <= MAX_TEXTURE_SIDE and 1 <= h <= MAX_TEXTURE_SIDE):
+        raise SceneError(f"{where}: texture is {w}x{h} (allowed 1..{MAX_TEXTURE_SIDE} a side)")
+    return np.asarray(img.convert("RGBA"), np.uint8)
+
+
+def load(material: Material, base_dir: str | None, where: str = "material") -> Texture:
+    """The material's texture (a 1×1 white one when it names none), cached by file stamps."""
+    key = (_stamp(material.diffuse_texture, base_dir), _stamp(material.alpha_texture, base_dir))
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    if material.diffuse_texture is not None:
+        rgba = _rgba(_pil_of(material.diffuse_texture, base_dir, f"{where}.diffuse_texture"),
+                     f"{where}.diffuse_texture").copy()
+    else:
+        rgba = np.full((1, 1, 4), 255, np.uint8)
+    if material.alpha_texture is not None:
+        from PIL import Image as PILImage
+
+        img = _pil_of(material.alpha_texture, base_dir, f"{where}.alpha_texture")
+        _rgba(img, f"{where}.alpha_texture")
+        band = img.getchannel("A") if "A" in img.getbands() else img.convert("RGB").getchannel(0)
+        if material.diffuse_texture is None:
+            rgba = np.full((band.size[1], band.size[0], 4), 255, np.uint8)
+        h, w = rgba.shape[:2]
+        if band.size != (w, h):
+            band = band.resize((w, h), PILImage.Resampling.BILINEAR)
+        a = np.asarray(band, np.uint16)
+        rgba[..., 3] = (rgba[..., 3].astype(np.uint16) * a + 127) // 255
+    rgba = np.ascontiguousarray(rgba[::-1])  # bottom row first: v = 0 at the bottom
+    levels = mip_chain(rgba)
+    digest = hashlib.blake2b(rgba.tobytes(), digest_size=12)
+    digest.update(repr(rgba.shape).encode())
+    tex = Texture(digest.hexdigest(), levels, [_decoded(lv) for lv in levels],
+                  float(rgba[..., 3].min()) / 255.0)
+    if len(_CACHE) >= _CACHE_MAX:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = tex
+    return tex
+
+
+# -- which meshes need it ----------------------------------------------------------------------
+
+def uses_map(material: Material) -> bool:
+    """Drawn with the texture shaders: a texture, or alpha_mode mask (a per-fragment test)."""
+    return (material.diffuse_texture is not None or material.alpha_texture is not None
+            or material.alpha_mode == "mask")
+
+
+def mesh_material(scene: Scene, mesh: Mesh, where: str) -> Material | None:
+    """The material whose texture a mesh samples (front; a back material must agree), or
+    None when the mesh uses no texture shaders."""
+    front = scene.material_of(mesh.material)
+    back = scene.material_of(mesh.back_material or mesh.material)
+    if not (uses_map(front) or uses_map(back)):
+        return None
+    if (front.diffuse_texture, front.alpha_texture) != (back.diffuse_texture, back.alpha_texture):
+        raise SceneError(f"{where}.back_material: its texture must be the front material's "
+                         f"(one texture a mesh; got {back.diffuse_texture!r} and "
+                         f"{front.diffuse_texture!r})")
+    return front
+
+
+def mesh_opacity(scene: Scene, mesh: Mesh, where: str = "mesh") -> float:
+    """Opacity for the opaque / transparent split: the materials' (Scene.material_opacity,
+    which counts mask and opaque materials as 1) times, for blended materials, the texture's
+    lowest alpha."""
+    alpha = scene.material_opacity(mesh)
+    m = mesh_material(scene, mesh, where)
+    if m is not None and m.alpha_mode == "blend" and alpha > 0:
+        alpha = min(alpha, alpha * load(m, scene.base_dir, where).min_alpha)
+    return alpha
+
+
+# -- the reference's sampler -------------------------------------------------------------------
+
+def _bilinear(level: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    h, w = level.shape[:2]
+    x, y = uv[:, 0] * w - 0.5, uv[:, 1] * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    i0, j0 = x0.astype(np.int64) % w, y0.astype(np.int64) % h
+    i1, j1 = (i0 + 1) % w, (j0 + 1) % h
+    top = level[j0, i0] * (1 - fx) + level[j0, i1] * fx
+    bot = level[j1, i0] * (1 - fx) + level[j1, i1] * fx
+    return top * (1 - fy) + bot * fy
+
+
+def lod(tex: Texture, duv_dx: np.ndarray, duv_dy: np.ndarray) -> np.ndarray:
+    """λ from window-space derivatives of (u, v), (k, 2) each."""
+    size = np.array(tex.size, np.float64)
+    rho = np.maximum(np.linalg.norm(duv_dx * size, axis=1), np.linalg.norm(duv_dy * size, axis=1))
+    with np.errstate(divide="ignore"):
+        return np.log2(rho)
+
+
+def sample(tex: Texture, uv: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Trilinear, repeat-wrapped RGBA (linear colour) at (k, 2) uv and (k,) λ."""
+    lam = np.clip(np.nan_to_num(lam, nan=0.0, neginf=0.0), 0.0, len(tex.linear) - 1)
+    lo = np.floor(lam).astype(np.int64)
+    f = (lam - lo)[:, None]
+    out = np.zeros((len(uv), 4))
+    for k in np.unique(lo):
+        sel = lo == k
+        a = _bilinear(tex.linear[k], uv[sel])
+        if k + 1 < len(tex.linear):
+            a = a * (1 - f[sel]) + _bilinear(tex.linear[k + 1], uv[sel]) * f[sel]
+        out[sel] = a
+    return out
