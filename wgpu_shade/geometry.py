@@ -215,7 +215,7 @@ def _load_file(path: Path):
     if normals is None:
         # vertex normals need adjacency: weld corners that sit at the same point (STL stores
         # every triangle's corners separately)
-        key = np.c_[pos, *(a for a in (colors, uv) if a is not None)]
+        key = np.concatenate([pos, *(a for a in (colors, uv) if a is not None)], 1)
         _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
         pos, faces = pos[first], inverse.reshape(-1)[faces]
         colors = None if colors is None else colors[first]
@@ -276,9 +276,10 @@ def finish(pos, nrm, faces, colors, normal_mode: str, where: str, uv=None) -> Me
 
 def flat_arrays(md: MeshData, gl_provoking: bool):
     """De-indexed triangles for flat shading: (positions, shade_points, shade_normals, colors),
-    each (3F, k), and the corners' texture coordinates (or None).  Every corner of a face carries the same shade point and normal, so the colour
-    is one per primitive.  ``gl_provoking``: OpenGL's rule, the last vertex's position, normal and
-    colour; otherwise the face centroid and unit face normal (colour: the corners' mean)."""
+    each (3F, k), and the corners' texture coordinates (or None).  Every corner of a face
+    carries the same shade point and normal, so the colour is one per primitive.
+    ``gl_provoking``: OpenGL's rule, the last vertex's position, normal and colour; otherwise
+    the face centroid and unit face normal (colour: the corners' mean)."""
     tri = md.faces
     pos = md.positions[tri]  # (F, 3, 3)
     if gl_provoking:
