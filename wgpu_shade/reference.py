@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import geometry, transforms
+from . import geometry, textures, transforms
 from .assets import expand_file_materials
 from .image import Image, to_8bit
 from .scene import Material, Scene
@@ -71,8 +71,9 @@ def _eye_lights(scene: Scene, view: np.ndarray) -> _Lights:
 
 
 def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, mat: Material,
-                 vcolor: np.ndarray | None) -> np.ndarray:
-    """OpenGL 2.1 eq. 2.1 at eye-space points p with normals n (any length): (k, 4) RGBA."""
+                 vcolor: np.ndarray | None, modulated: bool = False):
+    """OpenGL 2.1 eq. 2.1 at eye-space points p with normals n (any length): (k, 4) RGBA;
+    with ``modulated`` also the (k, 3) part a diffuse texture scales (see lighting.wgsl)."""
     k = len(p)
     ka = np.broadcast_to(np.asarray(mat.ambient[:3]), (k, 3))
     kd = np.broadcast_to(np.asarray(mat.diffuse[:3]), (k, 3))
@@ -84,6 +85,7 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
     n = _unit(n)
     v = _unit(-p) if scene.local_viewer else np.broadcast_to([0.0, 0.0, 1.0], (k, 3))
     c = ke + ka * np.asarray(scene.light_model.ambient[:3])
+    mod = ka * np.asarray(scene.light_model.ambient[:3])
     blinn = scene.render.specular == "blinn"
     for i in range(len(lights.pos)):
         lp = lights.pos[i]
@@ -110,6 +112,7 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
             scale = scale * np.where(inside, np.maximum(cos_a, 0.0) ** lights.spot_exp[i], 0.0)
         ndl = (n * l_dir).sum(1)
         term = ka * lights.ambient[i] + np.maximum(ndl, 0)[:, None] * kd * lights.diffuse[i]
+        mod = mod + scale[:, None] * term
         if blinn:
             s = np.maximum((n * _unit(l_dir + v)).sum(1), 0.0)
         else:
@@ -119,7 +122,8 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
         c = c + scale[:, None] * term
     if scene.clamp_color:
         c = np.clip(c, 0.0, 1.0)
-    return np.concatenate([c, alpha[:, None]], 1)
+    rgba = np.concatenate([c, alpha[:, None]], 1)
+    return (rgba, mod) if modulated else rgba
 
 
 def fog_factor(scene: Scene, z: np.ndarray) -> np.ndarray:
@@ -206,8 +210,10 @@ class _Raster:
         self.cmp = _CMP[compare]
         self.write = depth_write
 
-    def triangle(self, win: np.ndarray, inv_w: np.ndarray, tid: int) -> None:
-        """Rasterise one triangle given in window coordinates (x right, y down, z depth)."""
+    def triangle(self, win: np.ndarray, inv_w: np.ndarray, tid: int, keep=None) -> None:
+        """Rasterise one triangle given in window coordinates (x right, y down, z depth).
+        ``keep(tid, rows, cols, bary)``: which pixel-centre fragments survive the fragment
+        shader (alpha_mode mask discards), evaluated at the centre as the GPU does."""
         x, y, z = win[:, 0], win[:, 1], win[:, 2]
         area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
         if area == 0 or not np.isfinite(area):
@@ -227,6 +233,14 @@ class _Raster:
         with np.errstate(divide="ignore", invalid="ignore"):  # far outside: never used
             pc /= pc.sum(-1, keepdims=True)  # perspective-correct, used for shading
         dist = np.min(np.abs(bc) * abs(area) / edge_len, axis=-1)
+        kept = None
+        if keep is not None:
+            inside = _covered(x, y, px, py)
+            for s_off in self.offsets:
+                inside |= _covered(x, y, px - 0.5 + s_off[0], py - 0.5 + s_off[1])
+            kept = np.zeros(px.shape, bool)
+            kept[inside] = keep(tid, (py[inside] - 0.5).astype(np.int64),
+                                (px[inside] - 0.5).astype(np.int64), pc[inside])
         for s, (ox, oy) in enumerate(self.offsets):
             qx, qy = px - 0.5 + ox, py - 0.5 + oy
             b = bc if (ox, oy) == (0.5, 0.5) else _edges(x, y, qx, qy)
@@ -234,6 +248,8 @@ class _Raster:
             zs = b @ z
             tile = (s, slice(y0, y1 + 1), slice(x0, x1 + 1))
             ok = inside & (zs >= 0) & (zs <= 1) & self.cmp(zs, self.depth[tile])
+            if kept is not None:
+                ok &= kept
             if not ok.any():
                 continue
             if self.write:
@@ -291,11 +307,69 @@ def composite_exact(fragments: dict, under: np.ndarray) -> np.ndarray:
     return (acc + trans[:, None] * under.reshape(-1, 4)).reshape(h, w, 4)
 
 
-def _is_transparent(scene: Scene, mesh, md) -> bool:
+def _is_transparent(scene: Scene, mesh, md, where: str) -> bool:
     if scene.transparency == "none":
         return False
     vertex_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
-    return min(scene.material_opacity(mesh), vertex_alpha) < 1
+    return min(textures.mesh_opacity(scene, mesh, where), vertex_alpha) < 1
+
+
+class _Texturing:
+    """Per triangle (global id): window corners, 1/w and corner texture coordinates, so the
+    texture coordinates can be evaluated anywhere in the window, as the GPU's 2×2 quads do."""
+
+    def __init__(self):
+        self.win, self.inv_w, self.uv, self.cw = [], [], [], []
+
+    def add(self, win, inv_w, uv, cw) -> None:
+        self.win.append(win[:, :2])
+        self.inv_w.append(inv_w)
+        self.uv.append(np.zeros((3, 2)) if uv is None else uv)
+        self.cw.append(cw)
+
+    def freeze(self) -> None:
+        """Lists to arrays, once every triangle is in."""
+        if isinstance(self.win, list):
+            n = len(self.win)
+            self.win = np.asarray(self.win).reshape(n, 3, 2)
+            self.inv_w = np.asarray(self.inv_w).reshape(n, 3)
+            self.uv = np.asarray(self.uv).reshape(n, 3, 2)
+            self.cw = np.asarray(self.cw).reshape(n, 3, 3)
+
+    def _get(self, tids: np.ndarray):
+        """(window xy, 1/w, corner uv, corner weights) rows for ``tids``: from the lists while
+        triangles are still being added (one triangle: the mask test), then from arrays."""
+        if isinstance(self.win, list):
+            if len(tids) and (tids == tids[0]).all():
+                t = int(tids[0])
+                return tuple(np.broadcast_to(a[t], (len(tids), *np.shape(a[t])))
+                             for a in (self.win, self.inv_w, self.uv, self.cw))
+            self.freeze()
+        return self.win[tids], self.inv_w[tids], self.uv[tids], self.cw[tids]
+
+    def uv_at(self, tids: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+        """Perspective-correct (u, v) of triangles ``tids`` at window points (extrapolated
+        outside the triangle, as helper invocations are)."""
+        win, inv_w, uv, cw = self._get(tids)
+        x, y = win[:, :, 0], win[:, :, 1]
+        b = np.stack([(x[:, (i + 2) % 3] - x[:, (i + 1) % 3]) * (qy - y[:, (i + 1) % 3])
+                      - (y[:, (i + 2) % 3] - y[:, (i + 1) % 3]) * (qx - x[:, (i + 1) % 3])
+                      for i in range(3)], 1) * inv_w
+        b /= b.sum(1, keepdims=True)
+        wts = np.einsum("kp,kpo->ko", b, cw)
+        return np.einsum("ko,koc->kc", wts, uv)
+
+    def texel(self, tex, tids, rows, cols, bary) -> np.ndarray:
+        """The texture at the fragments: λ from the differences across each pixel's 2×2 quad
+        (coarse derivatives: the quad's top-left pixel and its right / lower neighbours)."""
+        _, _, uvc, cw = self._get(tids)
+        wts = np.einsum("kp,kpo->ko", bary, cw)
+        uv = np.einsum("ko,koc->kc", wts, uvc)
+        qx, qy = (cols & ~1) + 0.5, (rows & ~1) + 0.5
+        base = self.uv_at(tids, qx, qy)
+        lam = textures.lod(tex, self.uv_at(tids, qx + 1, qy) - base,
+                           self.uv_at(tids, qx, qy + 1) - base)
+        return textures.sample(tex, uv, lam)
 
 
 def render_reference(scene: Scene | dict | str) -> Image:
@@ -312,11 +386,52 @@ def render_reference(scene: Scene | dict | str) -> Image:
     # per triangle (global id): mesh index, corner attributes for shading, facing
     tri_mesh, tri_front, corners = [], [], []  # corners: (mesh, face, weights of its corners)
     per_mesh = {}
+    texturing = _Texturing()
+
+    def side_material(mi: int, front: np.ndarray) -> tuple:
+        """Front or back material of mesh mi per fragment (back only when two-sided)."""
+        m = scene.meshes[mi]
+        two = scene.light_model.two_side
+        return np.asarray(front) | (not two), scene.material_of(m.material), \
+            scene.material_of(m.back_material or m.material)
+
+    def masked(mi: int) -> bool:
+        m = scene.meshes[mi]
+        return mi in mesh_tex and "mask" in (scene.material_of(m.material).alpha_mode,
+                                              scene.material_of(m.back_material
+                                                                or m.material).alpha_mode)
+
+    def keep(tid: int, rows, cols, bary) -> np.ndarray:
+        """alpha_mode mask: fragments whose alpha (material or vertex, times texel) is at least
+        the cutoff (the GPU's test in mesh.wgsl apply_texture)."""
+        if not len(rows):
+            return np.zeros(0, bool)
+        mi = tri_mesh[tid]
+        tids = np.full(len(rows), tid)
+        t = texturing.texel(mesh_tex[mi], tids, rows, cols, bary)
+        fr, fm, bm = side_material(mi, np.full(len(rows), tri_front[tid]))
+        alpha = np.where(fr, fm.opacity, bm.opacity)
+        cols_v = per_mesh_colors[mi]
+        if cols_v is not None:
+            f = scene_faces[mi][corners[tid][1]]
+            wts = bary @ corners[tid][2]
+            alpha = wts @ cols_v[f, 3]
+        a = alpha * t[:, 3]
+        cut = np.where(fr, fm.alpha_cutoff, bm.alpha_cutoff)
+        mode_mask = np.where(fr, fm.alpha_mode == "mask", bm.alpha_mode == "mask")
+        return ~mode_mask | (a >= cut)
+
+    per_mesh_colors: dict = {}
+    scene_faces: dict = {}
+    mesh_tex = {}  # mesh index -> (Texture, material index per facing) for textured meshes
     pending = []  # transparent triangles: (tid, window coords, 1/w), after all opaque ones
     gl_flat = scene.is_gl
     for mi, mesh in enumerate(scene.meshes):
-        md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}")
-        transparent = _is_transparent(scene, mesh, md)
+        mapped = textures.mesh_material(scene, mesh, f"meshes.{mi}")
+        md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}", uv=mapped is not None)
+        transparent = _is_transparent(scene, mesh, md, f"meshes.{mi}")
+        if mapped is not None:
+            mesh_tex[mi] = textures.load(mapped, scene.base_dir, f"meshes.{mi}.material")
         mv = view @ mesh.transform.to_matrix()
         nm = np.linalg.inv(mv[:3, :3]).T
         pe = md.positions @ mv[:3, :3].T + mv[:3, 3]
@@ -325,6 +440,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
         back_m = scene.material_of(mesh.back_material or mesh.material)
         faces = md.faces
         cols = md.colors
+        per_mesh_colors[mi], scene_faces[mi] = cols, faces
         # lit colours where shading is not per fragment: per vertex, or per face for flat
         lit = None
         if r.shading == "gouraud":
@@ -357,17 +473,22 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 tri_mesh.append(mi)
                 tri_front.append(front)
                 corners.append((mi, fi, piece[:, 4:7]))
+                texturing.add(win, 1.0 / wv, None if md.uv is None else md.uv[f], piece[:, 4:7])
                 if transparent:
                     pending.append((tid, win, 1.0 / wv))
                 else:
-                    ras.triangle(win, 1.0 / wv, tid)
+                    ras.triangle(win, 1.0 / wv, tid, keep if masked(mi) else None)
         per_mesh[mi] = (pe, ne, cols, faces, front_m, back_m, lit)
 
     tri_mesh_a = np.asarray(tri_mesh, np.int64)
     tri_front_a = np.asarray(tri_front, bool)
 
-    def shade(tids: np.ndarray, bary: np.ndarray) -> np.ndarray:
-        """Lit, fogged RGBA of triangles ``tids`` at perspective-correct barycentrics."""
+    texturing.freeze()
+
+    def shade(tids: np.ndarray, bary: np.ndarray, rows: np.ndarray,
+              cols_px: np.ndarray) -> np.ndarray:
+        """Lit, fogged RGBA of triangles ``tids`` at perspective-correct barycentrics, at
+        window pixels (rows, cols_px)."""
         out = np.zeros((len(tids), 4))
         if not len(tids):
             return out
@@ -389,17 +510,26 @@ def render_reference(scene: Scene | dict | str) -> Image:
             if r.shading == "phong":
                 n = (ne[f] * wk).sum(1)
                 vc = None if cols is None else (cols[f] * wk).sum(1)
-                res = np.zeros((k.sum(), 4))
+                res = np.zeros((k.sum(), 7))
                 for side, mat, sign in ((fr, front_m, 1.0), (~fr, back_m, -1.0)):
                     if side.any():
-                        res[side] = light_points(scene, lights, p[side], sign * n[side], mat,
-                                                 None if vc is None else vc[side])
+                        res[side] = np.concatenate(light_points(
+                            scene, lights, p[side], sign * n[side], mat,
+                            None if vc is None else vc[side], modulated=True), 1)
             else:
                 fsel = face_idx[k]
                 front_c = (lit[0][fsel] * wk).sum(1)
                 back_c = (lit[1][fsel] * wk).sum(1)
                 res = np.where(fr[:, None], front_c, back_c)
-            out[k] = res
+            if mi in mesh_tex:  # mesh.wgsl apply_texture
+                t = texturing.texel(mesh_tex[mi], tids[k], rows[k], cols_px[k], bary[k])
+                rgb = res[:, :3] + (t[:, :3] - 1) * res[:, 4:7]
+                if scene.clamp_color:
+                    rgb = np.clip(rgb, 0.0, 1.0)
+                modes = np.where(fr, front_m.alpha_mode, back_m.alpha_mode)
+                alpha = np.where(modes == "blend", res[:, 3] * t[:, 3], 1.0)
+                res = np.c_[rgb, alpha]
+            out[k] = res[:, :4]
         if scene.fog is not None and scene.fog.mode != "none":
             s = fog_factor(scene, eye_z)[:, None]
             out[:, :3] = s * out[:, :3] + (1 - s) * np.asarray(scene.fog.color[:3])
@@ -408,7 +538,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     hdr = np.zeros((len(ras.offsets), h, w, 4))
     hdr[:] = scene.background
     sel = np.nonzero(ras.tri >= 0)
-    hdr[sel] = shade(ras.tri[sel], ras.bary[sel])
+    hdr[sel] = shade(ras.tri[sel], ras.bary[sel], sel[1], sel[2])
     hdr_px = hdr[: ras.n_color].mean(0)
     layers = np.zeros((h, w), np.int64)  # transparent depth complexity per pixel
     if pending:
@@ -422,7 +552,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 frags[key].append(val)
         frags = {k: np.concatenate(v) for k, v in frags.items()}
         np.add.at(layers, (frags["row"], frags["col"]), 1)
-        frags["rgba"] = shade(frags["tid"], frags["bary"])
+        frags["rgba"] = shade(frags["tid"], frags["bary"], frags["row"], frags["col"])
         # an 8-bit framebuffer holds the opaque image clamped to [0, 1] before anything is
         # composited over it; a float one holds it as computed
         under = hdr_px if r.hdr else np.clip(hdr_px, 0.0, 1.0)
@@ -441,7 +571,9 @@ def render_reference(scene: Scene | dict | str) -> Image:
 
 
 def _lit_both(scene, lights, p, n, cols, front_m, back_m):
-    front = light_points(scene, lights, p, n, front_m, cols)
+    """Front and back (k, 7) rows: RGBA and the part a texture scales."""
+    front = np.concatenate(light_points(scene, lights, p, n, front_m, cols, modulated=True), 1)
     if not scene.light_model.two_side:
         return front, front
-    return front, light_points(scene, lights, p, -n, back_m, cols)
+    return front, np.concatenate(light_points(scene, lights, p, -n, back_m, cols,
+                                              modulated=True), 1)
