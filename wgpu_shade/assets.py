@@ -1,7 +1,8 @@
-"""Scene preparation for mesh files that carry their own materials (OBJ + MTL).
+"""Scene preparation for mesh files that carry their own materials (OBJ + MTL, glTF / GLB).
 
 :func:`expand_file_materials` turns every ``file`` mesh whose OBJ names MTL materials into one
-inline mesh per material, each with a :class:`~wgpu_shade.scene.Material` made from the MTL:
+inline mesh per material, each with a :class:`~wgpu_shade.scene.Material` made from the MTL
+(glTF / GLB files: one inline mesh per primitive, materials by wgpu_shade/gltf.py's mapping):
 
 * ``Ka`` → ambient, ``Kd`` → diffuse, ``Ks`` → specular, ``Ke`` → emission, ``Ns`` → shininess
   (clamped to >= 0).  Keys the MTL leaves out keep the Material defaults.
@@ -12,6 +13,9 @@ inline mesh per material, each with a :class:`~wgpu_shade.scene.Material` made f
   scene's ``render.specular`` model, Blinn–Phong by default).  Any other value is mapped to 2
   (3–10 are model 2 plus reflection / refraction / shadow effects this renderer does not have)
   with a ``warnings.warn``.
+* ``map_Kd`` → ``diffuse_texture``, ``map_d`` → ``alpha_texture`` (the file name is the last
+  word; options such as ``-s`` are ignored).  Like ``mtllib``, the name must stay inside the
+  OBJ's folder (for the service: an uploaded file); one that leaves it is a SceneError.
 
 A scene material whose name equals the MTL material's name overrides it; a mesh that names
 ``material`` keeps it for all its parts.  New materials are added as ``"<file stem>/<name>"``.
@@ -30,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .gltf import GLTF_SUFFIXES
+from .gltf import file_parts as gltf_parts
 from .scene import Material, Mesh, Scene, SceneError
 
 _CACHE: dict = {}
@@ -76,7 +82,7 @@ def parse_mtl(text: str) -> dict[str, dict]:
     """{material name: {"Ka": (r, g, b), ..., "Ns": n, "d": d, "Tr": tr, "illum": i}}, read
     from the text directly (comments after ``#`` removed, any whitespace, keys case-blind)."""
     names = {"ka": "Ka", "kd": "Kd", "ks": "Ks", "ke": "Ke", "ns": "Ns", "d": "d", "tr": "Tr",
-             "illum": "illum"}
+             "illum": "illum", "map_kd": "map_Kd", "map_d": "map_d"}
     out: dict[str, dict] = {}
     cur = None
     for raw in text.splitlines():
@@ -88,6 +94,10 @@ def parse_mtl(text: str) -> dict[str, dict]:
             cur = out.setdefault(" ".join(parts[1:]), {})
             continue
         if cur is None or key not in names:
+            continue
+        if key.startswith("map_"):
+            if len(parts) > 1:
+                cur[names[key]] = parts[-1]
             continue
         vals = _floats(parts[1:])
         if not vals:
@@ -102,8 +112,20 @@ def parse_mtl(text: str) -> dict[str, dict]:
     return out
 
 
-def mtl_material(values: dict, where: str = "material") -> Material:
-    """The Material for one MTL entry (the rules in the module docstring)."""
+def _texture(values: dict, key: str, folder: Path | None, where: str) -> str | None:
+    name = values.get(key)
+    if name is None or folder is None:
+        return name
+    p = _inside(folder, name)
+    if p is None:
+        raise SceneError(f"{where}: {key} {name!r} leaves the OBJ file's folder (textures must "
+                         f"sit beside it, for the service among the uploaded files)")
+    return str(p)
+
+
+def mtl_material(values: dict, where: str = "material", folder: Path | None = None) -> Material:
+    """The Material for one MTL entry (the rules in the module docstring); texture names are
+    resolved inside ``folder``."""
     if "d" in values:
         alpha = values["d"]
     elif "Tr" in values:
@@ -127,7 +149,8 @@ def mtl_material(values: dict, where: str = "material") -> Material:
         ks = (0.0,) * 3
     return Material(ambient=(*ka, 1.0), diffuse=(*kd, alpha), specular=(*ks, 1.0),
                     emission=(*ke, 1.0), shininess=max(float(values.get("Ns", 0.0)), 0.0),
-                    alpha=alpha)
+                    alpha=alpha, diffuse_texture=_texture(values, "map_Kd", folder, where),
+                    alpha_texture=_texture(values, "map_d", folder, where))
 
 
 # -- per-file work, cached --------------------------------------------------------------------
@@ -174,7 +197,7 @@ def _mtl_files(path: Path) -> list[Path]:
 
 def _file_parts(path: Path):
     """[(mtl name, Material, Mesh fields dict)] for an OBJ with MTL materials, else None."""
-    from .geometry import _parts
+    from .geometry import _parts, mesh_uv
 
     libs = _mtl_files(path)
     mtl: dict[str, dict] = {}
@@ -198,12 +221,15 @@ def _file_parts(path: Path):
         cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
         n = (None if cached is None or len(cached) != len(v)
              else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
+        uv = mesh_uv(g)
         if n is None:  # weld corners at the same point so vertex normals see the adjacency
-            _, first, inverse = np.unique(v, axis=0, return_index=True, return_inverse=True)
+            key = v if uv is None else np.c_[v, uv]  # (keeping texture seams apart)
+            _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
             v, f = v[first], inverse.reshape(-1)[f]
-        fields = {"vertices": v, "faces": f, "normals": n}
+            uv = None if uv is None else uv[first]
+        fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv}
         base = Mesh(**{k: a for k, a in fields.items() if a is not None})
-        material = mtl_material(mtl[name], f"{path.name}: material {name!r}")
+        material = mtl_material(mtl[name], f"{path.name}: material {name!r}", path.parent)
         out.append((name, material, base))
     return out or None
 
@@ -221,9 +247,12 @@ def _cached_parts(path: Path):
                 return parts
         except OSError:
             pass
-    libs = _mtl_files(path)
+    if path.suffix.lower() in GLTF_SUFFIXES:
+        libs, parts = [], gltf_parts(path)  # buffers and images are inside a GLB
+    else:
+        libs = _mtl_files(path)
+        parts = _file_parts(path)
     stats = [_stat(p) if p.is_file() else None for p in libs]
-    parts = _file_parts(path)
     if len(_CACHE) >= _CACHE_MAX:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = (libs, stats, parts)
@@ -232,12 +261,13 @@ def _cached_parts(path: Path):
 
 def expand_file_materials(scene: Scene) -> Scene:
     """``scene`` with every OBJ ``file`` mesh that has MTL materials split into one inline mesh
-    per material (see the module docstring).  Other meshes pass through unchanged; a scene
-    without such meshes is returned as it is."""
+    per material, and every glTF / GLB file mesh into one inline mesh per primitive (see the
+    module docstring).  Other meshes pass through unchanged; a scene without such meshes is
+    returned as it is.  (A glTF file's KHR_lights_punctual lights are a separate step.)"""
     meshes, materials, changed = [], dict(scene.materials), False
     for mesh in scene.meshes:
         parts = None
-        if mesh.file is not None and Path(mesh.file).suffix.lower() == ".obj":
+        if mesh.file is not None and Path(mesh.file).suffix.lower() in (".obj", *GLTF_SUFFIXES):
             p = Path(mesh.file)
             if not p.is_absolute() and scene.base_dir:
                 p = Path(scene.base_dir) / p
@@ -258,9 +288,10 @@ def expand_file_materials(scene: Scene) -> Scene:
                     k += 1
                     ref = f"{stem}/{name}#{k}"
                 materials[ref] = material
+            own = {k: v for k in ("cull", "two_side") if (v := getattr(mesh, k)) is not None}
             meshes.append(base.model_copy(update={
                 "transform": mesh.transform, "normal_mode": mesh.normal_mode,
-                "material": ref, "back_material": mesh.back_material}))
+                "material": ref, "back_material": mesh.back_material, **own}))
     if not changed:
         return scene
     return scene.model_copy(update={"meshes": meshes, "materials": materials})

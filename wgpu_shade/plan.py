@@ -141,7 +141,7 @@ def make_plan(scene: Scene) -> Plan:
         "SPECULAR_BLINN": r.specular == "blinn",
         "LOCAL_VIEWER": scene.local_viewer,
         "CLAMP_COLOR": scene.clamp_color,
-        "TWO_SIDE": scene.light_model.two_side,
+        "TWO_SIDE": scene.light_model.two_side,  # per mesh: Scene.mesh_two_side (renderer)
         "FOG_MODE": _FOG[scene.fog_mode],
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
         "REVERSED_Z": scene.reversed_z,

@@ -391,7 +391,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     def side_material(mi: int, front: np.ndarray) -> tuple:
         """Front or back material of mesh mi per fragment (back only when two-sided)."""
         m = scene.meshes[mi]
-        two = scene.light_model.two_side
+        two = scene.mesh_two_side(m)
         return np.asarray(front) | (not two), scene.material_of(m.material), \
             scene.material_of(m.back_material or m.material)
 
@@ -444,7 +444,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
         # lit colours where shading is not per fragment: per vertex, or per face for flat
         lit = None
         if r.shading == "gouraud":
-            lit = _lit_both(scene, lights, pe, ne, cols, front_m, back_m)
+            lit = _lit_both(scene, lights, pe, ne, cols, front_m, back_m, mesh)
             lit = (lit[0][faces], lit[1][faces])  # (F, 3, 4) each
         elif r.shading == "flat":
             tri_p = pe[faces]
@@ -455,7 +455,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 sp = tri_p.mean(1)
                 sn = np.cross(tri_p[:, 1] - tri_p[:, 0], tri_p[:, 2] - tri_p[:, 0])
                 sc = None if cols is None else cols[faces].mean(1)
-            fl = _lit_both(scene, lights, sp, sn, sc, front_m, back_m)
+            fl = _lit_both(scene, lights, sp, sn, sc, front_m, back_m, mesh)
             lit = (np.repeat(fl[0][:, None], 3, 1), np.repeat(fl[1][:, None], 3, 1))
         clip = np.c_[pe, np.ones(len(pe))] @ proj.T
         for fi, f in enumerate(faces):
@@ -467,7 +467,8 @@ def render_reference(scene: Scene | dict | str) -> Image:
                 sa = ((ndc[1, 0] - ndc[0, 0]) * (ndc[2, 1] - ndc[0, 1])
                       - (ndc[2, 0] - ndc[0, 0]) * (ndc[1, 1] - ndc[0, 1]))
                 front = (sa > 0) == (r.front_face == "ccw")
-                if (r.cull == "back" and not front) or (r.cull == "front" and front):
+                cull = scene.mesh_cull(mesh)
+                if (cull == "back" and not front) or (cull == "front" and front):
                     continue
                 tid = len(tri_mesh)
                 tri_mesh.append(mi)
@@ -506,7 +507,8 @@ def render_reference(scene: Scene | dict | str) -> Image:
             wk = wts[k][:, :, None]
             p = (pe[f] * wk).sum(1)
             eye_z[k] = -p[:, 2]
-            fr = fronts[k] if scene.light_model.two_side else np.ones(k.sum(), bool)
+            two = scene.mesh_two_side(scene.meshes[mi])
+            fr = fronts[k] if two else np.ones(k.sum(), bool)
             if r.shading == "phong":
                 n = (ne[f] * wk).sum(1)
                 vc = None if cols is None else (cols[f] * wk).sum(1)
@@ -570,10 +572,10 @@ def render_reference(scene: Scene | dict | str) -> Image:
 
 
 
-def _lit_both(scene, lights, p, n, cols, front_m, back_m):
+def _lit_both(scene, lights, p, n, cols, front_m, back_m, mesh):
     """Front and back (k, 7) rows: RGBA and the part a texture scales."""
     front = np.concatenate(light_points(scene, lights, p, n, front_m, cols, modulated=True), 1)
-    if not scene.light_model.two_side:
+    if not scene.mesh_two_side(mesh):
         return front, front
     return front, np.concatenate(light_points(scene, lights, p, -n, back_m, cols,
                                               modulated=True), 1)

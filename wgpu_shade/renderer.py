@@ -7,7 +7,7 @@ from __future__ import annotations
 import hashlib
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +42,8 @@ class GpuMesh:
     center: np.ndarray  # model-space bounding-box centre; buffers hold positions relative to it
     half_size: np.ndarray  # model-space bounding-box half extents
     textured: bool = False  # drawn with the texture shaders (wgsl/texture_map.wgsl)
+    cull: str = "none"  # this frame's face culling and two-sided lighting for the mesh
+    two_side: bool = False
 
 
 @dataclass
@@ -208,13 +210,14 @@ class Renderer:
         if frame.scene.reversed_z:
             depth = (_REVERSED_TEST.get(depth[0], depth[0]), depth[1])
         key = (r.shading, r.precision, tuple(sorted(frame.plan.constants.items())),
-               gm.vertex_colors, gm.textured,
-               frame.samples, r.cull, r.front_face, kind, targets, depth, extra_layout, fragment)
+               gm.vertex_colors, gm.textured, frame.samples, gm.cull, gm.two_side,
+               r.front_face, kind, targets, depth, extra_layout, fragment)
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
         consts = dict(frame.plan.constants)
         consts["VERTEX_COLORS"] = float(gm.vertex_colors)
+        consts["TWO_SIDE"] = float(gm.two_side)
         entry = fragment or ("fs_" + r.shading + (f"_{kind}" if kind else ""))
         module = self.mesh_module(r.precision, gm.textured)
         groups = ("frame", "draw") + ((extra_layout,) if extra_layout else ())
@@ -227,7 +230,7 @@ class Renderer:
                                                                     gm.vertex_colors,
                                                                     gm.textured)},
             primitive={"topology": "triangle-list", "front_face": r.front_face,
-                       "cull_mode": r.cull},
+                       "cull_mode": gm.cull},
             depth_stencil={"format": "depth32float", "depth_write_enabled": depth[1],
                            "depth_compare": depth[0]},
             multisample={"count": frame.samples},
@@ -446,7 +449,8 @@ class Renderer:
         flat = r.shading == "flat"
         mapped = [textures.mesh_material(scene, m, f"meshes.{i}")
                   for i, m in enumerate(scene.meshes)]
-        meshes = [self._mesh(m, i, scene, flat, mapped[i] is not None)
+        meshes = [replace(self._mesh(m, i, scene, flat, mapped[i] is not None),
+                          cull=scene.mesh_cull(m), two_side=scene.mesh_two_side(m))
                   for i, m in enumerate(scene.meshes)]
         groups = [None if t is None else self._texture_group(
             textures.load(t, scene.base_dir, f"meshes.{i}.material")) for i, t in enumerate(mapped)]

@@ -281,6 +281,9 @@ class Mesh(_Model):
 
     Per-vertex ``colors`` replace the material's ambient and diffuse colour, like
     glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE).
+
+    ``cull`` and ``two_side`` override ``render.cull`` and ``light_model.two_side`` for this
+    mesh (glTF's ``doubleSided`` sets them: none + two-sided, or back-face culling).
     """
 
     primitive: Literal["sphere", "cube", "plane", "torus"] | None = None
@@ -298,6 +301,8 @@ class Mesh(_Model):
     material: str | Material | None = None
     back_material: str | Material | None = None
     transform: Transform = Transform()
+    cull: Literal["none", "back", "front"] | None = None
+    two_side: bool | None = None
 
     @model_validator(mode="after")
     def _check(self) -> Mesh:
@@ -453,6 +458,12 @@ class Scene(_Model):
         if ref is None:
             return Material()
         return self.materials[ref] if isinstance(ref, str) else ref
+
+    def mesh_cull(self, mesh: Mesh) -> str:
+        return self.render.cull if mesh.cull is None else mesh.cull
+
+    def mesh_two_side(self, mesh: Mesh) -> bool:
+        return self.light_model.two_side if mesh.two_side is None else mesh.two_side
 
     def material_opacity(self, mesh: Mesh) -> float:
         """The lower opacity of the mesh's front and back materials (vertex colours and

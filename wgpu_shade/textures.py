@@ -21,8 +21,9 @@ A reference ``"<file>.glb#<n>"`` names image n embedded in a glTF file (see gltf
 
 from __future__ import annotations
 
+import functools
 import hashlib
-from dataclasses import dataclass
+import re
 from pathlib import Path
 
 import numpy as np
@@ -40,12 +41,18 @@ def srgb_decode(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-@dataclass(frozen=True, eq=False)
 class Texture:
-    key: str  # content hash: GPU textures are shared by it
-    levels: list[np.ndarray]  # (h, w, 4) uint8, sRGB colour + linear alpha, bottom row first
-    linear: list[np.ndarray]  # the same levels decoded, float64
-    min_alpha: float
+    """``levels``: (h, w, 4) uint8 mip levels, sRGB colour + linear alpha, bottom row first;
+    ``key``: their content hash (GPU textures are shared by it)."""
+
+    def __init__(self, key: str, levels: list[np.ndarray]):
+        self.key, self.levels = key, levels
+        self.min_alpha = float(levels[0][..., 3].min()) / 255.0
+
+    @functools.cached_property
+    def linear(self) -> list[np.ndarray]:
+        """The same levels decoded to float64 (the reference samples these)."""
+        return [_decoded(lv) for lv in self.levels]
 
     @property
     def size(self) -> tuple[int, int]:
@@ -77,11 +84,20 @@ def _decoded(level: np.ndarray) -> np.ndarray:
     return out
 
 
+_EMBEDDED = re.compile(r"(.*?\.(?:glb|gltf))#(.*)", re.I | re.S)
+
+
+def _split(ref: str) -> tuple[str, str]:
+    """(file, embedded geometry name or "")."""
+    m = _EMBEDDED.fullmatch(ref)
+    return (m.group(1), m.group(2)) if m else (ref, "")
+
+
 def _pil_of(ref: str, base_dir: str | None, where: str):
     """The PIL image a texture reference names (a file, or an image inside a glTF file)."""
     from PIL import Image as PILImage
 
-    name, _, index = ref.partition("#")
+    name, index = _split(ref)
     p = Path(name)
     if not p.is_absolute() and base_dir:
         p = Path(base_dir) / p
@@ -102,7 +118,7 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
 def _stamp(ref: str | None, base_dir: str | None):
     if ref is None:
         return None
-    p = Path(ref.partition("#")[0])
+    p = Path(_split(ref)[0])
     if not p.is_absolute() and base_dir:
         p = Path(base_dir) / p
     try:
@@ -144,11 +160,11 @@ def load(material: Material, base_dir: str | None, where: str = "material") -> T
         a = np.asarray(band, np.uint16)
         rgba[..., 3] = (rgba[..., 3].astype(np.uint16) * a + 127) // 255
     rgba = np.ascontiguousarray(rgba[::-1])  # bottom row first: v = 0 at the bottom
-    levels = mip_chain(rgba)
     digest = hashlib.blake2b(rgba.tobytes(), digest_size=12)
     digest.update(repr(rgba.shape).encode())
-    tex = Texture(digest.hexdigest(), levels, [_decoded(lv) for lv in levels],
-                  float(rgba[..., 3].min()) / 255.0)
+    tex = next((t for t in _CACHE.values() if t.key == digest.hexdigest()), None)
+    if tex is None:  # same pixels under another name (glTF files repeat their images)
+        tex = Texture(digest.hexdigest(), mip_chain(rgba))
     if len(_CACHE) >= _CACHE_MAX:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = tex

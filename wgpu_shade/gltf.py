@@ -1,0 +1,146 @@
+"""glTF 2.0 / GLB mesh files: their meshes and PBR materials as scene meshes and Phong materials.
+
+trimesh 5.2 loads the file (node transforms from its scene graph are baked into the vertices;
+TEXCOORD_0 comes with v flipped to OpenGL's lower-left origin).  Each primitive becomes one
+inline mesh with a :class:`~wgpu_shade.scene.Material` by this mapping from metallic-roughness
+(base colour b = baseColorFactor, metallic m, roughness r; glTF's defaults 1, 1, 1):
+
+* diffuse k_d = b·(1 − m) (metals have no diffuse reflection), ambient k_a = k_d (glTF has no
+  ambient colour: the surface colour reflects ambient light too), alpha = b's alpha;
+* specular k_s = mix(0.04, b, m): 4 % is the Fresnel reflectance at normal incidence of a
+  dielectric (glTF 2.0 spec, Appendix B), metals reflect their base colour;
+* shininess n = 2/α² − 2 with α = r², clamped to GL's [0, 128]: the Blinn-Phong exponent whose
+  lobe matches a Beckmann distribution of roughness α (Walter et al. 2007, "Microfacet Models
+  for Refraction through Rough Surfaces", §5.2; B. Karis, "Specular BRDF Reference", 2013);
+* emission = emissiveFactor; ``baseColorTexture`` → ``diffuse_texture`` (it scales k_a and
+  k_d; its alpha the alpha), ``alphaMode`` / ``alphaCutoff`` → ``alpha_mode`` /
+  ``alpha_cutoff``;
+* a ``metallicRoughnessTexture`` is not sampled: its mean metallic (blue) and roughness (green)
+  scale the factors, one value per material.  Normal, occlusion and emissive textures are
+  ignored.
+* ``doubleSided``: the mesh is drawn without culling and lit two-sided (back faces with −N);
+  otherwise its back faces are culled (``Mesh.cull`` / ``Mesh.two_side``).
+
+Embedded images need no file: a material's texture is the reference ``"<file>#<geometry>"``,
+which :func:`embedded_image` resolves by loading the file again (cached).
+
+KHR_lights_punctual lights are not read here: this module gives meshes and materials; a
+separate function adds a file's lights to the scene.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Material, Mesh, SceneError
+
+GLTF_SUFFIXES = (".glb", ".gltf")
+_CACHE: dict = {}
+_CACHE_MAX = 8
+
+
+def _load(path: Path):
+    """trimesh's Scene of the file, cached by path and stamp."""
+    import trimesh
+
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    try:
+        loaded = trimesh.load(str(path), process=False, force="scene")
+    except Exception as e:  # trimesh raises many kinds
+        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
+    if len(_CACHE) >= _CACHE_MAX:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = loaded
+    return loaded
+
+
+def embedded_image(path: Path, geometry: str, where: str):
+    """The base colour texture (PIL image) of geometry ``geometry`` in glTF file ``path``."""
+    g = _load(path).geometry.get(geometry)
+    image = getattr(getattr(getattr(g, "visual", None), "material", None), "baseColorTexture",
+                    None)
+    if image is None:
+        raise SceneError(f"{where}: {path.name} has no base colour texture for {geometry!r}")
+    return image
+
+
+def _channel_mean(image, channel: int) -> float:
+    return float(np.asarray(image.convert("RGB"), np.float64)[..., channel].mean() / 255.0)
+
+
+def phong_material(mat, texture: str | None) -> Material:
+    """The Phong Material for a trimesh PBRMaterial (the mapping in the module docstring)."""
+    def factor(v, default):
+        return default if v is None else float(v)
+
+    b = mat.baseColorFactor
+    base = np.ones(4) if b is None else np.asarray(b, np.float64) / (255.0 if np.asarray(
+        b).dtype.kind in "ui" else 1.0)
+    metallic, rough = factor(mat.metallicFactor, 1.0), factor(mat.roughnessFactor, 1.0)
+    mr = getattr(mat, "metallicRoughnessTexture", None)
+    if mr is not None:
+        metallic *= _channel_mean(mr, 2)
+        rough *= _channel_mean(mr, 1)
+    metallic, rough = min(max(metallic, 0.0), 1.0), min(max(rough, 0.0), 1.0)
+    kd = base[:3] * (1 - metallic)
+    ks = 0.04 * (1 - metallic) + base[:3] * metallic
+    alpha2 = rough ** 4  # α = r², n = 2/α² − 2
+    n = 128.0 if alpha2 <= 2 / 130 else min(max(2 / alpha2 - 2, 0.0), 128.0)
+    e = mat.emissiveFactor
+    emission = np.zeros(3) if e is None else np.asarray(e, np.float64)[:3]
+    mode = (mat.alphaMode or "OPAQUE").lower()
+    if mode not in ("opaque", "mask", "blend"):
+        mode = "opaque"
+    return Material(ambient=(*kd, 1.0), diffuse=(*kd, base[3]), specular=(*ks, 1.0),
+                    emission=(*emission, 1.0), shininess=n, alpha=float(base[3]),
+                    diffuse_texture=texture, alpha_mode=mode,
+                    alpha_cutoff=factor(mat.alphaCutoff, 0.5))
+
+
+def file_parts(path: Path) -> list[tuple[str, Material, Mesh]]:
+    """[(material name, Material, inline Mesh)] for each primitive of a glTF / GLB file."""
+    from .geometry import _parts, mesh_uv
+
+    loaded = _load(path)
+    names = {id(g): name for name, g in loaded.geometry.items()}
+    out = []
+    for g, m in _parts(loaded):
+        mat = getattr(getattr(g, "visual", None), "material", None)
+        v = np.asarray(g.vertices, np.float64) @ m[:3, :3].T + m[:3, 3]
+        f = np.asarray(g.faces, np.int64)
+        if np.linalg.det(m[:3, :3]) < 0:
+            f = f[:, ::-1]  # a mirroring node keeps its faces' winding facing out
+        cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
+        n = (None if cached is None or len(cached) != len(v)
+             else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
+        uv = mesh_uv(g)
+        texture = None
+        if getattr(mat, "baseColorTexture", None) is not None and uv is not None:
+            texture = f"{path}#{names[id(g)]}"
+        if hasattr(mat, "baseColorFactor"):
+            material = phong_material(mat, texture)
+            double = bool(mat.doubleSided)
+        else:  # no material: glTF's default, white, metallic 1, roughness 1, single-sided
+            material, double = phong_material(_Default(), None), False
+        fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv,
+                  "cull": "none" if double else "back", "two_side": double}
+        base = Mesh(**{k: a for k, a in fields.items() if a is not None})
+        out.append((getattr(mat, "name", None) or names[id(g)], material, base))
+    if not out:
+        raise SceneError(f"mesh file {path.name} holds no triangle mesh")
+    return out
+
+
+class _Default:
+    """glTF's default material (spec §3.9.6)."""
+
+    baseColorFactor = None
+    metallicFactor = roughnessFactor = alphaCutoff = emissiveFactor = alphaMode = None
+    metallicRoughnessTexture = None
+    doubleSided = False
