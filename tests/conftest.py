@@ -41,12 +41,14 @@ class Comparison:
                 f"{100 * self.excluded_share:.2f}% of {self.covered} covered pixels left out")
 
 
-def compare(renderer: Renderer, scene: dict | Scene, edge_px: float = 0.0) -> Comparison:
+def compare(renderer: Renderer, scene: dict | Scene, edge_px: float = 0.0,
+            mask_margin: float = 0.0) -> Comparison:
     """GPU against the float64 reference on the pixels where both see the same surface: both
     cover the pixel centre and agree on its depth to 1e-4 (so silhouette and object-boundary
     pixels count wherever both rasterisers agree on coverage).  With ``edge_px`` it also leaves
     out pixels whose centre lies within that distance of an edge of the visible triangle (flat
-    shading's colour jumps there and the GPU snaps vertices to 1/256 pixel)."""
+    shading's colour jumps there and the GPU snaps vertices to 1/256 pixel); with
+    ``mask_margin`` pixels where an alpha-mask test came within that of its cutoff."""
     scene = Scene.parse(scene)
     scene = scene.model_copy(update={"render": scene.render.model_copy(update={"depth": True})})
     gpu = renderer.render(scene)
@@ -55,6 +57,8 @@ def compare(renderer: Renderer, scene: dict | Scene, edge_px: float = 0.0) -> Co
     mask = covered & (gpu.depth < 1.0) & (np.abs(gpu.depth - ref.depth) < 1e-4)
     if edge_px > 0:
         mask &= ref.info["edge_distance"] >= edge_px
+    if mask_margin > 0:
+        mask &= ref.info["mask_margin"] >= mask_margin
     diff = np.abs(gpu.color.astype(int) - ref.color.astype(int)).max(-1)
     n_cov = int(covered.sum())
     return Comparison(int(diff[mask].max()) if mask.any() else 0, int(mask.sum()), n_cov,

@@ -197,7 +197,7 @@ def _mtl_files(path: Path) -> list[Path]:
 
 def _file_parts(path: Path):
     """[(mtl name, Material, Mesh fields dict)] for an OBJ with MTL materials, else None."""
-    from .geometry import _parts, mesh_uv
+    from .geometry import _parts, mesh_uv, weld
 
     libs = _mtl_files(path)
     mtl: dict[str, dict] = {}
@@ -223,10 +223,7 @@ def _file_parts(path: Path):
              else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
         uv = mesh_uv(g)
         if n is None:  # weld corners at the same point so vertex normals see the adjacency
-            key = v if uv is None else np.c_[v, uv]  # (keeping texture seams apart)
-            _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-            v, f = v[first], inverse.reshape(-1)[f]
-            uv = None if uv is None else uv[first]
+            v, n, f, _, uv = weld(v, f, None, uv, "auto")
         fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv}
         base = Mesh(**{k: a for k, a in fields.items() if a is not None})
         material = mtl_material(mtl[name], f"{path.name}: material {name!r}", path.parent)

@@ -175,7 +175,7 @@ def _parts(loaded) -> list[tuple[object, np.ndarray]]:
     return [(loaded, np.eye(4))] if isinstance(loaded, trimesh.Trimesh) else []
 
 
-def _load_file(path: Path):
+def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
     import trimesh
 
     if not path.is_file():
@@ -212,15 +212,30 @@ def _load_file(path: Path):
     colors = None if any(c is None for c in cols) else np.concatenate(cols)
     uv = None if any(t is None for t in uvs) else np.concatenate(uvs)
     pos, faces = np.concatenate(pos), np.concatenate(faces)
-    if normals is None:
-        # vertex normals need adjacency: weld corners that sit at the same point (STL stores
-        # every triangle's corners separately)
-        key = np.concatenate([pos, *(a for a in (colors, uv) if a is not None)], 1)
-        _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-        pos, faces = pos[first], inverse.reshape(-1)[faces]
-        colors = None if colors is None else colors[first]
-        uv = None if uv is None else uv[first]
-    return pos, normals, faces, colors, uv
+    if normals is None:  # (normals made here already follow normal_mode: True)
+        return (*weld(pos, faces, colors, uv if want_uv else None, normal_mode), want_uv)
+    return pos, normals, faces, colors, uv, False
+
+
+def weld(pos, faces, colors, uv, normal_mode: str):
+    """Vertex normals need adjacency: corners at the same point (and colour) are welded (STL
+    stores every triangle's corners separately).  With texture coordinates the normals are
+    computed on the welded mesh (``normal_mode``; auto: face_sum), then vertices are split
+    again where their texture coordinates differ, so UV seams keep smooth normals.
+    (pos, normals or None, faces, colors, uv)."""
+    key = pos if colors is None else np.c_[pos, colors]
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    wf = inverse.reshape(-1)[faces]
+    wpos, wcol = pos[first], None if colors is None else colors[first]
+    if uv is None:
+        return wpos, None, wf, wcol, None
+    nrm = vertex_normals(wpos, wf, "face_sum" if normal_mode == "auto" else normal_mode)
+    corner = np.c_[wf.reshape(-1), uv[faces.reshape(-1)]]
+    _, first2, inverse2 = np.unique(corner, axis=0, return_index=True, return_inverse=True)
+    rows = wf.reshape(-1)[first2]
+    cols = None if wcol is None else wcol[rows]
+    return (wpos[rows], nrm[rows], inverse2.reshape(faces.shape), cols,
+            uv[faces.reshape(-1)[first2]])
 
 
 def mesh_uv(g) -> np.ndarray | None:
@@ -250,8 +265,10 @@ def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
         p = Path(mesh.file)
         if not p.is_absolute() and base_dir is not None:
             p = Path(base_dir) / p
-        pos, nrm, faces, colors, tex = _load_file(p)
+        pos, nrm, faces, colors, tex, welded = _load_file(p, uv, mesh.normal_mode)
         where = f"{where} ({p.name})"
+        if welded:
+            return finish(pos, nrm, faces, colors, "auto", where, tex)
     if uv and tex is None:
         raise SceneError(f"{where}: the material has a texture but the mesh has no texture "
                          f"coordinates (give uvs, or a file with them)")

@@ -7,8 +7,10 @@ is the oracle of the tests and of the speed/accuracy benchmarks.
 
 Besides the image, ``info`` carries per-pixel bookkeeping the tests use to state what they
 compare: ``mesh_id`` (index of the visible mesh, -1 for background), ``edge_distance`` (distance
-in pixels from the pixel centre to the nearest edge of the visible triangle) and
-``transparent_edge_distance`` (to the nearest edge of any transparent triangle covering it)."""
+in pixels from the pixel centre to the nearest edge of the visible triangle),
+``transparent_edge_distance`` (to the nearest edge of any transparent triangle covering it) and
+``mask_margin`` (the smallest |alpha − cutoff| of the alpha_mode mask tests at the pixel: near
+0 the GPU's 8-bit texture filtering may decide the other way)."""
 
 from __future__ import annotations
 
@@ -318,8 +320,9 @@ class _Texturing:
     """Per triangle (global id): window corners, 1/w and corner texture coordinates, so the
     texture coordinates can be evaluated anywhere in the window, as the GPU's 2×2 quads do."""
 
-    def __init__(self):
+    def __init__(self, lod: str = "quad"):
         self.win, self.inv_w, self.uv, self.cw = [], [], [], []
+        self.analytic = lod == "analytic"
 
     def add(self, win, inv_w, uv, cw) -> None:
         self.win.append(win[:, :2])
@@ -361,10 +364,16 @@ class _Texturing:
 
     def texel(self, tex, tids, rows, cols, bary) -> np.ndarray:
         """The texture at the fragments: λ from the differences across each pixel's 2×2 quad
-        (coarse derivatives: the quad's top-left pixel and its right / lower neighbours)."""
+        (coarse derivatives: the quad's top-left pixel and its right / lower neighbours, as
+        lavapipe), or with ``lod="analytic"`` the exact derivatives at the pixel centre."""
         _, _, uvc, cw = self._get(tids)
         wts = np.einsum("kp,kpo->ko", bary, cw)
         uv = np.einsum("ko,koc->kc", wts, uvc)
+        if self.analytic:  # central differences of the exact plane equation, h = 1/64 px
+            qx, qy, h = cols + 0.5, rows + 0.5, 1 / 64
+            dx = (self.uv_at(tids, qx + h, qy) - self.uv_at(tids, qx - h, qy)) / (2 * h)
+            dy = (self.uv_at(tids, qx, qy + h) - self.uv_at(tids, qx, qy - h)) / (2 * h)
+            return textures.sample(tex, uv, textures.lod(tex, dx, dy))
         qx, qy = (cols & ~1) + 0.5, (rows & ~1) + 0.5
         base = self.uv_at(tids, qx, qy)
         lam = textures.lod(tex, self.uv_at(tids, qx + 1, qy) - base,
@@ -372,8 +381,9 @@ class _Texturing:
         return textures.sample(tex, uv, lam)
 
 
-def render_reference(scene: Scene | dict | str) -> Image:
-    """The exact image of ``scene`` in float64."""
+def render_reference(scene: Scene | dict | str, lod: str = "quad") -> Image:
+    """The exact image of ``scene`` in float64.  ``lod``: how texture LOD derivatives are
+    taken, ``quad`` (differences across 2×2 pixel quads, as the GPU) or ``analytic``."""
     t0 = time.perf_counter()
     scene = expand_file_materials(Scene.parse(scene))  # OBJ + MTL: one mesh a material
     r = scene.render
@@ -386,7 +396,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     # per triangle (global id): mesh index, corner attributes for shading, facing
     tri_mesh, tri_front, corners = [], [], []  # corners: (mesh, face, weights of its corners)
     per_mesh = {}
-    texturing = _Texturing()
+    texturing = _Texturing(lod)
 
     def side_material(mi: int, front: np.ndarray) -> tuple:
         """Front or back material of mesh mi per fragment (back only when two-sided)."""
@@ -419,8 +429,10 @@ def render_reference(scene: Scene | dict | str) -> Image:
         a = alpha * t[:, 3]
         cut = np.where(fr, fm.alpha_cutoff, bm.alpha_cutoff)
         mode_mask = np.where(fr, fm.alpha_mode == "mask", bm.alpha_mode == "mask")
+        np.minimum.at(mask_margin, (rows, cols), np.where(mode_mask, np.abs(a - cut), np.inf))
         return ~mode_mask | (a >= cut)
 
+    mask_margin = np.full((h, w), np.inf)  # per pixel: min |alpha − cutoff| of mask tests
     per_mesh_colors: dict = {}
     scene_faces: dict = {}
     mesh_tex = {}  # mesh index -> (Texture, material index per facing) for textured meshes
@@ -566,6 +578,7 @@ def render_reference(scene: Scene | dict | str) -> Image:
     depth = ras.depth[-1].astype(np.float32) if r.depth else None
     info = {"adapter": "reference (float64 numpy)", "mesh_id": mesh_id,
             "edge_distance": ras.edge[-1], "transparent_edge_distance": ras.transparent_edge,
+            "mask_margin": mask_margin,
             "transparent_fragments": int(layers.sum()), "depth_complexity": layers,
             "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
     return Image(color, hdr_px, depth, info)

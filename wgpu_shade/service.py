@@ -340,10 +340,11 @@ FORMAT_DOC = ("png: 8-bit RGBA; png16: 16-bit RGBA from the float colour; hdr: f
 MEDIA = {"png": "image/png", "png16": "image/png", "hdr": "application/x-npy",
          "depth": "application/x-npy"}
 MESH_SUFFIXES = (".obj", ".glb", ".ply", ".stl")
-UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")  # textures (MTL map_Kd / map_d, Material fields)
+UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl", *IMAGE_SUFFIXES)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
 # inline mesh arrays: (numpy kind, allowed row widths, base64 dtype)
-_ARRAYS = {"vertices": ("f", (3,), "<f4"), "normals": ("f", (3,), "<f4"),
+_ARRAYS = {"vertices": ("f", (3,), "<f4"), "normals": ("f", (3,), "<f4"), "uvs": ("f", (2,), "<f4"),
            "colors": ("f", (3, 4), "<f4"), "faces": ("i", (3,), "<u4")}
 _BIG_LISTS = {"lights": "max_lights", "meshes": "max_meshes"}
 _MAX_ITEMS = 64  # any other list or object (the schema needs 4×4 at most)
@@ -438,6 +439,28 @@ def _prepare_mesh(m: dict, i: int, uploads: Collection[str], cfg: ServiceConfig,
     return count("vertices"), count("faces")
 
 
+def _check_textures(data: dict, uploads: Collection[str]) -> None:
+    """A material's texture fields name uploaded image files, never server paths."""
+    found = []
+    if isinstance(data.get("materials"), dict):
+        found += [(f"materials.{k}", m) for k, m in data["materials"].items()]
+    for i, m in enumerate(data.get("meshes") or []):
+        if isinstance(m, dict):
+            found += [(f"meshes.{i}.{k}", m[k]) for k in ("material", "back_material") if k in m]
+    for path, mat in found:
+        for key in ("diffuse_texture", "alpha_texture"):
+            name = mat.get(key) if isinstance(mat, dict) else None
+            if name is None:
+                continue
+            if not _plain_name(name) or name not in uploads:
+                have = ", ".join(sorted(uploads)) or "none: send multipart/form-data to upload"
+                raise _invalid(f"{path}.{key}: {name!r} must be the plain name of an uploaded "
+                               f"file (uploaded: {have})")
+            if not name.lower().endswith(IMAGE_SUFFIXES):
+                raise _invalid(f"{path}.{key}: {name!r} is not an image file "
+                               f"({', '.join(IMAGE_SUFFIXES)})")
+
+
 def _check_tree(data: dict, cfg: ServiceConfig) -> None:
     """Sizes of lists and objects, and magnitudes of numbers, before the schema sees them
     (iterative: no recursion limit)."""
@@ -490,6 +513,7 @@ def precheck(data: Any, fmt: str, cfg: ServiceConfig, uploads: Collection[str] =
                 n_vert, n_face = n_vert + v, n_face + f
                 _check(cfg, "max_vertices", n_vert, "inline vertices")
                 _check(cfg, "max_triangles", n_face, "inline triangles")
+    _check_textures(data, uploads)
     _check_tree(data, cfg)
     render = data.get("render", {})
     if isinstance(render, dict):
