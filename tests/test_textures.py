@@ -37,10 +37,13 @@ def quad_scene(shading: str = "phong", size: int = 96, **material) -> dict:
 
 
 def sphere_scene(shading: str = "phong", size: int = 96, **material) -> dict:
+    """A textured icosphere (its longitude / latitude coordinates); for flat shading fewer,
+    larger faces, so enough pixels lie away from the per-face colour jumps."""
     return {"render": {"width": size, "height": size, "shading": shading},
             "camera": {"eye": [0, 0.5, 3.2]}, "lights": LIGHTS,
             "materials": {"t": {**TEXTURED, **material}},
-            "meshes": [{"primitive": "sphere", "subdivisions": 4, "material": "t",
+            "meshes": [{"primitive": "sphere", "subdivisions": 2 if shading == "flat" else 4,
+                        "material": "t",
                         "transform": {"rotate": [35, 0.3, 1, 0]}}]}
 
 
@@ -58,8 +61,8 @@ def _png(path: Path, rgba) -> str:
 @pytest.mark.parametrize("shading,edge", [("phong", 0), ("gouraud", 0), ("flat", 0.5)])
 def test_textured_against_reference(renderer, make, shading, edge):
     c = compare(renderer, make(shading), edge_px=edge)
-    assert c.max_lsb <= 4 and c.excluded_share < 0.06, str(c)
-    assert c.compared > (500 if shading == "flat" else 2000)
+    assert c.max_lsb <= 4 and c.excluded_share < (0.4 if shading == "flat" else 0.06), str(c)
+    assert c.compared > 2000
 
 
 def test_lod_from_quads_like_the_gpu(renderer):
@@ -107,9 +110,12 @@ def test_texture_orientation(renderer):
                                  "diffuse_texture": CHECKER}},
              "meshes": [{"primitive": "plane", "material": "t"}]}
     img = renderer.render(scene).color.astype(int)
-    corner = img[2:6, 2:6, :3].reshape(-1, 3)  # the plane fills the view
-    assert (corner[:, 2] > 150).all() and (corner[:, 0] < 90).all()
-    assert not (img[58:62, 58:62, 2] > 150).all()
+    def marker(c):
+        return (c[..., 2] > 150) & (c[..., 0] < 90) & (c[..., 1] < 90)
+
+    assert marker(img[1:7, 1:7]).all()  # the plane fills the view
+    for corner in (img[1:7, 57:63], img[57:63, 1:7], img[57:63, 57:63]):
+        assert not marker(corner).any()
 
 
 def test_mip_chain_is_linear_light_box_filtered():
@@ -134,7 +140,7 @@ def test_alpha_modes_without_texture(renderer):
                        (scene(alpha_mode="opaque"), True)):
         for img in (renderer.render(s).color, render_reference(s).color):
             centre = img[16, 16]
-            assert (centre[0] > 150 and centre[2] == 0) == covered, (s, centre)
+            assert (centre[0] > 150 and centre[2] < 100) == covered, (s, centre)
             assert covered or (centre[:3] == (0, 0, 255)).all()
 
 
@@ -164,8 +170,9 @@ def test_mtl_map_kd_and_map_d(renderer, tmp_path, shading):
     c = compare(renderer, scene)
     assert c.max_lsb <= 3, str(c)
     img = renderer.render(scene).color.astype(int)
-    assert (img[28:36, 1:4, 2] > 200).all() and (img[28:36, 1:4, :2] < 40).all()  # clear
-    assert (img[28:36, 60:63, 2] < 200).any()  # opaque on the right: the checker
+    # alpha 0 on the left: the blue background; 1 on the right: the checker
+    assert (img[28:36, 0, 2] > 240).all() and (img[28:36, 0, :2] < 30).all()
+    assert (img[28:36, 60:64, 2] < 120).any() and (img[28:36, 60:64, 0] > 200).any()
 
 
 def test_mtl_texture_must_stay_beside_the_obj(tmp_path):

@@ -267,11 +267,11 @@ def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
             p = Path(base_dir) / p
         pos, nrm, faces, colors, tex, welded = _load_file(p, uv, mesh.normal_mode)
         where = f"{where} ({p.name})"
-        if welded:
-            return finish(pos, nrm, faces, colors, "auto", where, tex)
     if uv and tex is None:
         raise SceneError(f"{where}: the material has a texture but the mesh has no texture "
                          f"coordinates (give uvs, or a file with them)")
+    if mesh.file is not None and welded:  # normals made on the welded mesh already
+        return finish(pos, nrm, faces, colors, "auto", where, tex)
     return finish(pos, nrm, faces, colors, mesh.normal_mode, where, tex if uv else None)
 
 
