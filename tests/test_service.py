@@ -234,6 +234,43 @@ def test_uploaded_mesh_files(client, renderer, tmp_path, names):
     assert np.array_equal(decode(r), renderer.render(Scene.parse(scene, base_dir=tmp_path)).color)
 
 
+TEX_OBJ = (b"mtllib quad.mtl\nusemtl tex\n"
+           b"v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+           b"f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")
+TEX_PNG = (Path(__file__).resolve().parent / "data" / "checker.png").read_bytes()
+
+
+def test_uploaded_textures(client, renderer, tmp_path):
+    """An uploaded MTL's map_Kd and a scene material's diffuse_texture both resolve to uploaded
+    images, and the image is the one rendered locally from the same files."""
+    files = {"quad.obj": TEX_OBJ, "quad.mtl": b"newmtl tex\nKd 1 1 1\nmap_Kd checker.png\n",
+             "checker.png": TEX_PNG}
+    via_mtl = {**SMALL, "meshes": [{"file": "quad.obj"}]}
+    via_scene = {**SMALL, "materials": {"m": {"diffuse_texture": "checker.png"}},
+                 "meshes": [{"primitive": "plane", "material": "m"}]}
+    for n, d in files.items():
+        (tmp_path / n).write_bytes(d)
+    for scene in (via_mtl, via_scene):
+        r = client.post("/render", **_multipart(scene, files))
+        assert r.status_code == 200, r.text
+        want = renderer.render(Scene.parse(scene, base_dir=tmp_path)).color
+        assert np.array_equal(decode(r), want)
+        assert np.ptp(want[8:24, 8:24, :3]) > 50  # the checker, not a flat colour
+
+
+@pytest.mark.parametrize("name", ["/etc/hostname.png", "../checker.png", "missing.png",
+                                  "quad.obj", "sub/checker.png"])
+def test_texture_must_be_an_uploaded_image(client, name):
+    files = {"quad.obj": TEX_OBJ, "checker.png": TEX_PNG}
+    for where, scene in (
+            ("materials.m.diffuse_texture",
+             {"materials": {"m": {"diffuse_texture": name}}, "meshes": [{"file": "quad.obj"}]}),
+            ("meshes.0.material.alpha_texture",
+             {"meshes": [{"file": "quad.obj", "material": {"alpha_texture": name}}]})):
+        r = client.post("/render", **_multipart({**SMALL, **scene}, files))
+        assert r.status_code == 422 and where in r.json()["detail"], r.text
+
+
 @pytest.mark.parametrize("name", ["/etc/hostname", "../box.obj", "sub/box.obj", "sub\\box.obj",
                                   "..", "missing.obj", "box.mtl", "~/box.obj"])
 def test_file_must_be_an_uploaded_name(client, name):
