@@ -740,7 +740,8 @@ def create_app(config: ServiceConfig | None = None,
         "scene": {"type": "string", "description": "the scene JSON; meshes name uploads by "
                                                    "{\"file\": \"name.obj\"}"},
         "files": {"type": "array", "items": {"type": "string", "format": "binary"},
-                  "description": "mesh files (OBJ + MTL, GLB, PLY, STL) and textures (PNG, JPEG), any field name"}}}
+                  "description": "mesh files (OBJ + MTL, GLB, PLY, STL) and textures "
+                                 "(PNG, JPEG), any field name"}}}
 
     @app.post("/render", response_class=Response, responses={
         200: {"description": "the image", "content": dict.fromkeys(MEDIA.values(), {})},
