@@ -106,8 +106,8 @@ def _vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> 
     layouts = [at(0), at(1), at(2, "float32x4", 16, "vertex" if vertex_colors else "instance")]
     if flat:
         layouts.append(at(3))
-    # texture coordinates: untextured meshes get a one-element instance-rate (0, 0)
-    layouts.append(at(4, "float32x2", 8, "vertex" if textured else "instance"))
+    if textured:  # texture coordinates (untextured shaders have no such input)
+        layouts.append(at(4, "float32x2", 8))
     return layouts
 
 
@@ -149,8 +149,6 @@ class Renderer:
         ])
         white = np.ones(4, np.float32)
         self._white = dev.create_buffer_with_data(data=white.tobytes(), usage=_U.VERTEX)
-        self._no_uv = dev.create_buffer_with_data(data=np.zeros(2, np.float32).tobytes(),
-                                                  usage=_U.VERTEX)
         self.bind_layout("none", [])  # group 2 of textured pipelines in passes without one
         self._empty_group = dev.create_bind_group(layout=self.bind_layout("none"), entries=[])
         self.bind_layout("texture", [
@@ -333,12 +331,11 @@ class Renderer:
         if flat:
             pos, sp, sn, col, uv = geometry.flat_arrays(md, gl)
             bufs = [vb(pos - centre), vb(sn), vb(col) if col is not None else self._white,
-                    vb(sp - centre), vb(uv) if textured else self._no_uv]
+                    vb(sp - centre)] + ([vb(uv)] if textured else [])
             return GpuMesh(bufs, None, len(pos), col is not None, *meta, textured)
         col = md.colors
         bufs = [vb(md.positions - centre), vb(md.normals),
-                vb(col) if col is not None else self._white,
-                vb(md.uv) if textured else self._no_uv]
+                vb(col) if col is not None else self._white] + ([vb(md.uv)] if textured else [])
         idx = dev.create_buffer_with_data(data=md.faces.astype(np.uint32).tobytes(),
                                           usage=_U.INDEX)
         return GpuMesh(bufs, idx, md.faces.size, col is not None, *meta, textured)

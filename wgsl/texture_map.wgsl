@@ -1,11 +1,100 @@
 // Meshes with a texture (or alpha_mode mask): the material's RGBA image, an rgba8unorm-srgb
 // texture with the mip chain made on the CPU (wgpu_shade/textures.py), sampled trilinearly
-// with repeat wrapping.  Group 2 is the transparency passes' (empty in the opaque pass).
+// with repeat wrapping.  Group 2 is the transparency passes' (empty in the opaque pass).  The
+// stage interfaces carry texture coordinates and, for flat and Gouraud, the part of the lit
+// colour a texture scales (Lit.modulated), interpolated like the colour.
 const TEXTURED: bool = true;
 
 @group(3) @binding(0) var surface_map: texture_2d<f32>;
 @group(3) @binding(1) var surface_sampler: sampler;
 
-fn surface_texel(uv: vec2<f32>) -> vec4<f32> {
-    return textureSample(surface_map, surface_sampler, uv);
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(4) uv: vec2<f32>,
+}
+
+struct FlatIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) shade_point: vec3<f32>,
+    @location(4) uv: vec2<f32>,
+}
+
+struct FlatOut {
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
+    @location(0) @interpolate(flat) front: vec4<f32>,
+    @location(1) @interpolate(flat) back: vec4<f32>,
+    @location(2) depth: f32,
+    @location(3) uv: vec2<f32>,
+    @location(4) @interpolate(flat) front_mod: vec3<f32>,
+    @location(5) @interpolate(flat) back_mod: vec3<f32>,
+}
+
+struct SmoothOut {
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
+    @location(0) front: vec4<f32>,
+    @location(1) back: vec4<f32>,
+    @location(2) depth: f32,
+    @location(3) uv: vec2<f32>,
+    @location(4) front_mod: vec3<f32>,
+    @location(5) back_mod: vec3<f32>,
+}
+
+struct PhongOut {
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
+    @location(0) eye_position: vec3<f32>,
+    @location(1) eye_normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) uv: vec2<f32>,
+}
+
+fn flat_out(clip: vec4<f32>, c: Sides, depth: f32, v: FlatIn) -> FlatOut {
+    return FlatOut(clip, c.front, c.back, depth, v.uv, c.front_mod, c.back_mod);
+}
+
+fn smooth_out(clip: vec4<f32>, c: Sides, depth: f32, v: VertexIn) -> SmoothOut {
+    return SmoothOut(clip, c.front, c.back, depth, v.uv, c.front_mod, c.back_mod);
+}
+
+fn phong_out(clip: vec4<f32>, eye: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> PhongOut {
+    return PhongOut(clip, eye, normal, v.color, v.uv);
+}
+
+// The texel multiplies the terms proportional to the surface colour: c + (texel − 1)·modulated,
+// in every shading mode (flat and Gouraud interpolate `modulated` as they do the colour, so
+// only the k_a / k_d part is scaled: the separate-specular idea of GL_MODULATE); with
+// CLAMP_COLOR clamped again.  Alpha is multiplied by the texel's, then the material's alpha
+// mode: mask discards below the cutoff and draws the rest with alpha 1, opaque draws alpha 1.
+fn apply_texture(c: vec4<f32>, modulated: vec3<f32>, uv: vec2<f32>, is_front: bool) -> vec4<f32> {
+    let t = textureSample(surface_map, surface_sampler, uv);
+    var rgb = c.rgb + (t.rgb - vec3<f32>(1.0)) * modulated;
+    if (CLAMP_COLOR) {
+        rgb = clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0));
+    }
+    var a = c.a * t.a;
+    let m = materials[select(draw.material_back, draw.material_front, is_front || !TWO_SIDE)];
+    if (m.alpha_mode == ALPHA_MASK) {
+        if (a < m.alpha_cutoff) {
+            discard;
+        }
+        a = 1.0;
+    } else if (m.alpha_mode == ALPHA_OPAQUE) {
+        a = 1.0;
+    }
+    return vec4<f32>(rgb, a);
+}
+
+fn textured_flat(f: FlatOut, c: vec4<f32>, is_front: bool) -> vec4<f32> {
+    return apply_texture(c, select(f.back_mod, f.front_mod, is_front), f.uv, is_front);
+}
+
+fn textured_smooth(f: SmoothOut, c: vec4<f32>, is_front: bool) -> vec4<f32> {
+    return apply_texture(c, select(f.back_mod, f.front_mod, is_front), f.uv, is_front);
+}
+
+fn textured_phong(f: PhongOut, lit: Lit, is_front: bool) -> vec4<f32> {
+    return apply_texture(lit.color, lit.modulated, f.uv, is_front);
 }

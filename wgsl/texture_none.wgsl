@@ -1,7 +1,63 @@
-// Meshes without a texture: no texture bindings; the renderer puts this file or
-// texture_map.wgsl before lighting.wgsl, as it puts a precision prelude first.
+// Meshes without a texture.  The renderer puts this file or texture_map.wgsl in the mesh module
+// (as it picks a precision prelude): each defines the stage interfaces of mesh.wgsl and the
+// glue between them, so an untextured mesh has no texture binding, no texture-coordinate input
+// and no extra varyings; its shaders are the ones from before textures existed.
 const TEXTURED: bool = false;
 
-fn surface_texel(uv: vec2<f32>) -> vec4<f32> {
-    return vec4<f32>(1.0);
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+}
+
+struct FlatIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) shade_point: vec3<f32>,
+}
+
+struct FlatOut {
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
+    @location(0) @interpolate(flat) front: vec4<f32>,
+    @location(1) @interpolate(flat) back: vec4<f32>,
+    @location(2) depth: f32,
+}
+
+struct SmoothOut {
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
+    @location(0) front: vec4<f32>,
+    @location(1) back: vec4<f32>,
+    @location(2) depth: f32,
+}
+
+struct PhongOut {
+    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
+    @location(0) eye_position: vec3<f32>,
+    @location(1) eye_normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+}
+
+fn flat_out(clip: vec4<f32>, c: Sides, depth: f32, v: FlatIn) -> FlatOut {
+    return FlatOut(clip, c.front, c.back, depth);
+}
+
+fn smooth_out(clip: vec4<f32>, c: Sides, depth: f32, v: VertexIn) -> SmoothOut {
+    return SmoothOut(clip, c.front, c.back, depth);
+}
+
+fn phong_out(clip: vec4<f32>, eye: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> PhongOut {
+    return PhongOut(clip, eye, normal, v.color);
+}
+
+fn textured_flat(f: FlatOut, c: vec4<f32>, is_front: bool) -> vec4<f32> {
+    return c;
+}
+
+fn textured_smooth(f: SmoothOut, c: vec4<f32>, is_front: bool) -> vec4<f32> {
+    return c;
+}
+
+fn textured_phong(f: PhongOut, lit: Lit, is_front: bool) -> vec4<f32> {
+    return lit.color;
 }
