@@ -199,3 +199,29 @@ def test_bad_gltf_is_a_scene_error(tmp_path):
     bad.write_bytes(b"glTF not really")
     with pytest.raises(SceneError, match="bad.glb"):
         expand_file_materials(Scene.parse({"meshes": [{"file": str(bad)}]}))
+
+
+# measured: 0 LSB for peel:4, sorted and sorted + MSAA 4, 1 LSB for weighted (one layer: its
+# weighted average is the fragment itself, up to the fp16 accumulation)
+@pytest.mark.parametrize("mode,msaa,tol", [("peel:4", 1, 1), ("sorted", 1, 1), ("sorted", 4, 1),
+                                           ("weighted", 1, 2)])
+def test_textured_blend_in_every_transparency_mode(renderer, mode, msaa, tol):
+    """The BLEND plate through the other transparency modes (one layer, no overlap) agrees with
+    exact on the plate's centre line."""
+    exact = renderer.render(plates()).color.astype(int)
+    got = renderer.render(plates(transparency=mode, msaa=msaa)).color.astype(int)
+    rows, cols, alpha = centre_column(PLATES["blend"])
+    ok = np.isfinite(alpha) & (alpha > 0.1)
+    assert np.abs(got[rows[ok], cols[ok]] - exact[rows[ok], cols[ok]]).max() <= tol
+    if msaa == 1:
+        ref = render_reference(plates(transparency=mode)).color.astype(int)
+        if mode != "weighted":
+            assert np.abs(ref[rows[ok], cols[ok]] - got[rows[ok], cols[ok]]).max() <= 4
+
+
+@pytest.mark.parametrize("precision", ["f16", "f64"])
+def test_textured_precisions(renderer, precision):
+    if f"shader-{precision}" not in renderer.features:
+        pytest.fail(f"lavapipe lacks shader-{precision}")  # the platform has both
+    c = compare(renderer, plates(precision=precision), mask_margin=0.02)
+    assert c.max_lsb <= 6, str(c)  # measured 6 for both, as f32
