@@ -214,3 +214,17 @@ def test_texture_errors(renderer, tmp_path):
     with pytest.raises(SceneError, match=r"meshes\.0: .*uvs has 2 entries"):
         Scene.parse({"meshes": [{"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
                                  "faces": [[0, 1, 2]], "uvs": [[0, 0], [1, 0]]}]})
+
+
+def test_high_contrast_texture_against_reference(renderer):
+    """The gallery's checker has 2-texel dark grid lines on bright cells: there lavapipe's
+    filtering arithmetic (not modelled) shows, measured max 9 LSB on a cube (2 % of pixels over
+    2 LSB; the README's accuracy section says what was ruled out)."""
+    checker = str(Path(__file__).resolve().parent.parent / "examples" / "meshes" / "checker.png")
+    scene = {"render": {"width": 128, "height": 128}, "camera": {"eye": [2, 1.6, 2.4]},
+             "lights": [{"position": [1, 2, 3, 0]}],
+             "materials": {"t": {"ambient": [1, 1, 1], "diffuse": [1, 1, 1],
+                                 "diffuse_texture": checker}},
+             "meshes": [{"primitive": "cube", "material": "t"}]}
+    c = compare(renderer, scene)
+    assert c.max_lsb <= 9 and (c.diff > 2).sum() < 0.03 * c.compared, str(c)
