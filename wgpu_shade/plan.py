@@ -122,6 +122,8 @@ def make_plan(scene: Scene) -> Plan:
         mat_arr[i]["shininess"] = m.shininess
         mat_arr[i]["alpha"] = m.opacity
         mat_arr[i]["spectrum_row"] = i
+        mat_arr[i]["alpha_cutoff"] = m.alpha_cutoff
+        mat_arr[i]["alpha_mode"] = c["ALPHA_" + m.alpha_mode.upper()]
 
     frame = zeros("Frame")
     frame["projection"] = proj.T
@@ -157,7 +159,7 @@ def make_plan(scene: Scene) -> Plan:
         "SPECULAR_BLINN": r.specular == "blinn",
         "LOCAL_VIEWER": scene.local_viewer,
         "CLAMP_COLOR": scene.clamp_color,
-        "TWO_SIDE": scene.light_model.two_side,
+        "TWO_SIDE": scene.light_model.two_side,  # per mesh: Scene.mesh_two_side (renderer)
         "FOG_MODE": _FOG[scene.fog_mode],
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
         "REVERSED_Z": scene.reversed_z,

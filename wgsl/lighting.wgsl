@@ -163,6 +163,21 @@ fn bin_weight(b: u32) -> vec3<real> {
 // lights, for material m; vcolor is the vertex colour (used when VERTEX_COLORS).  Spectral mode
 // evaluates the same equation per wavelength bin and integrates it to linear sRGB.
 fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> vec4<f32> {
+    return light_parts(p_in, n_in, m, vcolor).color;
+}
+
+// The lit colour and, for textured meshes (TEXTURED, from the texture prelude), the part of it
+// a diffuse texture scales: ka*Ia_global + sum_i att_i*spot_i*(ka*Ia_i + kd*Id_i*(N.L)), the
+// terms proportional to the surface colour (ka, kd); emission and specular are not in it (as
+// GL_MODULATE with GL_SEPARATE_SPECULAR_COLOR leaves the specular out).  Untextured shaders do
+// not compute it: their colour is the same arithmetic as before textures existed.  Textures
+// are RGB only (the renderer refuses them with spectral colour).
+struct Lit {
+    color: vec4<f32>,
+    modulated: vec3<f32>,
+}
+
+fn light_parts(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> Lit {
     var ka = vec3<real>(m.ambient.rgb);
     var kd = vec3<real>(m.diffuse.rgb);
     var alpha = m.alpha;
@@ -181,8 +196,12 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
     let shininess = real(m.shininess);
     let on_surface = real(ON_SURFACE) * length(p);  // lights nearer than this have no direction
     var c = vec3<real>(0.0);
+    var modulated = vec3<real>(0.0);
     if (SPECTRAL_BINS == 0u) {
         c = vec3<real>(m.emission.rgb) + ka * vec3<real>(frame.global_ambient.rgb);
+        if (TEXTURED) {
+            modulated = ka * vec3<real>(frame.global_ambient.rgb);
+        }
         for (var i = 0u; i < N_LIGHTS; i++) {
             let light = lights[i];
             let g = light_factors(i, p, n, v, on_surface, shininess);
@@ -192,6 +211,10 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
                 term += g.specular * ks * vec3<real>(light.specular.rgb);
             }
             c += g.scale * term;
+            if (TEXTURED) {
+                modulated += g.scale * (ka * vec3<real>(light.ambient.rgb)
+                                        + g.diffuse * kd * vec3<real>(light.diffuse.rgb));
+            }
         }
     } else {
         let nb = SPECTRAL_BINS;
@@ -216,5 +239,5 @@ fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
     if (CLAMP_COLOR) {
         c = clamp(c, vec3<real>(0.0), vec3<real>(1.0));
     }
-    return vec4<f32>(vec3<f32>(c), alpha);
+    return Lit(vec4<f32>(vec3<f32>(c), alpha), vec3<f32>(modulated));
 }

@@ -6,39 +6,9 @@
 
 override TWO_SIDE: bool = false;  // back faces lit with -N and the back material
 
-struct VertexIn {
-    @location(0) position: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) color: vec4<f32>,
-}
-
-struct FlatIn {
-    @location(0) position: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) color: vec4<f32>,
-    @location(3) shade_point: vec3<f32>,
-}
-
-struct FlatOut {
-    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
-    @location(0) @interpolate(flat) front: vec4<f32>,
-    @location(1) @interpolate(flat) back: vec4<f32>,
-    @location(2) depth: f32,
-}
-
-struct SmoothOut {
-    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
-    @location(0) front: vec4<f32>,
-    @location(1) back: vec4<f32>,
-    @location(2) depth: f32,
-}
-
-struct PhongOut {
-    @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
-    @location(0) eye_position: vec3<f32>,
-    @location(1) eye_normal: vec3<f32>,
-    @location(2) color: vec4<f32>,
-}
+// The stage interfaces (VertexIn, FlatIn, FlatOut, SmoothOut, PhongOut) and the texture glue
+// (flat_out, smooth_out, phong_out, textured_*) come from the texture prelude:
+// wgsl/texture_none.wgsl or wgsl/texture_map.wgsl.
 
 fn to_eye(p: vec3<f32>) -> vec3<f32> {
     return (draw.modelview * vec4<f32>(p, 1.0)).xyz;
@@ -52,35 +22,37 @@ fn normal_to_eye(n: vec3<f32>) -> vec3<f32> {
 struct Sides {
     front: vec4<f32>,
     back: vec4<f32>,
+    front_mod: vec3<f32>,
+    back_mod: vec3<f32>,
 }
 
 fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
-    let front = light_surface(p, n, materials[draw.material_front], color);
+    let front = light_parts(p, n, materials[draw.material_front], color);
     var back = front;
     if (TWO_SIDE) {
-        back = light_surface(p, -n, materials[draw.material_back], color);
+        back = light_parts(p, -n, materials[draw.material_back], color);
     }
-    return Sides(front, back);
+    return Sides(front.color, back.color, front.modulated, back.modulated);
 }
 
 @vertex
 fn vs_flat(v: FlatIn) -> FlatOut {
     let eye = to_eye(v.position);
     let c = light_both(to_eye(v.shade_point), normal_to_eye(v.normal), v.color);
-    return FlatOut(frame.projection * vec4<f32>(eye, 1.0), c.front, c.back, -eye.z);
+    return flat_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
 }
 
 @vertex
 fn vs_gouraud(v: VertexIn) -> SmoothOut {
     let eye = to_eye(v.position);
     let c = light_both(eye, normal_to_eye(v.normal), v.color);
-    return SmoothOut(frame.projection * vec4<f32>(eye, 1.0), c.front, c.back, -eye.z);
+    return smooth_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
 }
 
 @vertex
 fn vs_phong(v: VertexIn) -> PhongOut {
     let eye = to_eye(v.position);
-    return PhongOut(frame.projection * vec4<f32>(eye, 1.0), eye, normal_to_eye(v.normal), v.color);
+    return phong_out(frame.projection * vec4<f32>(eye, 1.0), eye, normal_to_eye(v.normal), v);
 }
 
 fn pick(front: vec4<f32>, back: vec4<f32>, is_front: bool) -> vec4<f32> {
@@ -90,11 +62,11 @@ fn pick(front: vec4<f32>, back: vec4<f32>, is_front: bool) -> vec4<f32> {
 // The fragment's colour (straight alpha) in each shading mode; the fs_* entry points of this
 // file and of oit_*.wgsl only decide where it goes.
 fn shade_flat(f: FlatOut, is_front: bool) -> vec4<f32> {
-    return apply_fog(pick(f.front, f.back, is_front), f.depth);
+    return apply_fog(textured_flat(f, pick(f.front, f.back, is_front), is_front), f.depth);
 }
 
 fn shade_gouraud(f: SmoothOut, is_front: bool) -> vec4<f32> {
-    return apply_fog(pick(f.front, f.back, is_front), f.depth);
+    return apply_fog(textured_smooth(f, pick(f.front, f.back, is_front), is_front), f.depth);
 }
 
 fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
@@ -106,7 +78,8 @@ fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
             m = materials[draw.material_back];
         }
     }
-    return apply_fog(light_surface(f.eye_position, n, m, f.color), -f.eye_position.z);
+    let lit = light_parts(f.eye_position, n, m, f.color);
+    return apply_fog(textured_phong(f, lit, is_front), -f.eye_position.z);
 }
 
 @fragment

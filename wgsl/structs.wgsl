@@ -50,8 +50,17 @@ struct Material {
     shininess: f32,
     alpha: f32,
     spectrum_row: u32,         // spectral mode: the material's row of spectra in `tables`
-    _pad1: f32,
+    alpha_cutoff: f32,         // alpha_mode mask: fragments with alpha below it are discarded
+    alpha_mode: u32,           // ALPHA_BLEND / ALPHA_MASK / ALPHA_OPAQUE (textured meshes)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
+
+// Material.alpha_mode
+const ALPHA_BLEND: u32 = 0u;
+const ALPHA_MASK: u32 = 1u;
+const ALPHA_OPAQUE: u32 = 2u;
 
 struct Frame {
     projection: mat4x4<f32>,
