@@ -225,3 +225,17 @@ def test_textured_precisions(renderer, precision):
         pytest.fail(f"lavapipe lacks shader-{precision}")  # the platform has both
     c = compare(renderer, plates(precision=precision), mask_margin=0.02)
     assert c.max_lsb <= 6, str(c)  # measured 6 for both, as f32
+
+
+def test_relative_base_dir(renderer, monkeypatch):
+    """A scene whose base_dir is relative (a CLI run from elsewhere) finds the GLB's embedded
+    textures: the expanded texture references are absolute, so base_dir is joined once."""
+    root = GLB.parent.parent.parent
+    monkeypatch.chdir(root)
+    scene = {"camera": {"eye": [0, 1, 9], "center": [0, 1, 0]},
+             "render": {"width": 48, "height": 32},
+             "lights": [{"position": [0, 1, 1, 0]}],
+             "meshes": [{"file": "../meshes/AlphaBlendModeTest.glb"}]}
+    a = renderer.render(Scene.parse(scene, base_dir="examples/gallery")).color
+    b = renderer.render(Scene.parse(scene, base_dir=str(root / "examples" / "gallery"))).color
+    assert np.array_equal(a, b) and a[..., :3].max() > 100

@@ -122,7 +122,7 @@ def file_parts(path: Path) -> list[tuple[str, Material, Mesh]]:
         uv = mesh_uv(g)
         texture = None
         if getattr(mat, "baseColorTexture", None) is not None and uv is not None:
-            texture = f"{path}#{names[id(g)]}"
+            texture = f"{Path(path).resolve()}#{names[id(g)]}"  # absolute: joined once
         if hasattr(mat, "baseColorFactor"):
             material = phong_material(mat, texture)
             double = bool(mat.doubleSided)
