@@ -62,17 +62,20 @@ class Frame:
         """The window rectangle (x, y, w, h) holding every transparent mesh: the full-screen
         composites need run only there."""
         w, h = self.target["width"], self.target["height"]
-        lo, hi = np.array([w, h], float), np.zeros(2)
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        for i in self.transparent:
-            corners = signs * self.meshes[i].half_size
-            clip = (self.plan.projection @ self.plan.view @ self.models[i]
-                    @ np.c_[corners, np.ones(8)].T)
-            if (clip[3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound
-                return 0, 0, w, h
-            ndc = clip[:2] / clip[3]
-            px = np.stack([(ndc[0] + 1) * 0.5 * w, (1 - ndc[1]) * 0.5 * h])
-            lo, hi = np.minimum(lo, px.min(1)), np.maximum(hi, px.max(1))
+        if not self.transparent:
+            return 0, 0, 0, 0
+        # every mesh's 8 bounding-box corners at once (a Python loop costs ~1 ms at 64 meshes)
+        signs = np.array([[sx, sy, sz, 0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        half = np.array([[*self.meshes[i].half_size, 1.0] for i in self.transparent])
+        corners = signs[None] * half[:, None] + np.array([0, 0, 0, 1.0])  # (n, 8, 4)
+        models = np.stack([self.models[i] for i in self.transparent])  # (n, 4, 4)
+        clip = ((self.plan.projection @ self.plan.view @ models) @ corners.transpose(0, 2, 1)
+                ).transpose(0, 2, 1).reshape(-1, 4)
+        if (clip[:, 3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound
+            return 0, 0, w, h
+        ndc = clip[:, :2] / clip[:, 3:]
+        px = np.stack([(ndc[:, 0] + 1) * 0.5 * w, (1 - ndc[:, 1]) * 0.5 * h])
+        lo, hi = np.minimum(px.min(1), [w, h]), np.maximum(px.max(1), 0)
         x0, y0 = (int(max(np.floor(v) - 1, 0)) for v in lo)
         x1, y1 = int(min(np.ceil(hi[0]) + 1, w)), int(min(np.ceil(hi[1]) + 1, h))
         return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)) if x1 > x0 and y1 > y0 else (0, 0, 0, 0)
