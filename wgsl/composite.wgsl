@@ -31,7 +31,8 @@ fn fs_premultiplied(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32>
     return textureLoad(accum_tex, vec2<i32>(pos.xy), 0);
 }
 
-// exact: sort each pixel's list by (depth, draw, primitive) and apply the formula
+// exact: sort each pixel's list by (depth, order), i.e. (depth, draw, primitive), and apply the
+// formula; fs_exact reads half nodes, fs_exact_full full ones (structs.wgsl)
 const MAX_SORTED: u32 = 64u;  // longer lists use an O(n^2) selection walk: slower, still exact
 
 struct Resolve {
@@ -42,29 +43,45 @@ struct Resolve {
 }
 
 @group(0) @binding(2) var<storage, read> list_heads: array<u32>;
-@group(0) @binding(3) var<storage, read> list_nodes: array<Node>;
+@group(0) @binding(3) var<storage, read> list_nodes: array<u32>;  // layout: structs.wgsl
 @group(0) @binding(4) var<uniform> resolve: Resolve;
 
-fn before(a: Node, b: Node) -> bool {
-    if (a.depth != b.depth) {
-        return nearer(a.depth, b.depth);
-    }
-    if (a.draw != b.draw) {
-        return a.draw < b.draw;
-    }
-    return a.primitive < b.primitive;
+fn node_depth(i: u32, words: u32) -> f32 {
+    return bitcast<f32>(list_nodes[i * words]);
 }
 
-// a before b, for node indices with their depths at hand (the nodes are read only on ties)
-fn before_at(da: f32, a: u32, db: f32, b: u32) -> bool {
+fn node_order(i: u32, words: u32) -> u32 {
+    return list_nodes[i * words + 1u];
+}
+
+fn node_next(i: u32, words: u32) -> u32 {
+    return list_nodes[i * words + 2u];
+}
+
+fn node_color(i: u32, full: bool) -> vec4<f32> {
+    let at = i * node_words(full) + NODE_COLOR;
+    if (full) {
+        return bitcast<vec4<f32>>(vec4<u32>(list_nodes[at], list_nodes[at + 1u],
+                                            list_nodes[at + 2u], list_nodes[at + 3u]));
+    }
+    return vec4<f32>(unpack2x16float(list_nodes[at]), unpack2x16float(list_nodes[at + 1u]));
+}
+
+// fragment (da, oa) before (db, ob): nearer, or at equal depth submitted first
+fn before(da: f32, oa: u32, db: f32, ob: u32) -> bool {
+    return nearer(da, db) || (da == db && oa < ob);
+}
+
+// a before b, for node indices with their depths at hand (the orders are read only on ties)
+fn before_at(da: f32, a: u32, db: f32, b: u32, words: u32) -> bool {
     if (da != db) {
         return nearer(da, db);
     }
-    return before(list_nodes[a], list_nodes[b]);
+    return node_order(a, words) < node_order(b, words);
 }
 
-@fragment
-fn fs_exact(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+fn resolve_list(pos: vec4<f32>, full: bool) -> vec4<f32> {
+    let words = node_words(full);
     let head = list_heads[u32(pos.y) * resolve.width + u32(pos.x)];
     if (head == 0u) {
         discard;
@@ -73,11 +90,11 @@ fn fs_exact(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     var depths: array<f32, MAX_SORTED>;
     var order: array<u32, MAX_SORTED>;
     var n = 0u;
-    for (var i = head; i != 0u; i = list_nodes[i - 1u].next) {
+    for (var i = head; i != 0u; i = node_next(i - 1u, words)) {
         if (n < MAX_SORTED) {
-            let d = list_nodes[i - 1u].depth;
+            let d = node_depth(i - 1u, words);
             var j = n;
-            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u])) {
+            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
                 depths[j] = depths[j - 1u];
                 order[j] = order[j - 1u];
                 j--;
@@ -91,25 +108,43 @@ fn fs_exact(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     var t = 1.0;
     if (n <= MAX_SORTED) {
         for (var i = 0u; i < n; i++) {
-            let f = list_nodes[order[i]].color;
+            let f = node_color(order[i], full);
             c += t * f.a * f.rgb;
             t *= 1.0 - f.a;
         }
     } else {
-        var last = Node(vec4<f32>(0.0), 0.0, 0u, 0u, 0u);
+        var last_depth = 0.0;
+        var last_order = 0u;
         for (var step = 0u; step < n; step++) {  // next fragment after `last`, by walking
             var best = 0u;
-            for (var i = head; i != 0u; i = list_nodes[i - 1u].next) {
-                let cand = list_nodes[i - 1u];
-                let after_last = step == 0u || before(last, cand);
-                if (after_last && (best == 0u || before(cand, list_nodes[best - 1u]))) {
+            var best_depth = 0.0;
+            var best_order = 0u;
+            for (var i = head; i != 0u; i = node_next(i - 1u, words)) {
+                let d = node_depth(i - 1u, words);
+                let o = node_order(i - 1u, words);
+                let after_last = step == 0u || before(last_depth, last_order, d, o);
+                if (after_last && (best == 0u || before(d, o, best_depth, best_order))) {
                     best = i;
+                    best_depth = d;
+                    best_order = o;
                 }
             }
-            last = list_nodes[best - 1u];
-            c += t * last.color.a * last.color.rgb;
-            t *= 1.0 - last.color.a;
+            last_depth = best_depth;
+            last_order = best_order;
+            let f = node_color(best - 1u, full);
+            c += t * f.a * f.rgb;
+            t *= 1.0 - f.a;
         }
     }
     return vec4<f32>(c, 1.0 - t);
+}
+
+@fragment
+fn fs_exact(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    return resolve_list(pos, false);
+}
+
+@fragment
+fn fs_exact_full(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    return resolve_list(pos, true);
 }

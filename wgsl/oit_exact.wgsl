@@ -1,41 +1,89 @@
 // Exact transparency, collect pass: every transparent fragment in front of the opaque depth is
-// appended to its pixel's linked list.  The shader tests the opaque depth itself: with storage
-// writes the depth attachment's test runs after the shader, so a fragment behind an opaque
-// surface would be stored before the test discarded it.  A node past the
-// pool's end is counted but not stored; the renderer grows the pool and renders again.
+// appended to its pixel's linked list (node layout: structs.wgsl).  The shader tests the opaque
+// depth itself, before shading: with storage writes the depth attachment's test runs after the
+// shader, so a fragment behind an opaque surface would be shaded and stored before the test
+// discarded it.  A node past the pool's end is counted but not stored; the renderer grows the
+// pool and renders again.  fs_*_exact write half nodes, fs_*_exact_full full ones.
 // (Needs `enable primitive_index;`, which the renderer puts first when the device has it.)
 
 @group(2) @binding(0) var<storage, read_write> heads: array<atomic<u32>>;
-@group(2) @binding(1) var<storage, read_write> nodes: array<Node>;
+@group(2) @binding(1) var<storage, read_write> nodes: array<u32>;
 @group(2) @binding(2) var<storage, read_write> fragment_count: atomic<u32>;
 @group(2) @binding(3) var opaque_depth_exact: texture_depth_2d;
+@group(2) @binding(4) var<storage, read> first_triangle: array<u32>;  // per Draw.index
 
-fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32) {
-    if (!nearer(pos.z, textureLoad(opaque_depth_exact, vec2<i32>(pos.xy), 0))) {
-        return;  // behind the opaque surface (depth test "less")
-    }
+const F16_MAX: f32 = 65504.0;
+
+fn in_front(pos: vec4<f32>) -> bool {
+    return nearer(pos.z, textureLoad(opaque_depth_exact, vec2<i32>(pos.xy), 0));
+}
+
+fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
     let k = atomicAdd(&fragment_count, 1u);
-    if (k < arrayLength(&nodes)) {
+    let words = node_words(full);
+    if (k < arrayLength(&nodes) / words) {
         let pixel = u32(pos.y) * frame.viewport.x + u32(pos.x);
-        let next = atomicExchange(&heads[pixel], k + 1u);
-        nodes[k] = Node(c, pos.z, draw.index, primitive, next);
+        let at = k * words;
+        nodes[at] = bitcast<u32>(pos.z);
+        nodes[at + 1u] = first_triangle[draw.index] + primitive;
+        nodes[at + 2u] = atomicExchange(&heads[pixel], k + 1u);
+        if (full) {
+            nodes[at + NODE_COLOR] = bitcast<u32>(c.r);
+            nodes[at + NODE_COLOR + 1u] = bitcast<u32>(c.g);
+            nodes[at + NODE_COLOR + 2u] = bitcast<u32>(c.b);
+            nodes[at + NODE_COLOR + 3u] = bitcast<u32>(c.a);
+        } else {
+            let h = min(c, vec4<f32>(F16_MAX));  // finite in fp16 (8-bit output clamps anyway)
+            nodes[at + NODE_COLOR] = pack2x16float(h.rg);
+            nodes[at + NODE_COLOR + 1u] = pack2x16float(h.ba);
+        }
     }
 }
 
 @fragment
 fn fs_flat_exact(f: FlatOut, @builtin(front_facing) is_front: bool,
                  @builtin(primitive_index) prim: u32) {
-    collect(shade_flat(f, is_front), f.clip, prim);
+    if (in_front(f.clip)) {
+        collect(shade_flat(f, is_front), f.clip, prim, false);
+    }
 }
 
 @fragment
 fn fs_gouraud_exact(f: SmoothOut, @builtin(front_facing) is_front: bool,
                     @builtin(primitive_index) prim: u32) {
-    collect(shade_gouraud(f, is_front), f.clip, prim);
+    if (in_front(f.clip)) {
+        collect(shade_gouraud(f, is_front), f.clip, prim, false);
+    }
 }
 
 @fragment
 fn fs_phong_exact(f: PhongOut, @builtin(front_facing) is_front: bool,
                   @builtin(primitive_index) prim: u32) {
-    collect(shade_phong(f, is_front), f.clip, prim);
+    if (in_front(f.clip)) {
+        collect(shade_phong(f, is_front), f.clip, prim, false);
+    }
+}
+
+@fragment
+fn fs_flat_exact_full(f: FlatOut, @builtin(front_facing) is_front: bool,
+                      @builtin(primitive_index) prim: u32) {
+    if (in_front(f.clip)) {
+        collect(shade_flat(f, is_front), f.clip, prim, true);
+    }
+}
+
+@fragment
+fn fs_gouraud_exact_full(f: SmoothOut, @builtin(front_facing) is_front: bool,
+                         @builtin(primitive_index) prim: u32) {
+    if (in_front(f.clip)) {
+        collect(shade_gouraud(f, is_front), f.clip, prim, true);
+    }
+}
+
+@fragment
+fn fs_phong_exact_full(f: PhongOut, @builtin(front_facing) is_front: bool,
+                       @builtin(primitive_index) prim: u32) {
+    if (in_front(f.clip)) {
+        collect(shade_phong(f, is_front), f.clip, prim, true);
+    }
 }

@@ -67,11 +67,22 @@ struct Draw {
     _pad0: u32,
 }
 
-// One transparent fragment in a per-pixel linked list (transparency = exact).
-struct Node {
-    color: vec4<f32>,          // lit colour, straight (not premultiplied) alpha
-    depth: f32,                // window depth (reversed with REVERSED_Z)
-    draw: u32,                 // Draw.index, then
-    primitive: u32,            // the triangle: (depth, draw, primitive) orders fragments totally
-    next: u32,                 // 1 + index of the next node; 0 ends the list
+// One transparent fragment in a per-pixel linked list (transparency = exact), in u32 words of
+// the node pool (array<u32>): on lavapipe each word stored costs about as much as a word of
+// shading, so a node is as small as exactness allows.
+//   [0] depth   window depth (reversed with REVERSED_Z), bitcast
+//   [1] order   the draw's first triangle + primitive index: the submission order of the
+//               fragment's triangle, so (depth, order) orders fragments as the reference's
+//               (depth, draw, primitive)
+//   [2] next    1 + index of the next node; 0 ends the list
+//   then the lit colour, straight (not premultiplied) alpha:
+//     half nodes (8-bit targets): pack2x16float(r, g), pack2x16float(b, a): fp16 keeps it to
+//       2^-11 relative, far below an 8-bit LSB
+//     full nodes (float targets): r, g, b, a in f32
+const NODE_WORDS_HALF: u32 = 5u;
+const NODE_WORDS_FULL: u32 = 7u;
+const NODE_COLOR: u32 = 3u;  // the colour's first word
+
+fn node_words(full: bool) -> u32 {
+    return select(NODE_WORDS_HALF, NODE_WORDS_FULL, full);
 }

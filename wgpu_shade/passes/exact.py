@@ -1,7 +1,8 @@
 """transparency = exact: per-pixel linked lists.  A collect pass appends every transparent
-fragment in front of the opaque depth (tested in the shader, see oit_exact.wgsl) to its pixel's
-list (an atomic counter hands out nodes);
-a full-screen resolve sorts each list by (depth, draw, primitive) and composites exactly.
+fragment in front of the opaque depth (tested in the shader, before shading, see
+oit_exact.wgsl) to its pixel's list (an atomic counter hands out nodes); a full-screen resolve
+sorts each list by (depth, draw, primitive) and composites exactly.  Nodes (structs.wgsl) hold
+the colour in fp16 for 8-bit targets (20 bytes) and in f32 for float ones (28 bytes).
 
 No fragment is dropped silently: the counter keeps counting past the node pool; after the frame
 the renderer reads it, grows the pool (up to ``render.oit_max_fragments`` and the device's
@@ -10,18 +11,30 @@ fragments were lost (``oit_fragments_lost``)."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import wgpu
 
-from ..layout import struct_dtypes
+from ..layout import wgsl_source
+from ..scene import SceneError
 from . import composite
 
 _U = wgpu.BufferUsage
-NODE_BYTES = struct_dtypes()["Node"].itemsize
+# node sizes in bytes, by "full" (f32 colour), from the layout's one statement in structs.wgsl
+NODE_BYTES = {full: 4 * int(re.search(rf"const NODE_WORDS_{name}: u32 = (\d+)u;",
+                                      wgsl_source("structs")).group(1))
+              for full, name in ((False, "HALF"), (True, "FULL"))}
+
+
+def full_nodes(frame) -> bool:
+    """f32 colours in the nodes where the target keeps more than 8 bits."""
+    return frame.fmt in ("rgba16float", "rgba32float")
 
 
 def _capacity_limit(renderer, frame) -> int:
-    device_max = renderer.limits["max-storage-buffer-binding-size"] // NODE_BYTES
+    node = NODE_BYTES[full_nodes(frame)]
+    device_max = renderer.limits["max-storage-buffer-binding-size"] // node
     return min(frame.scene.render.oit_max_fragments, device_max)
 
 
@@ -31,11 +44,18 @@ def _state(renderer, frame) -> dict:
     w, h = frame.target["width"], frame.target["height"]
     limit = _capacity_limit(renderer, frame)
     if st is None:
-        st = {"capacity": min(max(2 * w * h, 1 << 16), limit)}
+        st = {"capacity": min(max(2 * w * h, 1 << 16), limit), "node_bytes":
+              NODE_BYTES[full_nodes(frame)], "first": None, "first_capacity": 0}
         renderer.pass_state[key] = st
     if st["capacity"] > limit:  # this scene caps the pool lower than the last one did
         st["capacity"] = limit
         st.pop("nodes", None)
+    n = max(len(frame.meshes), 1)
+    if n > st["first_capacity"]:  # the per-draw first triangles, one u32 a mesh
+        st["first_capacity"] = max(n, 2 * st["first_capacity"], 64)
+        st["first"] = renderer.device.create_buffer(size=4 * st["first_capacity"],
+                                                    usage=_U.STORAGE | _U.COPY_DST)
+        st.pop("nodes", None)  # the bind group names the buffer
     if "nodes" not in st:
         _allocate(renderer, st, w, h, frame.target["depth"].create_view())
     return st
@@ -46,18 +66,20 @@ def _allocate(renderer, st: dict, w: int, h: int, opaque_depth) -> None:
     frag = wgpu.ShaderStage.FRAGMENT
     st["opaque_depth"] = opaque_depth
     st["heads"] = dev.create_buffer(size=4 * w * h, usage=_U.STORAGE | _U.COPY_DST)
-    st["nodes"] = dev.create_buffer(size=NODE_BYTES * st["capacity"], usage=_U.STORAGE)
+    st["nodes"] = dev.create_buffer(size=st["node_bytes"] * st["capacity"], usage=_U.STORAGE)
     st["count"] = dev.create_buffer(size=4, usage=_U.STORAGE | _U.COPY_DST | _U.COPY_SRC)
     st["count_read"] = dev.create_buffer(size=4, usage=_U.COPY_DST | _U.MAP_READ)
     storage = {"visibility": frag, "buffer": {"type": "storage"}}
     layout = renderer.bind_layout("exact", [
         *({"binding": i, **storage} for i in range(3)),
-        {"binding": 3, "visibility": frag, "texture": {"sample_type": "depth"}}])
+        {"binding": 3, "visibility": frag, "texture": {"sample_type": "depth"}},
+        {"binding": 4, "visibility": frag, "buffer": {"type": "read-only-storage"}}])
     st["bind"] = dev.create_bind_group(layout=layout, entries=[
         {"binding": 0, "resource": {"buffer": st["heads"]}},
         {"binding": 1, "resource": {"buffer": st["nodes"]}},
         {"binding": 2, "resource": {"buffer": st["count"]}},
-        {"binding": 3, "resource": st["opaque_depth"]}])
+        {"binding": 3, "resource": st["opaque_depth"]},
+        {"binding": 4, "resource": {"buffer": st["first"]}}])
     ro = {"visibility": frag, "buffer": {"type": "read-only-storage"}}
     resolve = renderer.bind_layout("resolve", [
         {"binding": 2, **ro}, {"binding": 3, **ro},
@@ -68,11 +90,24 @@ def _allocate(renderer, st: dict, w: int, h: int, opaque_depth) -> None:
         {"binding": 2, "resource": {"buffer": st["heads"]}},
         {"binding": 3, "resource": {"buffer": st["nodes"]}},
         {"binding": 4, "resource": {"buffer": params}}])
-    st["bytes"] = 4 * w * h + NODE_BYTES * st["capacity"]
+    st["bytes"] = 4 * w * h + st["node_bytes"] * st["capacity"]
+
+
+def _first_triangles(frame) -> np.ndarray:
+    """Each draw's first triangle in submission order: with the primitive index it orders
+    equal-depth fragments as (draw, primitive) does, in one word."""
+    counts = np.array([m.n_triangles for m in frame.meshes], np.uint64)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]) if len(counts) else np.zeros(1)
+    if len(counts) and int(counts.sum()) > 0xFFFFFFFF:
+        raise SceneError(f"meshes: {int(counts.sum())} triangles in all; transparency 'exact' "
+                         f"orders them in 32 bits (allowed up to {0xFFFFFFFF})")
+    return first.astype(np.uint32)
 
 
 def encode(renderer, frame, enc) -> None:
     st = _state(renderer, frame)
+    full = full_nodes(frame)
+    renderer.device.queue.write_buffer(st["first"], 0, _first_triangles(frame).tobytes())
     enc.clear_buffer(st["heads"])
     enc.clear_buffer(st["count"])
     # the opaque depth, read-only: the shader also samples it (see oit_exact.wgsl)
@@ -80,10 +115,12 @@ def encode(renderer, frame, enc) -> None:
         "view": frame.target["depth_view"], "depth_read_only": True})
     pass_.set_bind_group(2, st["bind"])
     depth = (frame.scene.render.depth_test, False)
+    entry = f"fs_{frame.scene.render.shading}_exact" + ("_full" if full else "")
     renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
-        frame, gm, "exact", (), depth, "exact"))
+        frame, gm, "exact", (), depth, "exact", entry))
     pass_.end()
-    composite(renderer, frame, enc, "fs_exact", "resolve", st["resolve_bind"])
+    composite(renderer, frame, enc, "fs_exact_full" if full else "fs_exact", "resolve",
+              st["resolve_bind"])
     enc.copy_buffer_to_buffer(st["count"], 0, st["count_read"], 0, 4)
 
 
