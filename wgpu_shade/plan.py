@@ -26,9 +26,11 @@ class Plan:
     view: np.ndarray  # float64 world -> eye
     projection: np.ndarray  # float64 eye -> clip
 
-    def draw(self, model: np.ndarray, front: Material, back: Material, index: int) -> np.ndarray:
+    def draw(self, model: np.ndarray, front: Material, back: Material, index: int,
+             first_triangle: int = 0) -> np.ndarray:
         d = zeros("Draw")
         d["index"] = index
+        d["first_triangle"] = first_triangle
         mv = self.view @ model
         d["modelview"] = mv.T
         nm = np.eye(4)

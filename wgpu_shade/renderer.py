@@ -402,9 +402,11 @@ class Renderer:
         if meshes:
             self._draws_buffer(len(meshes))
             draws = np.zeros((len(meshes), DRAW_STRIDE), np.uint8)
+            first = np.cumsum([0] + [gm.n_triangles for gm in meshes])
             for i, m in enumerate(scene.meshes):
                 d = plan.draw(models[i], scene.material_of(m.material),
-                              scene.material_of(m.back_material or m.material), i)
+                              scene.material_of(m.back_material or m.material), i,
+                              int(first[i]) & 0xFFFFFFFF)
                 draws[i, : d.nbytes] = np.frombuffer(d.tobytes(), np.uint8)
             q.write_buffer(self._draw_buf, 0, draws.tobytes())
 

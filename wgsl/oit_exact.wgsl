@@ -10,7 +10,6 @@
 @group(2) @binding(1) var<storage, read_write> nodes: array<u32>;
 @group(2) @binding(2) var<storage, read_write> fragment_count: atomic<u32>;
 @group(2) @binding(3) var opaque_depth_exact: texture_depth_2d;
-@group(2) @binding(4) var<storage, read> first_triangle: array<u32>;  // per Draw.index
 
 const F16_MAX: f32 = 65504.0;
 
@@ -25,7 +24,7 @@ fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
         let pixel = u32(pos.y) * frame.viewport.x + u32(pos.x);
         let at = k * words;
         nodes[at] = bitcast<u32>(pos.z);
-        nodes[at + 1u] = first_triangle[draw.index] + primitive;
+        nodes[at + 1u] = draw.first_triangle + primitive;
         nodes[at + 2u] = atomicExchange(&heads[pixel], k + 1u);
         if (full) {
             nodes[at + NODE_COLOR] = bitcast<u32>(c.r);

@@ -64,14 +64,14 @@ struct Draw {
     material_front: u32,
     material_back: u32,
     index: u32,                // the draw's place in the scene: a tie-break for equal depths
-    _pad0: u32,
+    first_triangle: u32,       // triangles of the draws before it (exact: the fragment order)
 }
 
 // One transparent fragment in a per-pixel linked list (transparency = exact), in u32 words of
 // the node pool (array<u32>): on lavapipe each word stored costs about as much as a word of
 // shading, so a node is as small as exactness allows.
 //   [0] depth   window depth (reversed with REVERSED_Z), bitcast
-//   [1] order   the draw's first triangle + primitive index: the submission order of the
+//   [1] order   Draw.first_triangle + primitive index: the submission order of the
 //               fragment's triangle, so (depth, order) orders fragments as the reference's
 //               (depth, draw, primitive)
 //   [2] next    1 + index of the next node; 0 ends the list

@@ -44,18 +44,12 @@ def _state(renderer, frame) -> dict:
     w, h = frame.target["width"], frame.target["height"]
     limit = _capacity_limit(renderer, frame)
     if st is None:
-        st = {"capacity": min(max(2 * w * h, 1 << 16), limit), "node_bytes":
-              NODE_BYTES[full_nodes(frame)], "first": None, "first_capacity": 0}
+        st = {"capacity": min(max(2 * w * h, 1 << 16), limit),
+              "node_bytes": NODE_BYTES[full_nodes(frame)]}
         renderer.pass_state[key] = st
     if st["capacity"] > limit:  # this scene caps the pool lower than the last one did
         st["capacity"] = limit
         st.pop("nodes", None)
-    n = max(len(frame.meshes), 1)
-    if n > st["first_capacity"]:  # the per-draw first triangles, one u32 a mesh
-        st["first_capacity"] = max(n, 2 * st["first_capacity"], 64)
-        st["first"] = renderer.device.create_buffer(size=4 * st["first_capacity"],
-                                                    usage=_U.STORAGE | _U.COPY_DST)
-        st.pop("nodes", None)  # the bind group names the buffer
     if "nodes" not in st:
         _allocate(renderer, st, w, h, frame.target["depth"].create_view())
     return st
@@ -72,14 +66,12 @@ def _allocate(renderer, st: dict, w: int, h: int, opaque_depth) -> None:
     storage = {"visibility": frag, "buffer": {"type": "storage"}}
     layout = renderer.bind_layout("exact", [
         *({"binding": i, **storage} for i in range(3)),
-        {"binding": 3, "visibility": frag, "texture": {"sample_type": "depth"}},
-        {"binding": 4, "visibility": frag, "buffer": {"type": "read-only-storage"}}])
+        {"binding": 3, "visibility": frag, "texture": {"sample_type": "depth"}}])
     st["bind"] = dev.create_bind_group(layout=layout, entries=[
         {"binding": 0, "resource": {"buffer": st["heads"]}},
         {"binding": 1, "resource": {"buffer": st["nodes"]}},
         {"binding": 2, "resource": {"buffer": st["count"]}},
-        {"binding": 3, "resource": st["opaque_depth"]},
-        {"binding": 4, "resource": {"buffer": st["first"]}}])
+        {"binding": 3, "resource": st["opaque_depth"]}])
     ro = {"visibility": frag, "buffer": {"type": "read-only-storage"}}
     resolve = renderer.bind_layout("resolve", [
         {"binding": 2, **ro}, {"binding": 3, **ro},
@@ -93,28 +85,28 @@ def _allocate(renderer, st: dict, w: int, h: int, opaque_depth) -> None:
     st["bytes"] = 4 * w * h + st["node_bytes"] * st["capacity"]
 
 
-def _first_triangles(frame) -> np.ndarray:
-    """Each draw's first triangle in submission order: with the primitive index it orders
-    equal-depth fragments as (draw, primitive) does, in one word."""
-    counts = np.array([m.n_triangles for m in frame.meshes], np.uint64)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]]) if len(counts) else np.zeros(1)
-    if len(counts) and int(counts.sum()) > 0xFFFFFFFF:
-        raise SceneError(f"meshes: {int(counts.sum())} triangles in all; transparency 'exact' "
-                         f"orders them in 32 bits (allowed up to {0xFFFFFFFF})")
-    return first.astype(np.uint32)
+def _check_order(frame) -> None:
+    """The fragment order word (Draw.first_triangle + primitive) must not wrap."""
+    total = sum(m.n_triangles for m in frame.meshes)
+    if total > 0xFFFFFFFF:
+        raise SceneError(f"meshes: {total} triangles in all; transparency 'exact' orders them "
+                         f"in 32 bits (allowed up to {0xFFFFFFFF})")
 
 
 def encode(renderer, frame, enc) -> None:
     st = _state(renderer, frame)
     full = full_nodes(frame)
-    renderer.device.queue.write_buffer(st["first"], 0, _first_triangles(frame).tobytes())
+    _check_order(frame)
     enc.clear_buffer(st["heads"])
     enc.clear_buffer(st["count"])
     # the opaque depth, read-only: the shader also samples it (see oit_exact.wgsl)
     pass_ = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
         "view": frame.target["depth_view"], "depth_read_only": True})
     pass_.set_bind_group(2, st["bind"])
-    depth = (frame.scene.render.depth_test, False)
+    # the shader tests "less" against the opaque depth itself, before shading: the
+    # attachment's (late) test would only repeat it
+    test = frame.scene.render.depth_test
+    depth = ("always" if test == "less" else test, False)
     entry = f"fs_{frame.scene.render.shading}_exact" + ("_full" if full else "")
     renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
         frame, gm, "exact", (), depth, "exact", entry))
