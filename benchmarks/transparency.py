@@ -397,7 +397,9 @@ def main(argv: list[str] | None = None) -> None:
     out_dir = args.out or (None if args.quick else ROOT / "docs" / "benchmarks")
 
     t0 = time.perf_counter()
+    load_start = os.getloadavg()[0]
     runs = [run_scene(n, args.frames, args.warmup) for n in args.layers]
+    load_end = os.getloadavg()[0]
     meta = {
         "command": shlex.join(["python", *sys.argv]),
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
@@ -409,6 +411,9 @@ def main(argv: list[str] | None = None) -> None:
         "frames": f"{args.frames} timed + {args.warmup} warm-up per mode, the modes of a scene "
                   f"interleaved frame by frame (order reversed every other round)",
         "run time": f"{time.perf_counter() - t0:.0f} s",
+        # other processes on the machine slow every mode, but not alike: say how busy it was
+        "load average": f"{load_start:.1f} at the start, {load_end:.1f} at the end (1 minute, "
+                        f"{os.cpu_count()} CPUs; the benchmark itself accounts for up to about 2)",
     }
     md = markdown(runs, meta)
     print(md)
