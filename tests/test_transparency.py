@@ -229,3 +229,17 @@ def test_pipelines_are_shared_across_image_sizes(renderer):
         renderer.render(S.layers(3, size=48, mode=mode))
         assert renderer.render(S.layers(3, size=32, mode=mode)).info["pipelines_compiled"] == 0
         assert renderer.render(S.layers(3, size=40, mode=mode)).info["pipelines_compiled"] == 0
+
+
+@pytest.mark.parametrize("name", ["8_layers", "cyclic"])
+def test_exact_keeps_f32_colours_for_float_targets(renderer, name):
+    """With an 8-bit target the nodes hold fp16 colours (2^-11 relative, far below an LSB);
+    with a float target they hold f32, so the HDR result matches the reference to f32
+    rounding (fp16 colours would be off by up to ~5e-4 here)."""
+    scene = SCENES[name]("exact")
+    scene["render"]["hdr"] = True
+    gpu, ref = renderer.render(scene), render_reference(scene)
+    mask = ref.info["transparent_edge_distance"] >= 1 / 256
+    err = np.abs(gpu.hdr[..., :3] - ref.hdr[..., :3]).max(-1)[mask]
+    assert err.max() < 2e-5, err.max()
+    assert gpu.info["oit_fragments"] == ref.info["transparent_fragments"] > 0
