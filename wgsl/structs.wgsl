@@ -68,8 +68,8 @@ struct Draw {
 }
 
 // One transparent fragment in a per-pixel linked list (transparency = exact), in u32 words of
-// the node pool (array<u32>): on lavapipe each word stored costs about as much as a word of
-// shading, so a node is as small as exactness allows.
+// the node pool (array<u32>): lavapipe stores storage-buffer words lane by lane (each word a
+// fragment: ~2 % of the exact frame at 16 layers), so a node is as small as exactness allows.
 //   [0] depth   window depth (reversed with REVERSED_Z), bitcast
 //   [1] order   Draw.first_triangle + primitive index: the submission order of the
 //               fragment's triangle, so (depth, order) orders fragments as the reference's
