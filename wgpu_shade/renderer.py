@@ -470,10 +470,7 @@ class Renderer:
             alpha = min(scene.material_opacity(m), gm.min_vertex_alpha)
             (transparent if alpha < 1 and mode != "none" else opaque).append(i)
         if mode == "sorted" and transparent:
-            def eye_depth(i):  # of the bounding-box centre: more negative is farther
-                return (plan.view @ models[i])[2, 3]
-
-            blended = sorted(transparent, key=eye_depth)
+            blended = back_to_front(plan, models, transparent)
             return opaque + blended, [], blended
         return opaque, transparent, []
 
@@ -523,6 +520,12 @@ class Renderer:
         finally:
             buf.unmap()
         return out
+
+
+def back_to_front(plan: Plan, models: list[np.ndarray], which: list[int]) -> list[int]:
+    """Mesh indices ``which`` sorted farthest first by the eye depth of their bounding-box
+    centres."""
+    return sorted(which, key=lambda i: (plan.view @ models[i])[2, 3])  # more negative: farther
 
 
 def _pass_module(mode: str):
