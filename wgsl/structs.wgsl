@@ -78,14 +78,25 @@ struct Draw {
     material_front: u32,
     material_back: u32,
     index: u32,                // the draw's place in the scene: a tie-break for equal depths
-    _pad0: u32,
+    first_triangle: u32,       // triangles of the draws before it (exact: the fragment order)
 }
 
-// One transparent fragment in a per-pixel linked list (transparency = exact).
-struct Node {
-    color: vec4<f32>,          // lit colour, straight (not premultiplied) alpha
-    depth: f32,                // window depth (reversed with REVERSED_Z)
-    draw: u32,                 // Draw.index, then
-    primitive: u32,            // the triangle: (depth, draw, primitive) orders fragments totally
-    next: u32,                 // 1 + index of the next node; 0 ends the list
+// One transparent fragment in a per-pixel linked list (transparency = exact), in u32 words of
+// the node pool (array<u32>): lavapipe stores storage-buffer words lane by lane (each word a
+// fragment: ~2 % of the exact frame at 16 layers), so a node is as small as exactness allows.
+//   [0] depth   window depth (reversed with REVERSED_Z), bitcast
+//   [1] order   Draw.first_triangle + primitive index: the submission order of the
+//               fragment's triangle, so (depth, order) orders fragments as the reference's
+//               (depth, draw, primitive)
+//   [2] next    1 + index of the next node; 0 ends the list
+//   then the lit colour, straight (not premultiplied) alpha:
+//     half nodes (8-bit targets): pack2x16float(r, g), pack2x16float(b, a): fp16 keeps it to
+//       2^-11 relative, far below an 8-bit LSB
+//     full nodes (float targets): r, g, b, a in f32
+const NODE_WORDS_HALF: u32 = 5u;
+const NODE_WORDS_FULL: u32 = 7u;
+const NODE_COLOR: u32 = 3u;  // the colour's first word
+
+fn node_words(full: bool) -> u32 {
+    return select(NODE_WORDS_HALF, NODE_WORDS_FULL, full);
 }
