@@ -273,6 +273,33 @@ def test_texture_must_be_an_uploaded_image(client, name):
         assert r.status_code == 422 and where in r.json()["detail"], r.text
 
 
+IES = (Path(__file__).resolve().parent / "data" / "downlight.ies").read_bytes()
+
+
+def _ies_scene(name: str) -> dict:
+    return {**SMALL, "lights": [{"position": [0, 0, 3, 1], "spot_direction": [0, 0, -1],
+                                 "distribution": {"ies": name}}]}
+
+
+def test_uploaded_ies_distribution(client, renderer, tmp_path):
+    """An uploaded .ies file shapes the light as in the API."""
+    r = client.post("/render", **_multipart(_ies_scene("lamp.ies"), {"lamp.ies": IES}))
+    (tmp_path / "lamp.ies").write_bytes(IES)
+    want = renderer.render(Scene.parse(_ies_scene("lamp.ies"), base_dir=tmp_path)).color
+    assert np.array_equal(decode(r), want) and want[..., :3].max() > 50
+
+
+@pytest.mark.parametrize("name", ["/etc/hostname", "../lamp.ies", "missing.ies", "box.obj",
+                                  "sub/lamp.ies"])
+def test_ies_must_be_an_uploaded_file(client, name):
+    """A server path (or anything not uploaded) in distribution.ies is a 422, never opened."""
+    files = {"lamp.ies": IES, "box.obj": OBJ}
+    r = client.post("/render", **_multipart(_ies_scene(name), files))
+    assert r.status_code == 422 and "lights.0.distribution.ies" in r.json()["detail"], r.text
+    r = client.post("/render", json=_ies_scene(name))
+    assert r.status_code == 422 and "lights.0.distribution.ies" in r.json()["detail"], r.text
+
+
 @pytest.mark.parametrize("name", ["/etc/hostname", "../box.obj", "sub/box.obj", "sub\\box.obj",
                                   "..", "missing.obj", "box.mtl", "~/box.obj"])
 def test_file_must_be_an_uploaded_name(client, name):

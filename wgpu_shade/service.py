@@ -341,7 +341,8 @@ MEDIA = {"png": "image/png", "png16": "image/png", "hdr": "application/x-npy",
          "depth": "application/x-npy"}
 MESH_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")  # textures (MTL map_Kd / map_d, Material fields)
-UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl", ".bin", *IMAGE_SUFFIXES)  # .bin: a .gltf's buffers
+IES_SUFFIXES = (".ies",)  # intensity diagrams (lights[].distribution.ies)
+UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl", ".bin", *IMAGE_SUFFIXES, *IES_SUFFIXES)  # .bin: glTF
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
 # inline mesh arrays: (numpy kind, allowed row widths, base64 dtype)
 _ARRAYS = {"vertices": ("f", (3,), "<f4"), "normals": ("f", (3,), "<f4"), "uvs": ("f", (2,), "<f4"),
@@ -461,6 +462,22 @@ def _check_textures(data: dict, uploads: Collection[str]) -> None:
                                f"({', '.join(IMAGE_SUFFIXES)})")
 
 
+def _check_distributions(data: dict, uploads: Collection[str]) -> None:
+    """A light's IES file names an uploaded .ies file, never a server path."""
+    for i, light in enumerate(data.get("lights") or []):
+        dist = light.get("distribution") if isinstance(light, dict) else None
+        name = dist.get("ies") if isinstance(dist, dict) else None
+        if name is None:
+            continue
+        path = f"lights.{i}.distribution.ies"
+        if not _plain_name(name) or name not in uploads:
+            have = ", ".join(sorted(uploads)) or "none: send multipart/form-data to upload"
+            raise _invalid(f"{path}: {name!r} must be the plain name of an uploaded file "
+                           f"(uploaded: {have})")
+        if not name.lower().endswith(IES_SUFFIXES):
+            raise _invalid(f"{path}: {name!r} is not an IES file (.ies)")
+
+
 def _check_tree(data: dict, cfg: ServiceConfig) -> None:
     """Sizes of lists and objects, and magnitudes of numbers, before the schema sees them
     (iterative: no recursion limit)."""
@@ -514,6 +531,7 @@ def precheck(data: Any, fmt: str, cfg: ServiceConfig, uploads: Collection[str] =
                 _check(cfg, "max_vertices", n_vert, "inline vertices")
                 _check(cfg, "max_triangles", n_face, "inline triangles")
     _check_textures(data, uploads)
+    _check_distributions(data, uploads)
     _check_tree(data, cfg)
     render = data.get("render", {})
     if isinstance(render, dict):
