@@ -31,7 +31,9 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    PlainSerializer,
     ValidationError,
+    WithJsonSchema,
     model_validator,
 )
 
@@ -396,6 +398,47 @@ class Transform(_Model):
 PRIMITIVES = ("sphere", "cube", "plane", "torus")
 
 
+def _rows(name: str, widths: tuple[int, ...], integer: bool = False):
+    """Validator of an inline per-vertex (or per-face) array, in numpy rather than per
+    element (a 40k-vertex mesh: ~2 ms instead of ~130): a read-only float64 (int64) array of
+    shape (n, width); RGB colours get alpha 1; errors name the first bad row."""
+    def check(v: Any) -> np.ndarray:
+        try:
+            a = np.asarray(v.tolist() if isinstance(v, np.ndarray) and v.dtype == object else v)
+        except (ValueError, TypeError):
+            a = None
+        if a is None or a.dtype.kind not in "iufb" or (a.size and a.ndim != 2):
+            raise ValueError(f"{name} must be a list of rows of {' or '.join(map(str, widths))} "
+                             f"numbers")
+        a = a.reshape(0, widths[0]) if a.size == 0 else a
+        if a.size and a.shape[1] not in widths:
+            raise ValueError(f"{name} rows have {a.shape[1]} numbers "
+                             f"(allowed: {' or '.join(map(str, widths))})")
+        f = a.astype(np.float64)
+        bad = ~np.isfinite(f).all(1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"{name}[{i}] = {f[i].tolist()}: must be finite numbers (no NaN or "
+                             f"inf)")
+        if integer:
+            if (f != np.round(f)).any():
+                i = int(np.argmax((f != np.round(f)).any(1)))
+                raise ValueError(f"{name}[{i}] = {f[i].tolist()}: must be integers")
+            out = f.astype(np.int64)
+        else:
+            out = f
+            if a.size and a.shape[1] == 3 and 4 in widths:  # RGB -> RGBA
+                out = np.concatenate([f, np.ones((len(f), 1))], 1)
+        out.flags.writeable = False
+        return out
+
+    item = {"type": "integer" if integer else "number"}
+    schema = {"type": "array", "items": {"type": "array", "items": item,
+                                         "minItems": min(widths), "maxItems": max(widths)}}
+    return Annotated[np.ndarray, BeforeValidator(check), WithJsonSchema(schema),
+                     PlainSerializer(lambda a: a.tolist(), return_type=list)]
+
+
 class Mesh(_Model):
     """One of: ``primitive`` (sphere: icosphere of ``subdivisions`` 0..8 and ``radius``; cube of
     edge ``size``; plane in z = 0 facing +z, edge ``size``, ``subdivisions`` cells a side; torus of
@@ -428,11 +471,13 @@ class Mesh(_Model):
     radius: Annotated[float, Field(gt=0)] = 1.0
     tube_radius: Annotated[float, Field(gt=0)] = 0.35
     size: Annotated[float, Field(gt=0)] = 2.0
-    vertices: Annotated[list[Vec3], Listed] | None = None
-    faces: Annotated[list[tuple[int, int, int]], Listed] | None = None
-    normals: Annotated[list[Vec3], Listed] | None = None
-    colors: Annotated[list[RGBA], Listed] | None = None
-    uvs: Annotated[list[tuple[Finite, Finite]], Listed] | None = None
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+    vertices: _rows("vertices", (3,)) | None = None
+    faces: _rows("faces", (3,), integer=True) | None = None
+    normals: _rows("normals", (3,)) | None = None
+    colors: _rows("colors", (3, 4)) | None = None
+    uvs: _rows("uvs", (2,)) | None = None
     file: str | None = None
     file_lights: bool = True
     normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
@@ -451,13 +496,13 @@ class Mesh(_Model):
             n = len(self.vertices)
             if n == 0:
                 raise ValueError("vertices must not be empty")
-            if not self.faces:
+            if self.faces is None or not len(self.faces):
                 raise ValueError("faces must be given and non-empty (a mesh with no faces)")
-            f = np.asarray(self.faces)
+            f = self.faces
             if f.min() < 0 or f.max() >= n:
                 bad = int(np.argmax((f < 0).any(1) | (f >= n).any(1)))
                 raise ValueError(
-                    f"faces[{bad}] = {self.faces[bad]} indexes outside the {n} vertices "
+                    f"faces[{bad}] = {f[bad].tolist()} indexes outside the {n} vertices "
                     f"(allowed range 0..{n - 1})"
                 )
             for name in ("normals", "colors", "uvs"):
