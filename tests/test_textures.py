@@ -197,6 +197,11 @@ def test_texture_errors(renderer, tmp_path):
         render(quad_scene(diffuse_texture=str(bad)))
     with pytest.raises(SceneError, match="cannot read texture"):
         render_reference(quad_scene(diffuse_texture=str(bad)))
+    wide = tmp_path / "wide.png"  # tiny file, too wide: refused from the header, not decoded
+    PILImage.new("L", (9000, 1)).save(wide)
+    with pytest.raises(SceneError, match=r"diffuse_texture: texture is 9000x1 \(allowed "
+                                         r"1\.\.8192 a side\)"):
+        render(quad_scene(diffuse_texture=str(wide)))
     stl = tmp_path / "ball.stl"
     stl.write_bytes(trimesh.creation.icosphere(1).export(file_type="stl"))
     no_uv = {"materials": {"t": TEXTURED}, "meshes": [{"file": str(stl), "material": "t"}]}

@@ -109,7 +109,10 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
         return embedded_image(p, index, where)
     try:
         img = PILImage.open(p)
+        _check_size(img, where)  # from the header, before decoding (no decompression bombs)
         img.load()
+    except SceneError:
+        raise
     except Exception as e:  # PIL raises many kinds
         raise SceneError(f"{where}: cannot read texture {ref}: {e}") from None
     return img
@@ -128,10 +131,14 @@ def _stamp(ref: str | None, base_dir: str | None):
     return (str(p.resolve()), ref, st.st_mtime_ns, st.st_size)
 
 
-def _rgba(img, where: str) -> np.ndarray:
+def _check_size(img, where: str) -> None:
     w, h = img.size
     if not (1 <= w <= MAX_TEXTURE_SIDE and 1 <= h <= MAX_TEXTURE_SIDE):
         raise SceneError(f"{where}: texture is {w}x{h} (allowed 1..{MAX_TEXTURE_SIDE} a side)")
+
+
+def _rgba(img, where: str) -> np.ndarray:
+    _check_size(img, where)
     return np.asarray(img.convert("RGBA"), np.uint8)
 
 
