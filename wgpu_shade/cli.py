@@ -25,7 +25,8 @@ def default_scene() -> Scene:
 def _render(args: argparse.Namespace) -> int:
     scene = Scene.parse(args.scene) if args.scene else default_scene()
     overrides = {k: v for k, v in (("width", args.width), ("height", args.height),
-                                   ("shading", args.shading), ("msaa", args.msaa)) if v}
+                                   ("shading", args.shading), ("msaa", args.msaa),
+                                   ("color", args.color)) if v}
     if args.output.suffix == ".npy":
         overrides["hdr"] = True
     if overrides:
@@ -81,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--height", type=int)
     r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
     r.add_argument("--msaa", type=int, choices=[1, 4])
+    r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..81)")
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
     service.add_arguments(s)
     sub.add_parser("bench", add_help=False,

@@ -539,6 +539,8 @@ class Renderer:
             "adapter": self.info.get("device"),
             "variant": variant_name(r.shading, plan.constants),
             "transparency": mode,
+            "color": r.color,
+            "lights": len(scene.lights),  # the scene's and its glTF files'
             "transparent_meshes": len(transparent) + len(blended),
             "pipelines_compiled": self.pipelines_compiled - compiled,
             "triangles": sum(m.n_triangles for m in meshes),
