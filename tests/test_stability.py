@@ -219,3 +219,47 @@ def test_huge_far_near_ratio_needs_reversed_z(renderer):
             assert np.array_equal(img, ref)
         else:
             assert wrong.mean() > 0.05  # measured: most of the red quad is lost
+
+
+@pytest.mark.parametrize("height", [0.0, 1e-6, 1.0])
+@pytest.mark.parametrize("rng", [1e-6, 1.5, 1e30])
+def test_range_window_extremes(renderer, height, rng):
+    """glTF's range window max(min(1 − (d/range)⁴, 1), 0)/d² with the light on the plane, just
+    above it or 1 above, and a range that reaches nothing, part of the plane, or everything
+    (1e30: (d/range)⁴ underflows, the plain 1/d²)."""
+    light = {"position": [0.625, -1 + height, 0.625, 1], "attenuation": "range_window",
+             "range": rng, "diffuse": [1, 1, 1], "specular": [1, 1, 1]}
+    check(renderer, scene(lights=[light]), shading=("phong", "gouraud"))
+
+
+@pytest.mark.parametrize("inner,outer", [(0.0, 1e-9), (30.0, 30.0 + 1e-9), (0.0, 90.0),
+                                         (89.999, 90.0)])
+def test_smooth_cone_extremes(renderer, inner, outer):
+    """KHR_lights_punctual's smooth cone at zero width (the extension's 0.001 floor on
+    cos θ_i − cos θ_o keeps it finite: a hard edge), at full width, and as a sliver at 90°."""
+    light = {"position": [0, 2.5, 0, 1], "spot_direction": [0, -1, 0], "spot_inner_angle": inner,
+             "spot_outer_angle": outer, "attenuation": "inverse_square",
+             "diffuse": [4, 4, 4], "specular": [1, 1, 1]}
+    s = scene(lights=[light])
+    img = renderer.render(s)
+    assert np.isfinite(img.hdr).all()
+    c = compare(renderer, s)
+    # a hard cone edge is a step: pixels right at it may fall either side in f32
+    assert (c.diff > 1).mean() < 0.005 and c.excluded_share < 0.02, c
+
+
+@pytest.mark.parametrize("bins", [4, 81])
+def test_spectral_extremes(renderer, bins):
+    """Spectral colour with a spike of one sample (a laser line at 580 nm), a reflectance of 1
+    and a black one: finite and matching the reference; a light spectrum with no visible power
+    is an error naming it (it cannot be scaled to D65's luminance)."""
+    s = scene(render={"color": f"spectral:{bins}"},
+              lights=[{"position": [-1, 2, 1.5, 0], "spectrum": [0.0] * 40 + [50.0] + [0.0] * 40},
+                      {"position": [0, 1, 2, 0], "specular": [1, 1, 1]}])
+    s["meshes"][0]["material"]["diffuse_spectrum"] = [1.0] * 81
+    s["meshes"][1]["material"]["diffuse_spectrum"] = [0.0] * 81
+    check(renderer, s, shading=("phong",))
+    dark = copy.deepcopy(s)
+    dark["lights"][0]["spectrum"] = [0.0] * 81
+    with pytest.raises(SceneError, match=r"lights\.0\.spectrum: .*no visible light"):
+        renderer.render(dark)
