@@ -15,11 +15,7 @@ from __future__ import annotations
 
 import argparse
 import csv
-import datetime
 import gc
-import os
-import platform
-import shlex
 import statistics
 import sys
 import time
@@ -31,9 +27,18 @@ import numpy as np
 import trimesh
 import wgpu
 
-from wgpu_shade import Renderer, Scene, geometry, transforms
-
 ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import (  # noqa: E402
+    adapter_name,
+    add_run_args,
+    check_run_args,
+    run_header,
+)
+from wgpu_shade import Renderer, Scene, geometry, transforms  # noqa: E402
+
 MESH_DIR = ROOT / "examples" / "meshes"
 SIZE = 512
 PHONG_TARGET = 1.2  # per-fragment Phong: ours within this factor of the floor
@@ -387,19 +392,10 @@ def markdown(rows: list[Row], meta: dict[str, str]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=40, help="timed frames per case (>= 20)")
-    ap.add_argument("--warmup", type=int, default=3, help="untimed frames per case (>= 3)")
+    add_run_args(ap, frames=40)
     ap.add_argument("--block", type=int, default=5, help="frames per alternating block")
-    ap.add_argument("--quick", action="store_true",
-                    help="smoke run: 5 frames, 1 warm-up, writes nothing unless --out is given")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="where core.md / core.csv go (default docs/benchmarks)")
     args = ap.parse_args(argv)
-    if args.quick:
-        args.frames, args.warmup = 5, 1
-    elif args.frames < 20 or args.warmup < 3:
-        ap.error("a full run needs --frames >= 20 and --warmup >= 3 (or use --quick)")
-    out_dir = args.out or (None if args.quick else ROOT / "docs" / "benchmarks")
+    out_dir = check_run_args(ap, args, quick_frames=5)
 
     renderer = Renderer()
     specs = mesh_specs()
@@ -419,16 +415,9 @@ def main(argv: list[str] | None = None) -> None:
               f"{statistics.median(row.floor):7.2f} ms  {row.ratio:.2f}x", file=sys.stderr)
         rows.append(row)
 
-    meta = {
-        "command": shlex.join(["python", *sys.argv]),
-        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "adapter": f"{renderer.info.get('device')} ({renderer.info.get('description')})",
-        "CPU count": str(os.cpu_count()),
-        "platform": f"{platform.platform()}, Python {platform.python_version()}, "
-                    f"wgpu {wgpu.__version__}",
-        "frames": f"{args.frames} timed + {args.warmup} warm-up per case, alternating blocks "
-                  f"of {args.block}",
-    }
+    meta = run_header(adapter_name(renderer.info),
+                      frames=f"{args.frames} timed + {args.warmup} warm-up per case, "
+                             f"alternating blocks of {args.block}")
     md = markdown(rows, meta)
     print(md)
     if out_dir is not None:

@@ -20,22 +20,19 @@ interleaved frame by frame).  ``spectral:81`` against the float64 reference's is
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
-import platform
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
-import wgpu
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.common import run_header  # noqa: E402
 from wgpu_shade import Renderer  # noqa: E402
 from wgpu_shade import colorimetry as cm  # noqa: E402
 from wgpu_shade.reference import render_reference  # noqa: E402
@@ -189,14 +186,6 @@ def markdown(rows: list[dict], extra: dict, meta: dict) -> str:
     return "\n".join(lines)
 
 
-def commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True,
-                              capture_output=True, text=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "?"
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=20)
@@ -218,14 +207,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"gpu vs reference (spectral:81): ΔE {extra['gpu_vs_reference_delta_e']:.4f}")
     if a.quick:
         return
-    meta = {"command": "python benchmarks/spectral.py",
-            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "commit": commit(), "adapter": f"{extra['adapter']} ({extra['description']})",
-            "platform": f"{platform.platform()}, Python {platform.python_version()}, "
-                        f"wgpu {wgpu.__version__}",
-            "size": f"{a.size}×{round(a.size * 2 / 3)}",
-            "frames": f"{a.frames} timed + {a.warmup} warm-up per mode",
-            "run time": f"{time.time() - t0:.0f} s"}
+    meta = run_header(f"{extra['adapter']} ({extra['description']})",
+                      size=f"{a.size}×{round(a.size * 2 / 3)}",
+                      frames=f"{a.frames} timed + {a.warmup} warm-up per mode",
+                      **{"run time": f"{time.time() - t0:.0f} s"})
     a.out.mkdir(parents=True, exist_ok=True)
     plot(rows, a.out / "spectral.png")
     (a.out / "spectral.md").write_text(markdown(rows, extra, meta))

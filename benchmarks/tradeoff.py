@@ -27,13 +27,9 @@ from __future__ import annotations
 import argparse
 import copy
 import csv
-import datetime
 import gc
 import json
 import math
-import os
-import platform
-import shlex
 import statistics
 import sys
 import time
@@ -42,14 +38,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import wgpu
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.common import adapter_name, run_header  # noqa: E402
 from benchmarks.core import LIGHTS, MATERIAL, mesh_specs  # noqa: E402
-from benchmarks.transparency import commit, errors, flip_evaluator  # noqa: E402
+from benchmarks.transparency import errors, flip_evaluator  # noqa: E402
 from tests.oit_scenes import layers  # noqa: E402
 from wgpu_shade import Renderer  # noqa: E402
 from wgpu_shade.reference import render_reference  # noqa: E402
@@ -814,22 +810,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> None:
         measure(g, args.frames, args.warmup, log)
     for g in choices:
         judge(g, refs)
-    adapter = Renderer().info
-    meta = {
-        "command": shlex.join(prog.split() + (argv if argv is not None else sys.argv[1:])
-                              if prog else ["python", *sys.argv]),
-        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "commit": commit(),
-        "adapter": f"{adapter.get('device')} ({adapter.get('description')})",
-        "CPU count": str(os.cpu_count()),
-        "platform": f"{platform.platform()}, Python {platform.python_version()}, "
-                    f"wgpu {wgpu.__version__}",
-        "frames": f"{args.frames} timed + {args.warmup} warm-up per case, the cases of a group "
-                  f"interleaved frame by frame (order reversed every other round)",
-        "sizes": f"choices {args.size}², specialize / triangles / lights {SCALING_SIZE}²",
-        "reference time": f"{refs.total_s:.0f} s for {len(refs.ms)} reference images",
-        "run time": f"{time.perf_counter() - t0:.0f} s",
-    }
+    meta = run_header(
+        adapter_name(Renderer().info),
+        command=prog.split() + (argv if argv is not None else sys.argv[1:]) if prog else None,
+        frames=f"{args.frames} timed + {args.warmup} warm-up per case, the cases of a group "
+               f"interleaved frame by frame (order reversed every other round)",
+        sizes=f"choices {args.size}², specialize / triangles / lights {SCALING_SIZE}²",
+        **{"reference time": f"{refs.total_s:.0f} s for {len(refs.ms)} reference images",
+           "run time": f"{time.perf_counter() - t0:.0f} s"})
     pngs: dict[str, str] = {}
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

@@ -20,25 +20,20 @@ from __future__ import annotations
 
 import argparse
 import csv
-import datetime
 import gc
-import os
-import platform
-import shlex
 import statistics
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import wgpu
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.common import adapter_name, add_run_args, check_run_args, load_average, run_header  # noqa: E402
 from tests.oit_scenes import layers  # noqa: E402
 from wgpu_shade import Renderer  # noqa: E402
 from wgpu_shade.image import to_8bit  # noqa: E402
@@ -191,7 +186,7 @@ def run_scene(n: int, frames: int, warmup: int) -> SceneRun:
         r.errors = errors(r.image, ref_opaque.color if r.mode.opaque else ref.color)
         print(f"  {r.mode.name:15} {r.median:8.2f} ms  max {r.errors['max_lsb']:3d} LSB",
               file=sys.stderr)
-    adapter = f"{renderer.info.get('device')} ({renderer.info.get('description')})"
+    adapter = adapter_name(renderer.info)
     run = SceneRun(n, results, ref_ms, ref_opaque_ms, int(dc.max()), float(dc.mean()),
                    float(dc[dc > 0].mean()), float((dc > 0).mean()),
                    int(ref.info["transparent_fragments"]), adapter)
@@ -366,55 +361,23 @@ def markdown(runs: list[SceneRun], meta: dict[str, str]) -> str:
     return "\n".join(out) + "\n"
 
 
-def commit() -> str:
-    """The checkout's commit, and whether the package or shaders differ from it."""
-    try:
-        git = ["git", "-C", str(ROOT)]
-        head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run([*git, "status", "--porcelain", "wgpu_shade", "wgsl"],
-                               capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + (" (wgpu_shade/ or wgsl/ modified)" if dirty else "")
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=20, help="timed frames per mode (>= 20)")
-    ap.add_argument("--warmup", type=int, default=3, help="untimed frames per mode (>= 3)")
+    add_run_args(ap, frames=20, what="mode")
     ap.add_argument("--layers", type=int, nargs="+", default=list(LAYERS),
                     help="scenes to run (quads per scene)")
-    ap.add_argument("--quick", action="store_true",
-                    help="smoke run: 3 frames, 1 warm-up, writes nothing unless --out is given")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="where transparency.md / transparency.csv go (default docs/benchmarks)")
     args = ap.parse_args(argv)
-    if args.quick:
-        args.frames, args.warmup = 3, 1
-    elif args.frames < 20 or args.warmup < 3:
-        ap.error("a full run needs --frames >= 20 and --warmup >= 3 (or use --quick)")
-    out_dir = args.out or (None if args.quick else ROOT / "docs" / "benchmarks")
+    out_dir = check_run_args(ap, args, quick_frames=3)
 
     t0 = time.perf_counter()
-    load_start = os.getloadavg()[0]
+    load_start = load_average()
     runs = [run_scene(n, args.frames, args.warmup) for n in args.layers]
-    load_end = os.getloadavg()[0]
-    meta = {
-        "command": shlex.join(["python", *sys.argv]),
-        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "commit": commit(),
-        "adapter": runs[0].adapter,
-        "CPU count": str(os.cpu_count()),
-        "platform": f"{platform.platform()}, Python {platform.python_version()}, "
-                    f"wgpu {wgpu.__version__}",
-        "frames": f"{args.frames} timed + {args.warmup} warm-up per mode, the modes of a scene "
-                  f"interleaved frame by frame (order reversed every other round)",
-        "run time": f"{time.perf_counter() - t0:.0f} s",
-        # other processes on the machine slow every mode, but not alike: say how busy it was
-        "load average": f"{load_start:.1f} at the start, {load_end:.1f} at the end (1 minute, "
-                        f"{os.cpu_count()} CPUs; the benchmark itself accounts for up to about 2)",
-    }
+    load_end = load_average()
+    meta = run_header(
+        runs[0].adapter, load=(load_start, load_end),
+        frames=f"{args.frames} timed + {args.warmup} warm-up per mode, the modes of a scene "
+               f"interleaved frame by frame (order reversed every other round)",
+        **{"run time": f"{time.perf_counter() - t0:.0f} s"})
     md = markdown(runs, meta)
     print(md)
     if out_dir is not None:
