@@ -74,9 +74,10 @@ def test_81_bin_colour_of_a_spectrum_matches_colour_science():
     b = cm.bins(81)
     got = b.reflectance_rgb(b.average(wl, rho))
     sd = colour.SpectralDistribution(dict(zip(wl, rho, strict=True)))
-    xyz = colour.sd_to_XYZ(sd, colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"],
-                           colour.SDS_ILLUMINANTS["D65"], method="Integration",
-                           shape=colour.SpectralShape(380, 780, 5)) / 100
+    shape = colour.SpectralShape(380, 780, 5)
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape)
+    d65 = colour.SDS_ILLUMINANTS["D65"].copy().align(shape)  # aligned: no shape warning
+    xyz = colour.sd_to_XYZ(sd, cmfs, d65, method="Integration", shape=shape) / 100
     want = colour.XYZ_to_RGB(xyz, "sRGB", apply_cctf_encoding=False)
     np.testing.assert_allclose(got, want, atol=3e-3)
     np.testing.assert_allclose(b.rgb(b.d65), 1.0, atol=1e-12)  # D65 is white, exactly
