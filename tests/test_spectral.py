@@ -305,6 +305,12 @@ def test_render_time_errors(renderer, tmp_path):
     for render in (renderer.render, render_reference):
         with pytest.raises(SceneError, match=r"meshes\.0.*render.color 'rgb'"):
             render(s)
+    s = rgb_scene("spectral:8", "phong")
+    checker = Path(__file__).resolve().parent / "data" / "checker.png"
+    s["meshes"][0]["material"] = {"diffuse_texture": str(checker)}
+    for render in (renderer.render, render_reference):
+        with pytest.raises(SceneError, match=r"meshes\.0: textures need render.color 'rgb'"):
+            render(s)
     s = ies_scene("phong", {"ies": "missing.ies"})
     with pytest.raises(SceneError, match=r"lights\.0\.distribution\.ies: cannot read"):
         renderer.render(s)

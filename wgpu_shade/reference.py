@@ -24,7 +24,7 @@ from . import geometry, photometry, spectral, textures, transforms
 from .assets import expand_file_materials
 from .gltf_lights import add_file_lights
 from .image import Image, to_8bit
-from .scene import Material, Scene, SceneError
+from .scene import Material, Scene
 
 # Vulkan's standard sample positions (pixel-relative): 1 sample at the centre, 4 in a rotated grid
 SAMPLES = {1: [(0.5, 0.5)], 4: [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]}
@@ -470,12 +470,7 @@ def render_reference(scene: Scene | dict | str, lod: str = "quad") -> Image:
     for mi, mesh in enumerate(scene.meshes):
         mapped = textures.mesh_material(scene, mesh, f"meshes.{mi}")
         md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}", uv=mapped is not None)
-        if r.spectral_bins and md.colors is not None:
-            raise SceneError(f"meshes.{mi}: per-vertex colours need render.color 'rgb' "
-                             f"(got {r.color!r})")
-        if r.spectral_bins and mapped is not None:
-            raise SceneError(f"meshes.{mi}.material: textures need render.color 'rgb' "
-                             f"(got {r.color!r}; spectral textures are not supported)")
+        spectral.check_rgb_only(r, f"meshes.{mi}", md.colors is not None, mapped is not None)
         transparent = _is_transparent(scene, mesh, md, f"meshes.{mi}")
         if mapped is not None:
             mesh_tex[mi] = textures.load(mapped, scene.base_dir, f"meshes.{mi}.material")

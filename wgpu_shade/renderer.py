@@ -466,16 +466,10 @@ class Renderer:
         meshes = [replace(self._mesh(m, i, scene, flat, mapped[i] is not None),
                           cull=scene.mesh_cull(m), two_side=scene.mesh_two_side(m))
                   for i, m in enumerate(scene.meshes)]
+        for i, (gm, t) in enumerate(zip(meshes, mapped, strict=True)):  # files' colours too
+            spectral.check_rgb_only(r, f"meshes.{i}", gm.vertex_colors, t is not None)
         groups = [None if t is None else self._texture_group(
             textures.load(t, scene.base_dir, f"meshes.{i}.material")) for i, t in enumerate(mapped)]
-        if r.spectral_bins and any(gm.vertex_colors for gm in meshes):
-            i = next(i for i, gm in enumerate(meshes) if gm.vertex_colors)
-            raise SceneError(f"meshes.{i}: the mesh file's per-vertex colours need render.color "
-                             f"'rgb' (got {r.color!r})")
-        if r.spectral_bins and any(t is not None for t in mapped):
-            i = next(i for i, t in enumerate(mapped) if t is not None)
-            raise SceneError(f"meshes.{i}.material: textures need render.color 'rgb' "
-                             f"(got {r.color!r}; spectral textures are not supported)")
         models = [m.transform.to_matrix() @ transforms.translation(gm.center)
                   for m, gm in zip(scene.meshes, meshes, strict=True)]
         opaque, transparent, blended = self._split(scene, plan, meshes, models)

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import colorimetry as cm
 from . import photometry
-from .scene import Light, Material, Scene, SceneError, Spectrum
+from .scene import Light, Material, RenderSettings, Scene, SceneError, Spectrum
 
 REFLECTANCE_TERMS = ("ambient", "diffuse", "specular")
 MATERIAL_TERMS = (*REFLECTANCE_TERMS, "emission")  # rows of a material in the tables
@@ -120,14 +120,25 @@ def has_spectra(scene: Scene) -> bool:
         getattr(m, f"{t}_spectrum") is not None for m in mats for t in MATERIAL_TERMS)
 
 
+def check_rgb_only(render: RenderSettings, where: str, vertex_colors: bool = False,
+                   textured: bool = False) -> None:
+    """Per-vertex colours and textures are RGB only: with spectral colour, an error at
+    ``where`` (they are not upsampled to spectra)."""
+    if not render.spectral_bins:
+        return
+    what = "per-vertex colours" if vertex_colors else "textures" if textured else None
+    if what is not None:
+        raise SceneError(f"{where}: {what} need render.color 'rgb' (got {render.color!r}; "
+                         f"spectral {what} are not supported)")
+
+
 def prepare(scene: Scene) -> Scene:
     """The scene as the renderers take it: in rgb mode with its spectra reduced to RGB; in
     spectral mode checked (per-vertex colours are RGB only)."""
     if scene.render.spectral_bins:
         for i, mesh in enumerate(scene.meshes):
-            if mesh.colors is not None:
-                raise SceneError(f"meshes.{i}.colors: per-vertex colours need render.color "
-                                 f"'rgb' (got {scene.render.color!r}); give the mesh a material")
+            check_rgb_only(scene.render, f"meshes.{i}.colors", vertex_colors=mesh.colors
+                           is not None)
         return scene
     if not has_spectra(scene):
         return scene
