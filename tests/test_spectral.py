@@ -137,6 +137,41 @@ def test_rgb_scene_same_in_rgb_and_spectral(renderer, shading, n):
     assert d <= 1, f"spectral:{n} differs from rgb by {d} LSB"
 
 
+def vertex_colored(color: str, shading: str) -> dict:
+    """rgb_scene with the sphere given inline, coloured per vertex (every hue, saturated ones
+    included: 0.5 + 0.5·position on the unit sphere, some channels at 0 and 1)."""
+    import trimesh
+
+    ball = trimesh.creation.icosphere(3)
+    colors = np.clip(0.5 + 0.5 * ball.vertices * np.array([1.0, 1.2, -1.1]), 0, 1)
+    s = rgb_scene(color, shading)
+    s["meshes"][0] = {"vertices": ball.vertices * 0.9, "faces": ball.faces, "colors": colors,
+                      "normals": ball.vertex_normals, "material": "red",
+                      "transform": {"translate": [-0.6, 0, 0]}}
+    return s
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.parametrize("n", [4, 16, 81])
+def test_vertex_colors_same_in_rgb_and_spectral(renderer, shading, n):
+    """Per-vertex colours become spectra as the primaries' reflectances combined, r·R + g·G +
+    b·B (linear, so per vertex or per fragment alike, and exact in colour under D65): under
+    white lights the image is the rgb one within 1 LSB."""
+    a = renderer.render(vertex_colored("rgb", shading)).color.astype(int)
+    b = renderer.render(vertex_colored(f"spectral:{n}", shading)).color.astype(int)
+    assert a[..., :3].std() > 20 and len(np.unique(a.reshape(-1, 4), axis=0)) > 500
+    assert np.abs(a - b).max() <= 1
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_vertex_colors_spectral_against_reference(renderer, shading):
+    s = vertex_colored("spectral:16", shading)
+    s["lights"][0]["spectrum"] = {"peak_nm": 560, "fwhm_nm": 60}  # a coloured lamp: products
+    c = compare(renderer, s, edge_px=1 / 256 if shading == "flat" else 0.0)
+    # flat leaves out pixel centres within 1/256 px of an edge (about 1 % at this size)
+    assert c.compared > 1000 and c.max_lsb <= 1 and c.excluded_share < 0.02, str(c)
+
+
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_spectral_against_reference(renderer, shading):
     s = json.loads(METAMERS.read_text())
@@ -299,12 +334,6 @@ def test_schema_errors(patch, where, says):
 
 
 def test_render_time_errors(renderer, tmp_path):
-    s = rgb_scene("spectral:8", "phong")
-    s["meshes"][0] = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "faces": [[0, 1, 2]],
-                      "colors": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}
-    for render in (renderer.render, render_reference):
-        with pytest.raises(SceneError, match=r"meshes\.0.*render.color 'rgb'"):
-            render(s)
     s = rgb_scene("spectral:8", "phong")
     checker = Path(__file__).resolve().parent / "data" / "checker.png"
     s["meshes"][0]["material"] = {"diffuse_texture": str(checker)}

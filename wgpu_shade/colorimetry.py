@@ -149,6 +149,13 @@ def _fit(rgb: tuple[float, float, float], n: int) -> tuple[float, ...]:
     return tuple(rho)
 
 
+def vertex_color_basis(n: int) -> np.ndarray:
+    """(3, n): the reflectances of the three sRGB primaries (rgb_to_reflectance); a per-vertex
+    colour's spectrum is their combination r·R + g·G + b·B, linear so the shaders can form it
+    per vertex or fragment, and exact in colour under D65 as each primary is."""
+    return np.stack([rgb_to_reflectance(e, n) for e in np.eye(3)])
+
+
 def rgb_to_reflectance(rgb, n: int) -> np.ndarray:
     """A reflectance spectrum (N bins) whose colour under D65 in the N-bin quadrature is ``rgb``
     (linear sRGB, >= 0): Jakob & Hanika's sigmoid of a quadratic in λ, fitted against the very

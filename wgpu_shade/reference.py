@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import colorimetry as cm
 from . import geometry, photometry, spectral, textures, transforms
 from .assets import expand_file_materials
 from .gltf_lights import add_file_lights
@@ -97,6 +98,8 @@ def light_points(scene: Scene, lights: _Lights, p: np.ndarray, n: np.ndarray, ma
     if nb:  # the same equation per wavelength bin, integrated to linear sRGB at the end
         ka, kd, ks, ke = spectral.material_terms(mat, nb)
         ka, kd = np.broadcast_to(ka, (k, nb)), np.broadcast_to(kd, (k, nb))
+        if vcolor is not None:  # the colour's spectrum: a combination of the primaries'
+            ka = kd = vcolor[:, :3] @ cm.vertex_color_basis(nb)
         global_ambient = spectral.global_ambient(scene, nb)
     n = _unit(n)
     v = _unit(-p) if scene.local_viewer else np.broadcast_to([0.0, 0.0, 1.0], (k, 3))
@@ -470,7 +473,7 @@ def render_reference(scene: Scene | dict | str, lod: str = "quad") -> Image:
     for mi, mesh in enumerate(scene.meshes):
         mapped = textures.mesh_material(scene, mesh, f"meshes.{mi}")
         md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}", uv=mapped is not None)
-        spectral.check_rgb_only(r, f"meshes.{mi}", md.colors is not None, mapped is not None)
+        spectral.check_rgb_only(r, f"meshes.{mi}", mapped is not None)
         transparent = _is_transparent(scene, mesh, md, f"meshes.{mi}")
         if mapped is not None:
             mesh_tex[mi] = textures.load(mapped, scene.base_dir, f"meshes.{mi}.material")

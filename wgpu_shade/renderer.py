@@ -466,8 +466,8 @@ class Renderer:
         meshes = [replace(self._mesh(m, i, scene, flat, mapped[i] is not None),
                           cull=scene.mesh_cull(m), two_side=scene.mesh_two_side(m))
                   for i, m in enumerate(scene.meshes)]
-        for i, (gm, t) in enumerate(zip(meshes, mapped, strict=True)):  # files' colours too
-            spectral.check_rgb_only(r, f"meshes.{i}", gm.vertex_colors, t is not None)
+        for i, t in enumerate(mapped):
+            spectral.check_rgb_only(r, f"meshes.{i}", t is not None)
         groups = [None if t is None else self._texture_group(
             textures.load(t, scene.base_dir, f"meshes.{i}.material")) for i, t in enumerate(mapped)]
         models = [m.transform.to_matrix() @ transforms.translation(gm.center)

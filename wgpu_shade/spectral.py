@@ -120,25 +120,18 @@ def has_spectra(scene: Scene) -> bool:
         getattr(m, f"{t}_spectrum") is not None for m in mats for t in MATERIAL_TERMS)
 
 
-def check_rgb_only(render: RenderSettings, where: str, vertex_colors: bool = False,
-                   textured: bool = False) -> None:
-    """Per-vertex colours and textures are RGB only: with spectral colour, an error at
-    ``where`` (they are not upsampled to spectra)."""
-    if not render.spectral_bins:
-        return
-    what = "per-vertex colours" if vertex_colors else "textures" if textured else None
-    if what is not None:
-        raise SceneError(f"{where}: {what} need render.color 'rgb' (got {render.color!r}; "
-                         f"spectral {what} are not supported)")
+def check_rgb_only(render: RenderSettings, where: str, textured: bool) -> None:
+    """Textures are RGB only: with spectral colour, an error at ``where`` (texels are not
+    upsampled to spectra; per-vertex colours are, see colorimetry.vertex_color_basis)."""
+    if render.spectral_bins and textured:
+        raise SceneError(f"{where}: textures need render.color 'rgb' (got {render.color!r}; "
+                         f"spectral textures are not supported)")
 
 
 def prepare(scene: Scene) -> Scene:
     """The scene as the renderers take it: in rgb mode with its spectra reduced to RGB; in
     spectral mode checked (per-vertex colours are RGB only)."""
     if scene.render.spectral_bins:
-        for i, mesh in enumerate(scene.meshes):
-            check_rgb_only(scene.render, f"meshes.{i}.colors", vertex_colors=mesh.colors
-                           is not None)
         return scene
     if not has_spectra(scene):
         return scene
@@ -173,12 +166,14 @@ def distribution_table(scene: Scene, i: int) -> np.ndarray | None:
 
 def gpu_tables(scene: Scene, materials: list[Material]) -> np.ndarray:
     """The shaders' ``tables`` (float32), in the order wgsl/lighting.wgsl reads it: per-bin
-    weights (3 a bin), global ambient, each light's three term spectra, each light's
-    distribution (when any light has one), each material's four term spectra."""
+    weights (3 a bin), global ambient, the vertex-colour basis (3 spectra), each light's three
+    term spectra, each light's distribution (when any light has one), each material's four
+    term spectra."""
     n = scene.render.spectral_bins
     parts = []
     if n:
-        parts += [weights(n).ravel(), global_ambient(scene, n)]
+        parts += [weights(n).ravel(), global_ambient(scene, n),
+                  cm.vertex_color_basis(n).ravel()]
         parts += [light_terms(scene, i, n).ravel() for i in range(len(scene.lights))]
     tabs = [distribution_table(scene, i) for i in range(len(scene.lights))]
     if any(t is not None for t in tabs):

@@ -18,11 +18,23 @@ override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N waveleng
 override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
 
 // `tables` (bindings.wgsl), f32, in this order (wgpu_shade/spectral.py fills it): the per-bin
-// weights to linear sRGB (3 a bin), the global ambient spectrum, each light's ambient, diffuse and
-// specular spectra, then (HAS_DISTRIBUTION) each light's intensity diagram, then each material's
+// weights to linear sRGB (3 a bin), the global ambient spectrum, the vertex-colour basis (the
+// sRGB primaries' reflectances), each light's ambient, diffuse and specular spectra, then (HAS_DISTRIBUTION) each light's intensity diagram, then each material's
 // ambient, diffuse, specular and emission spectra.  N = 0 leaves only the diagrams.
 fn light_spectra_base() -> u32 {
-    return 4u * SPECTRAL_BINS;
+    return 7u * SPECTRAL_BINS;  // after the weights, the global ambient and the colour basis
+}
+
+// Bin b of a material's ambient (term 0) or diffuse (term 1) reflectance, at row mb of
+// `tables`; with VERTEX_COLORS the vertex colour's spectrum instead, r·R + g·G + b·B over the
+// primaries' reflectances (the basis at 4N, colorimetry.vertex_color_basis).
+fn surface_bin(mb: u32, term: u32, b: u32, vcolor: vec4<f32>) -> real {
+    let nb = SPECTRAL_BINS;
+    if (VERTEX_COLORS) {
+        let k = 4u * nb + b;
+        return real(dot(vcolor.rgb, vec3<f32>(tables[k], tables[k + nb], tables[k + 2u * nb])));
+    }
+    return real(tables[mb + term * nb + b]);
 }
 
 fn distribution_base() -> u32 {
@@ -221,14 +233,14 @@ fn light_parts(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>)
         let mb = material_spectra_base() + m.spectrum_row * 4u * nb;  // ka, kd, ks, emission
         for (var b = 0u; b < nb; b++) {  // emission + ka x global ambient
             c += (real(tables[mb + 3u * nb + b])
-                  + real(tables[mb + b]) * real(tables[3u * nb + b])) * bin_weight(b);
+                  + surface_bin(mb, 0u, b, vcolor) * real(tables[3u * nb + b])) * bin_weight(b);
         }
         for (var i = 0u; i < N_LIGHTS; i++) {
             let g = light_factors(i, p, n, v, on_surface, shininess);
             let lb = light_spectra_base() + i * 3u * nb;  // ambient, diffuse, specular
             for (var b = 0u; b < nb; b++) {
-                var e = real(tables[mb + b]) * real(tables[lb + b])
-                      + g.diffuse * real(tables[mb + nb + b]) * real(tables[lb + nb + b]);
+                var e = surface_bin(mb, 0u, b, vcolor) * real(tables[lb + b])
+                      + g.diffuse * surface_bin(mb, 1u, b, vcolor) * real(tables[lb + nb + b]);
                 if (USE_SPECULAR) {
                     e += g.specular * real(tables[mb + 2u * nb + b]) * real(tables[lb + 2u * nb + b]);
                 }
