@@ -24,8 +24,8 @@ inline mesh with a :class:`~wgpu_shade.scene.Material` by this mapping from meta
 Embedded images need no file: a material's texture is the reference ``"<file>#<geometry>"``,
 which :func:`embedded_image` resolves by loading the file again (cached).
 
-KHR_lights_punctual lights are not read here: this module gives meshes and materials; a
-separate function adds a file's lights to the scene.
+KHR_lights_punctual lights are not read here: :func:`wgpu_shade.gltf_lights.add_file_lights`
+adds a file's lights to the scene (before this module expands the file).
 """
 
 from __future__ import annotations

@@ -24,9 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .gltf import GLTF_SUFFIXES
 from .scene import MAX_LIGHTS, Light, Scene, SceneError
-
-GLTF_SUFFIXES = (".gltf", ".glb")
 
 
 def read_gltf_json(path: Path) -> dict:
