@@ -188,9 +188,16 @@ def test_texture_errors(renderer, tmp_path):
     def render(scene):
         return renderer.render(scene)
 
-    with pytest.raises(SceneError, match=r"meshes\.0\.material\.diffuse_texture: texture file "
+    # the error points where the texture is named: the materials entry, or the inline material
+    with pytest.raises(SceneError, match=r"materials\.t\.diffuse_texture: texture file "
                                          r"not found: nothere\.png"):
         render(quad_scene(diffuse_texture="nothere.png"))
+    inline = quad_scene(diffuse_texture="nothere.png")
+    inline["meshes"][0]["material"] = inline["materials"].pop("t")
+    for r in (render, render_reference):
+        with pytest.raises(SceneError, match=r"meshes\.0\.material\.diffuse_texture: texture "
+                                             r"file not found"):
+            r(inline)
     bad = tmp_path / "bad.png"
     bad.write_bytes(b"not an image")
     with pytest.raises(SceneError, match="cannot read texture"):

@@ -339,11 +339,11 @@ def composite_exact(fragments: dict, under: np.ndarray) -> np.ndarray:
     return (acc + trans[:, None] * under.reshape(-1, 4)).reshape(h, w, 4)
 
 
-def _is_transparent(scene: Scene, mesh, md, where: str) -> bool:
+def _is_transparent(scene: Scene, mesh, md, index: int) -> bool:
     if scene.transparency == "none":
         return False
     vertex_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
-    return min(textures.mesh_opacity(scene, mesh, where), vertex_alpha) < 1
+    return min(textures.mesh_opacity(scene, mesh, index), vertex_alpha) < 1
 
 
 class _Texturing:
@@ -474,9 +474,10 @@ def render_reference(scene: Scene | dict | str, lod: str = "quad") -> Image:
         mapped = textures.mesh_material(scene, mesh, f"meshes.{mi}")
         md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}", uv=mapped is not None)
         spectral.check_rgb_only(r, f"meshes.{mi}", mapped is not None)
-        transparent = _is_transparent(scene, mesh, md, f"meshes.{mi}")
+        transparent = _is_transparent(scene, mesh, md, mi)
         if mapped is not None:
-            mesh_tex[mi] = textures.load(mapped, scene.base_dir, f"meshes.{mi}.material")
+            mesh_tex[mi] = textures.load(mapped, scene.base_dir,
+                                         textures.material_path(mesh, mi))
         mv = view @ mesh.transform.to_matrix()
         nm = np.linalg.inv(mv[:3, :3]).T
         pe = md.positions @ mv[:3, :3].T + mv[:3, 3]

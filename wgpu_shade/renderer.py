@@ -468,8 +468,9 @@ class Renderer:
                   for i, m in enumerate(scene.meshes)]
         for i, t in enumerate(mapped):
             spectral.check_rgb_only(r, f"meshes.{i}", t is not None)
-        groups = [None if t is None else self._texture_group(
-            textures.load(t, scene.base_dir, f"meshes.{i}.material")) for i, t in enumerate(mapped)]
+        groups = [None if t is None else self._texture_group(textures.load(
+            t, scene.base_dir, textures.material_path(m, i)))
+            for i, (m, t) in enumerate(zip(scene.meshes, mapped, strict=True))]
         models = [m.transform.to_matrix() @ transforms.translation(gm.center)
                   for m, gm in zip(scene.meshes, meshes, strict=True)]
         opaque, transparent, blended = self._split(scene, plan, meshes, models)
@@ -551,7 +552,7 @@ class Renderer:
         mode = scene.transparency
         opaque, transparent = [], []
         for i, (m, gm) in enumerate(zip(scene.meshes, meshes, strict=True)):
-            alpha = min(textures.mesh_opacity(scene, m, f"meshes.{i}"), gm.min_vertex_alpha)
+            alpha = min(textures.mesh_opacity(scene, m, i), gm.min_vertex_alpha)
             (transparent if alpha < 1 and mode != "none" else opaque).append(i)
         if mode == "sorted" and transparent:
             blended = back_to_front(plan, models, transparent)

@@ -186,6 +186,14 @@ def uses_map(material: Material) -> bool:
             or material.alpha_mode == "mask")
 
 
+def material_path(mesh: Mesh, index: int) -> str:
+    """Where an error about mesh ``index``'s (front) material points: the ``materials`` entry
+    it names, or the mesh's inline material."""
+    if isinstance(mesh.material, str):
+        return f"materials.{mesh.material}"
+    return f"meshes.{index}.material"
+
+
 def mesh_material(scene: Scene, mesh: Mesh, where: str) -> Material | None:
     """The material whose texture a mesh samples (front; a back material must agree), or
     None when the mesh uses no texture shaders."""
@@ -200,14 +208,14 @@ def mesh_material(scene: Scene, mesh: Mesh, where: str) -> Material | None:
     return front
 
 
-def mesh_opacity(scene: Scene, mesh: Mesh, where: str = "mesh") -> float:
+def mesh_opacity(scene: Scene, mesh: Mesh, index: int) -> float:
     """Opacity for the opaque / transparent split: the materials' (Scene.material_opacity,
     which counts mask and opaque materials as 1) times, for blended materials, the texture's
-    lowest alpha."""
+    lowest alpha (mesh ``index`` names the mesh in errors)."""
     alpha = scene.material_opacity(mesh)
-    m = mesh_material(scene, mesh, where)
+    m = mesh_material(scene, mesh, f"meshes.{index}")
     if m is not None and m.alpha_mode == "blend" and alpha > 0:
-        alpha = min(alpha, alpha * load(m, scene.base_dir, where).min_alpha)
+        alpha = min(alpha, alpha * load(m, scene.base_dir, material_path(mesh, index)).min_alpha)
     return alpha
 
 
