@@ -37,7 +37,9 @@ from benchmarks.common import (  # noqa: E402
     check_run_args,
     run_header,
 )
-from wgpu_shade import Renderer, Scene, geometry, transforms  # noqa: E402
+from wgpu_shade import Renderer, Scene  # noqa: E402
+from wgpu_shade.assets import geometry  # noqa: E402
+from wgpu_shade.scene import transforms  # noqa: E402
 
 MESH_DIR = ROOT / "examples" / "meshes"
 SIZE = 512

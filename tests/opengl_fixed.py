@@ -1,8 +1,8 @@
 """Render a ``gl``-profile Scene with real fixed-function OpenGL: Mesa's OSMesa (software GL,
 compatibility profile) through PyOpenGL.  The tests use it as an oracle that shares nothing with
-wgpu_shade but the triangle arrays from ``wgpu_shade.geometry.build``: camera, transforms, normal
-matrix, light positions and spot directions, lighting, clamping, fog, flat/smooth shading and
-rasterisation are all OpenGL's own.
+wgpu_shade but the triangle arrays from ``wgpu_shade.assets.geometry.build``: camera, transforms,
+normal matrix, light positions and spot directions, lighting, clamping, fog, flat/smooth shading
+and rasterisation are all OpenGL's own.
 
 Only what fixed-function GL has is accepted (Blinn specular, ``gl`` attenuation, linear output,
 clamped colours, linear/exp/exp2 fog, flat/Gouraud shading, at most 8 lights, shininess and spot
@@ -17,7 +17,8 @@ import os
 
 import numpy as np
 
-from wgpu_shade import Scene, geometry
+from wgpu_shade import Scene
+from wgpu_shade.assets import geometry
 
 # PyOpenGL picks its platform when OpenGL is first imported; OSMesa needs no display.
 os.environ["PYOPENGL_PLATFORM"] = "osmesa"

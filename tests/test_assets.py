@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Scene
-from wgpu_shade.assets import expand_file_materials, parse_mtl, preprocess_obj
+from wgpu_shade.assets.obj import expand_file_materials, parse_mtl, preprocess_obj
 
 from .conftest import compare
 
@@ -164,7 +164,7 @@ def test_mtllib_outside_the_obj_directory_is_not_read(tmp_path):
 def test_obj_traps_fixed_without_materials_too(tmp_path):
     """An OBJ with no MTL goes through the same pre-processing: tab-separated vertices and
     negative (relative) face indices load right."""
-    from wgpu_shade.geometry import build
+    from wgpu_shade.assets.geometry import build
     from wgpu_shade.scene import Mesh
 
     path = tmp_path / "plain.obj"

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from wgpu_shade.geometry import vertex_normals
+from wgpu_shade.assets.geometry import vertex_normals
 
 N = 16
 yy, xx = np.mgrid[0:N, 0:N]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Scene, SceneError
-from wgpu_shade.gltf_lights import add_file_lights
+from wgpu_shade.assets.gltf_lights import add_file_lights
 
 from .conftest import compare
 

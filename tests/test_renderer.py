@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Scene, render
-from wgpu_shade.layout import struct_dtypes, wgsl_constants
+from wgpu_shade.plan.structs import struct_dtypes, wgsl_constants
 from wgpu_shade.reference import render_reference
 from wgpu_shade.scene import MAX_LIGHTS, MAX_MATERIALS
 
@@ -160,7 +160,7 @@ def test_mesh_formats(renderer, tmp_path, ext):
 
 def test_file_normals_are_kept(tmp_path):
     """``auto`` keeps the normals an OBJ carries; ``face_sum`` recomputes them."""
-    from wgpu_shade.geometry import build
+    from wgpu_shade.assets.geometry import build
     from wgpu_shade.scene import Mesh
 
     path = tmp_path / "tent.obj"

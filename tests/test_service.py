@@ -30,7 +30,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from PIL import Image as PILImage
 
-from wgpu_shade import Renderer, Scene, geometry
+from wgpu_shade import Renderer, Scene
+from wgpu_shade.assets import geometry
 from wgpu_shade.service import ServiceConfig, create_app, to_16bit
 
 from .conftest import ADAPTER

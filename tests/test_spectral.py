@@ -22,9 +22,10 @@ import colour
 import numpy as np
 import pytest
 
-from wgpu_shade import Scene, SceneError, photometry
+from wgpu_shade import Scene, SceneError
 from wgpu_shade import colorimetry as cm
-from wgpu_shade.layout import wgsl_constants
+from wgpu_shade.assets import photometry
+from wgpu_shade.plan.structs import wgsl_constants
 from wgpu_shade.reference import render_reference
 
 from .conftest import compare

@@ -11,7 +11,7 @@ from importlib import resources
 from pathlib import Path
 
 from . import gallery, service
-from .gpu import NoAdapterError
+from .api import NoAdapterError
 from .scene import Scene, SceneError
 
 
@@ -34,11 +34,11 @@ def _render(args: argparse.Namespace) -> int:
         data["render"] = {**data.get("render", {}), **overrides}
         scene = Scene.parse(data)
     if args.reference:
-        from .reference import render_reference
+        from .api import render_reference
 
         img = render_reference(scene)
     else:
-        from .renderer import Renderer
+        from .api import Renderer
 
         img = Renderer().render(scene)
     img.save(args.output)

@@ -29,7 +29,7 @@ import numpy as np
 from .scene import Scene
 
 if TYPE_CHECKING:
-    from .renderer import Renderer
+    from .api import Renderer
 
 ROOT = Path(__file__).resolve().parent.parent
 # an installed wheel carries the scenes inside the package; a source checkout has examples/
@@ -141,8 +141,7 @@ def _progress(items: list[Entry], show: bool) -> Iterable[Entry]:
 def render_gallery(out_dir: Path, size: int | None = None, renderer: Renderer | None = None,
                    directory: Path = GALLERY_DIR, progress: bool = True) -> list[Result]:
     """Render every gallery scene into ``out_dir`` (PNGs and ``index.html``)."""
-    from .reference import render_reference
-    from .renderer import Renderer
+    from .api import Renderer, render_reference
 
     out_dir.mkdir(parents=True, exist_ok=True)
     title, groups = load(directory)
@@ -223,7 +222,7 @@ def index_html(title: str, groups: list[Group], results: list[Result]) -> str:
 
 def write_goldens(golden_dir: Path = GOLDEN_DIR, size: int = GOLDEN_SIZE) -> list[Path]:
     """Render the gallery at ``size`` on this adapter into ``golden_dir`` (the test's goldens)."""
-    from .renderer import Renderer
+    from .api import Renderer
 
     golden_dir.mkdir(parents=True, exist_ok=True)
     _, groups = load()

@@ -42,14 +42,15 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 
-from . import __version__, geometry
+from . import __version__
+from .assets import geometry
 from .image import Image, srgb_encode
 from .scene import MAX_MATERIALS, Mesh, Scene, SceneError
 
 if TYPE_CHECKING:
     from fastapi import FastAPI, Request
 
-    from .renderer import Renderer
+    from .api import Renderer
 
 log = logging.getLogger("wgpu_shade.service")
 ENV_PREFIX = "WGPU_SHADE_"
@@ -609,7 +610,7 @@ def encode(img: Image, fmt: str, output: str) -> bytes:
 # -- the app ------------------------------------------------------------------------------------
 
 def _default_factory() -> "Renderer":
-    from .renderer import Renderer
+    from .api import Renderer
 
     return Renderer()
 

@@ -28,7 +28,7 @@ def wgsl_dir() -> Path:
     packaged = resources.files("wgpu_shade") / "wgsl"
     if packaged.is_dir():
         return Path(str(packaged))
-    return Path(__file__).resolve().parent.parent / "wgsl"
+    return Path(__file__).resolve().parents[2] / "wgsl"
 
 
 def wgsl_source(*names: str) -> str:

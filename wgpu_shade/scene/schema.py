@@ -37,6 +37,8 @@ from pydantic import (
     model_validator,
 )
 
+from . import transforms
+
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MAX_MATERIALS = 256
 MIN_BINS, MAX_BINS = 4, 81  # render.color = spectral:N
@@ -170,7 +172,7 @@ class Spectrum(_Model):
 
     def sampled(self) -> tuple[np.ndarray, np.ndarray]:
         """(wavelengths, values) to interpolate linearly."""
-        from .colorimetry import LAMBDA_MAX, LAMBDA_MIN, tables
+        from ..colorimetry import LAMBDA_MAX, LAMBDA_MIN, tables
 
         if self.named == "D65":
             wl, _, d65 = tables()
@@ -383,9 +385,7 @@ class Transform(_Model):
     scale: Vec3 | Finite = (1.0, 1.0, 1.0)
 
     def to_matrix(self) -> np.ndarray:
-        from .transforms import compose
-
-        return compose(self)
+        return transforms.compose(self)
 
     @model_validator(mode="after")
     def _check(self) -> Transform:

@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import colorimetry as cm
+from .. import colorimetry as cm
+from ..scene import Light, Material, RenderSettings, Scene, SceneError, Spectrum
 from . import photometry
-from .scene import Light, Material, RenderSettings, Scene, SceneError, Spectrum
 
 REFLECTANCE_TERMS = ("ambient", "diffuse", "specular")
 MATERIAL_TERMS = (*REFLECTANCE_TERMS, "emission")  # rows of a material in the tables

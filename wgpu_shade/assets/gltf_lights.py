@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..scene import MAX_LIGHTS, Light, Scene, SceneError
 from .gltf import GLTF_SUFFIXES
-from .scene import MAX_LIGHTS, Light, Scene, SceneError
 
 
 def read_gltf_json(path: Path) -> dict:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Material, Mesh, SceneError
+from ..scene import Material, Mesh, SceneError
 
 GLTF_SUFFIXES = (".glb", ".gltf")
 _CACHE: dict = {}

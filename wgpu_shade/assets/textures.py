@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .image import srgb_encode
-from .scene import Material, Mesh, Scene, SceneError
+from ..image import srgb_encode
+from ..scene import Material, Mesh, Scene, SceneError
 
 _CACHE: dict = {}
 _CACHE_MAX = 32

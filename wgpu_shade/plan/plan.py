@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import spectral, transforms
-from .layout import wgsl_constants, zeros
-from .scene import MAX_MATERIALS, Material, Scene, SceneError
+from ..assets import spectra as spectral
+from ..scene import MAX_MATERIALS, Material, Scene, SceneError, transforms
+from .structs import wgsl_constants, zeros
 
 _ATT_BIT = {"gl": "ATT_GL", "clamped": "ATT_CLAMPED", "inverse_square": "ATT_INVERSE_SQUARE",
             "range_window": "ATT_RANGE_WINDOW"}

@@ -5,12 +5,13 @@ depth is the same number either way: OpenGL's glDepthRange(0, 1) maps its [-1, 1
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .scene import Camera, Transform
+# Camera and Transform are duck-typed (their fields only), so this module needs nothing of
+# schema.py, which imports it
+Camera = Transform = Any
 
 
 def look_at(eye, center, up) -> np.ndarray:

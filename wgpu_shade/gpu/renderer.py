@@ -13,14 +13,16 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from . import geometry, gpu, spectral, textures, transforms
-from .assets import expand_file_materials
-from .gltf_lights import add_file_lights
-from .image import Image, to_8bit
-from .layout import struct_dtypes, wgsl_source
+from ..assets import geometry, textures
+from ..assets import spectra as spectral
+from ..assets.gltf_lights import add_file_lights
+from ..assets.obj import expand_file_materials
+from ..image import Image, to_8bit
+from ..plan import Plan, make_plan
+from ..plan.structs import struct_dtypes, wgsl_source
+from ..scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError, transforms
+from . import device as gpu
 from .passes import BLENDS
-from .plan import Plan, make_plan
-from .scene import MAX_LIGHTS, MAX_MATERIALS, Mesh, Scene, SceneError
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_TARGETS = 8  # image size / format / sample count combinations kept
@@ -623,18 +625,3 @@ def variant_name(shading: str, constants: dict) -> str:
     """A short, stable name for a shader variant, e.g. ``phong-L4-a1f13c``."""
     digest = hashlib.blake2b(repr(sorted(constants.items())).encode(), digest_size=3).hexdigest()
     return f"{shading}-L{int(constants['N_LIGHTS'])}-{digest}"
-
-
-_default: Renderer | None = None
-
-
-def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
-    """One-call convenience: render with a process-wide Renderer (or the float64 reference)."""
-    global _default
-    if reference:
-        from .reference import render_reference
-
-        return render_reference(scene)
-    if _default is None:
-        _default = Renderer()
-    return _default.render(scene)

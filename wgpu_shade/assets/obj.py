@@ -34,9 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..scene import Material, Mesh, Scene, SceneError
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
-from .scene import Material, Mesh, Scene, SceneError
 
 _CACHE: dict = {}
 _CACHE_MAX = 64

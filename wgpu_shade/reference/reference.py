@@ -20,12 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import colorimetry as cm
-from . import geometry, photometry, spectral, textures, transforms
-from .assets import expand_file_materials
-from .gltf_lights import add_file_lights
-from .image import Image, to_8bit
-from .scene import Material, Scene
+from .. import colorimetry as cm
+from ..assets import geometry, photometry, textures
+from ..assets import spectra as spectral
+from ..assets.gltf_lights import add_file_lights
+from ..assets.obj import expand_file_materials
+from ..image import Image, to_8bit
+from ..scene import Material, Scene, transforms
 
 # Vulkan's standard sample positions (pixel-relative): 1 sample at the centre, 4 in a rotated grid
 SAMPLES = {1: [(0.5, 0.5)], 4: [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]}

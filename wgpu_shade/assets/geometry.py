@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Mesh, SceneError
+from ..scene import Mesh, SceneError
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,7 +184,7 @@ def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
         # no force="mesh": concatenating a Scene that way drops the file's vertex normals;
         # OBJ text goes through assets.load_obj, which fixes trimesh's OBJ traps first
         if path.suffix.lower() == ".obj":
-            from .assets import load_obj
+            from .obj import load_obj
 
             loaded = load_obj(path)
         else:

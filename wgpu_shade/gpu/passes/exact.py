@@ -16,9 +16,9 @@ import re
 import numpy as np
 import wgpu
 
-from ..layout import wgsl_source
+from ...plan.structs import wgsl_source
+from ...scene import SceneError
 from ..renderer import back_to_front
-from ..scene import SceneError
 from . import composite
 
 _U = wgpu.BufferUsage

@@ -1,0 +1,20 @@
+"""Assets: what a scene refers to, turned into numbers: primitives and mesh files (OBJ + MTL,
+glTF / GLB, PLY, STL) with their normals, glTF lights, textures, spectra and intensity diagrams.
+:func:`prepare` is the one preparation step the GPU renderer and the reference share."""
+
+from __future__ import annotations
+
+from ..scene import Scene
+from . import spectra
+from .gltf_lights import add_file_lights
+from .obj import expand_file_materials
+
+
+def prepare(scene: Scene | dict | str, base_dir: str | None = None) -> Scene:
+    """Parse ``scene`` and expand what its files hold: glTF lights (read before the glTF is
+    split), a mesh file's materials (one mesh a material), then spectra reduced to RGB for
+    ``color = rgb``."""
+    return spectra.prepare(expand_file_materials(add_file_lights(Scene.parse(scene, base_dir))))
+
+
+__all__ = ["add_file_lights", "expand_file_materials", "prepare", "spectra"]

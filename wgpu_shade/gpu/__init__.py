@@ -1,0 +1,7 @@
+"""The GPU renderer: device and adapter choice, bind group layouts, the pipeline cache, and the
+frame (opaque pass, transparency passes, resolve, readback) through wgpu."""
+
+from .device import NO_ADAPTER, NoAdapterError, is_lavapipe, request_adapter
+from .renderer import Renderer
+
+__all__ = ["NO_ADAPTER", "NoAdapterError", "Renderer", "is_lavapipe", "request_adapter"]
