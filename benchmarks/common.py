@@ -8,10 +8,12 @@ import datetime
 import os
 import platform
 import shlex
+import statistics
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import wgpu
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,3 +81,13 @@ def run_header(adapter: str, command: list[str] | None = None,
                                 f"(1 minute, {os.cpu_count()} CPUs; the benchmark itself "
                                 f"accounts for up to about 2)")
     return meta
+
+
+def pct(xs: list[float], q: float) -> float:
+    """The q-th percentile of timings ``xs``."""
+    return float(np.percentile(xs, q))
+
+
+def median_parts(parts: list[dict]) -> dict[str, float]:
+    """Each part's median over frames: ``parts`` is one {part: ms} dict a frame."""
+    return {k: statistics.median(p[k] for p in parts) for k in parts[0]}

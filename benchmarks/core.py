@@ -35,6 +35,8 @@ from benchmarks.common import (  # noqa: E402
     adapter_name,
     add_run_args,
     check_run_args,
+    median_parts,
+    pct,
     run_header,
 )
 from wgpu_shade import Renderer, Scene  # noqa: E402
@@ -279,14 +281,6 @@ def timed(fn: Frame, n: int, wall: list[float], cpu: list[float], parts: list[di
         cpu.append(1e3 * (time.process_time() - c))
         parts.append(p)
     return np.array(img)  # a copy: Image.color can alias the renderer's readback buffer
-
-
-def pct(xs: list[float], q: float) -> float:
-    return float(np.percentile(xs, q))
-
-
-def median_parts(parts: list[dict]) -> dict[str, float]:
-    return {k: statistics.median(p[k] for p in parts) for k in parts[0]}
 
 
 def run_case(renderer: Renderer, floor: Floor, spec: dict, case: Case, frames: int,

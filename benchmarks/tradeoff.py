@@ -43,7 +43,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import adapter_name, run_header  # noqa: E402
+from benchmarks.common import adapter_name, median_parts, pct, run_header  # noqa: E402
 from benchmarks.core import LIGHTS, MATERIAL, mesh_specs  # noqa: E402
 from benchmarks.transparency import errors, flip_evaluator  # noqa: E402
 from tests.oit_scenes import layers  # noqa: E402
@@ -521,14 +521,6 @@ def scaling_plot(g: Group, path: Path, xlabel: str, xfmt: Callable[[Case], str])
 
 
 # -- output ---------------------------------------------------------------------------------
-def pct(xs: list[float], q: float) -> float:
-    return float(np.percentile(xs, q))
-
-
-def median_parts(parts: list[dict]) -> dict[str, float]:
-    return {k: statistics.median(p[k] for p in parts) for k in parts[0]}
-
-
 def summary(g: Group, c: Case) -> dict[str, object]:
     """One CSV row (errors blank where not measured)."""
     row: dict[str, object] = {

@@ -33,7 +33,15 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import adapter_name, add_run_args, check_run_args, load_average, run_header  # noqa: E402
+from benchmarks.common import (  # noqa: E402
+    adapter_name,
+    add_run_args,
+    check_run_args,
+    load_average,
+    median_parts,
+    pct,
+    run_header,
+)
 from tests.oit_scenes import layers  # noqa: E402
 from wgpu_shade import Renderer  # noqa: E402
 from wgpu_shade.image import to_8bit  # noqa: E402
@@ -196,14 +204,6 @@ def run_scene(n: int, frames: int, warmup: int) -> SceneRun:
 
 
 # -- output ---------------------------------------------------------------------------------
-def pct(xs: list[float], q: float) -> float:
-    return float(np.percentile(xs, q))
-
-
-def median_parts(parts: list[dict]) -> dict[str, float]:
-    return {k: statistics.median(p[k] for p in parts) for k in parts[0]}
-
-
 def summary(run: SceneRun, r: Result) -> dict[str, object]:
     """One CSV row."""
     p = median_parts(r.parts)
