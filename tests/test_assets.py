@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Scene
-from wgpu_shade.assets.obj import expand_file_materials, parse_mtl, preprocess_obj
+from wgpu_shade.assets.meshfiles import preprocess_obj
+from wgpu_shade.assets.obj import expand_file_materials, parse_mtl
 
 from .conftest import compare
 

@@ -12,6 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from ..scene import Mesh, SceneError
+from ..scene.paths import resolve
+from . import meshfiles
+from .normals import face_normals, unit, vertex_normals, weld
+
+__all__ = ["MeshData", "build", "face_normals", "finish", "flat_arrays", "sphere_uv", "unit",
+           "vertex_normals", "weld"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,44 +31,6 @@ class MeshData:
     @property
     def n_triangles(self) -> int:
         return len(self.faces)
-
-
-def face_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Un-normalised face normals (length = twice the area); zero for degenerate faces."""
-    p = positions[faces]
-    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-
-
-def unit(v: np.ndarray) -> np.ndarray:
-    """Normalise rows; zero rows stay zero (never NaN)."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
-
-
-def vertex_normals(positions: np.ndarray, faces: np.ndarray, mode: str = "face_sum"):
-    """N_v = Σ w_i N_i / |Σ w_i N_i| over the faces around each vertex.
-
-    ``face_sum``: w_i = 1 on unit face normals (the lecture's formula); ``area``: area-weighted;
-    ``angle``: weighted by the face's corner angle at the vertex."""
-    fn = face_normals(positions, faces)
-    un = unit(fn)
-    acc = np.zeros_like(positions)
-    if mode == "face_sum":
-        for k in range(3):
-            np.add.at(acc, faces[:, k], un)
-    elif mode == "area":
-        for k in range(3):
-            np.add.at(acc, faces[:, k], fn)
-    elif mode == "angle":
-        p = positions[faces]
-        for k in range(3):
-            a = unit(p[:, (k + 1) % 3] - p[:, k])
-            b = unit(p[:, (k + 2) % 3] - p[:, k])
-            ang = np.arccos(np.clip((a * b).sum(1), -1, 1))
-            np.add.at(acc, faces[:, k], un * ang[:, None])
-    else:
-        raise ValueError(f"unknown normal mode {mode!r}")
-    return unit(acc)
 
 
 # -- primitives ---------------------------------------------------------------------------
@@ -160,54 +128,22 @@ def _primitive(mesh: Mesh, want_uv: bool = False):
 
 # -- files --------------------------------------------------------------------------------
 
-def _parts(loaded) -> list[tuple[object, np.ndarray]]:
-    """(Trimesh, 4×4 world transform) for each triangle mesh in what trimesh loaded."""
-    import trimesh
-
-    if isinstance(loaded, trimesh.Scene):
-        out = []
-        for node in loaded.graph.nodes_geometry:
-            matrix, name = loaded.graph[node]
-            g = loaded.geometry.get(name)
-            if isinstance(g, trimesh.Trimesh) and len(g.faces):
-                out.append((g, np.asarray(matrix, np.float64)))
-        return out
-    return [(loaded, np.eye(4))] if isinstance(loaded, trimesh.Trimesh) else []
-
-
 def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
-    import trimesh
-
     if not path.is_file():
         raise SceneError(f"mesh file not found: {path}")
-    try:
-        # no force="mesh": concatenating a Scene that way drops the file's vertex normals;
-        # OBJ text goes through assets.load_obj, which fixes trimesh's OBJ traps first
-        if path.suffix.lower() == ".obj":
-            from .obj import load_obj
-
-            loaded = load_obj(path)
-        else:
-            loaded = trimesh.load(str(path), process=False)
-    except Exception as e:  # trimesh raises many kinds
-        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
-    parts = _parts(loaded)
-    if not parts:
+    # no force="mesh": concatenating a Scene that way drops the file's vertex normals
+    found = meshfiles.parts(meshfiles.load(path))
+    if not found:
         raise SceneError(f"mesh file {path.name} holds no triangle mesh")
     pos, nrm, faces, cols, uvs = [], [], [], [], []
     offset = 0
-    for g, m in parts:
-        uvs.append(mesh_uv(g))
-        v = np.asarray(g.vertices, np.float64)
-        pos.append(v @ m[:3, :3].T + m[:3, 3])
-        faces.append(np.asarray(g.faces, np.int64) + offset)
-        offset += len(v)
-        cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
-        nrm.append(None if cached is None or len(cached) != len(v)
-                   else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
-        vc = getattr(g.visual, "vertex_colors", None)
-        kind = getattr(g.visual, "kind", None)
-        cols.append(np.asarray(vc, np.float64) / 255.0 if kind == "vertex" else None)
+    for part in found:
+        uvs.append(part.uv)
+        pos.append(part.vertices)
+        faces.append(part.faces + offset)
+        offset += len(pos[-1])
+        nrm.append(part.normals)
+        cols.append(part.colors)
     normals = None if any(n is None for n in nrm) else np.concatenate(nrm)
     colors = None if any(c is None for c in cols) else np.concatenate(cols)
     uv = None if any(t is None for t in uvs) else np.concatenate(uvs)
@@ -215,35 +151,6 @@ def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
     if normals is None:  # (normals made here already follow normal_mode: True)
         return (*weld(pos, faces, colors, uv if want_uv else None, normal_mode), want_uv)
     return pos, normals, faces, colors, uv, False
-
-
-def weld(pos, faces, colors, uv, normal_mode: str):
-    """Vertex normals need adjacency: corners at the same point (and colour) are welded (STL
-    stores every triangle's corners separately).  With texture coordinates the normals are
-    computed on the welded mesh (``normal_mode``; auto: face_sum), then vertices are split
-    again where their texture coordinates differ, so UV seams keep smooth normals.
-    (pos, normals or None, faces, colors, uv)."""
-    key = pos if colors is None else np.c_[pos, colors]
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    wf = inverse.reshape(-1)[faces]
-    wpos, wcol = pos[first], None if colors is None else colors[first]
-    if uv is None:
-        return wpos, None, wf, wcol, None
-    nrm = vertex_normals(wpos, wf, "face_sum" if normal_mode == "auto" else normal_mode)
-    corner = np.c_[wf.reshape(-1), uv[faces.reshape(-1)]]
-    _, first2, inverse2 = np.unique(corner, axis=0, return_index=True, return_inverse=True)
-    rows = wf.reshape(-1)[first2]
-    cols = None if wcol is None else wcol[rows]
-    return (wpos[rows], nrm[rows], inverse2.reshape(faces.shape), cols,
-            uv[faces.reshape(-1)[first2]])
-
-
-def mesh_uv(g) -> np.ndarray | None:
-    """A trimesh part's texture coordinates (TextureVisuals.uv, one per vertex), else None."""
-    uv = getattr(getattr(g, "visual", None), "uv", None)
-    if getattr(g.visual, "kind", None) != "texture" or uv is None or len(uv) != len(g.vertices):
-        return None
-    return np.asarray(uv, np.float64)[:, :2]
 
 
 def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
@@ -262,9 +169,7 @@ def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
         if mesh.uvs is not None:
             tex = np.asarray(mesh.uvs, np.float64)
     else:
-        p = Path(mesh.file)
-        if not p.is_absolute() and base_dir is not None:
-            p = Path(base_dir) / p
+        p = resolve(mesh.file, base_dir, f"{where}.file")
         pos, nrm, faces, colors, tex, welded = _load_file(p, uv, mesh.normal_mode)
         where = f"{where} ({p.name})"
     if uv and tex is None:

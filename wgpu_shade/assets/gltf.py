@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..scene import Material, Mesh, SceneError
+from . import meshfiles
 
 GLTF_SUFFIXES = (".glb", ".gltf")
 _CACHE: dict = {}
@@ -43,17 +44,12 @@ _CACHE_MAX = 8
 
 def _load(path: Path):
     """trimesh's Scene of the file, cached by path and stamp."""
-    import trimesh
-
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
-    try:
-        loaded = trimesh.load(str(path), process=False, force="scene")
-    except Exception as e:  # trimesh raises many kinds
-        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
+    loaded = meshfiles.load(path)
     if len(_CACHE) >= _CACHE_MAX:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = loaded
@@ -105,36 +101,29 @@ def phong_material(mat, texture: str | None) -> Material:
 
 def file_parts(path: Path) -> list[tuple[str, Material, Mesh]]:
     """[(material name, Material, inline Mesh)] for each primitive of a glTF / GLB file."""
-    from .geometry import _parts, mesh_uv
-
-    loaded = _load(path)
-    names = {id(g): name for name, g in loaded.geometry.items()}
-    out = []
-    for g, m in _parts(loaded):
-        mat = getattr(getattr(g, "visual", None), "material", None)
-        v = np.asarray(g.vertices, np.float64) @ m[:3, :3].T + m[:3, 3]
-        f = np.asarray(g.faces, np.int64)
-        if np.linalg.det(m[:3, :3]) < 0:
-            f = f[:, ::-1]  # a mirroring node keeps its faces' winding facing out
-        cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
-        n = (None if cached is None or len(cached) != len(v)
-             else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
-        uv = mesh_uv(g)
-        texture = None
-        if getattr(mat, "baseColorTexture", None) is not None and uv is not None:
-            texture = f"{Path(path).resolve()}#{names[id(g)]}"  # absolute: joined once
-        if hasattr(mat, "baseColorFactor"):
-            material = phong_material(mat, texture)
-            double = bool(mat.doubleSided)
-        else:  # no material: glTF's default, white, metallic 1, roughness 1, single-sided
-            material, double = phong_material(_Default(), None), False
-        fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv,
-                  "cull": "none" if double else "back", "two_side": double}
-        base = Mesh(**{k: a for k, a in fields.items() if a is not None})
-        out.append((getattr(mat, "name", None) or names[id(g)], material, base))
+    out = [_primitive(path, part) for part in meshfiles.parts(_load(path))]
     if not out:
         raise SceneError(f"mesh file {path.name} holds no triangle mesh")
     return out
+
+
+def _primitive(path: Path, part: meshfiles.Part) -> tuple[str, Material, Mesh]:
+    mat, uv = part.material, part.uv
+    f = part.faces
+    if np.linalg.det(part.matrix[:3, :3]) < 0:
+        f = f[:, ::-1]  # a mirroring node keeps its faces' winding facing out
+    texture = None
+    if getattr(mat, "baseColorTexture", None) is not None and uv is not None:
+        texture = f"{Path(path).resolve()}#{part.name}"  # absolute: joined once
+    if hasattr(mat, "baseColorFactor"):
+        material = phong_material(mat, texture)
+        double = bool(mat.doubleSided)
+    else:  # no material: glTF's default, white, metallic 1, roughness 1, single-sided
+        material, double = phong_material(_Default(), None), False
+    fields = {"vertices": part.vertices, "faces": f, "normals": part.normals, "uvs": uv,
+              "cull": "none" if double else "back", "two_side": double}
+    base = Mesh(**{k: a for k, a in fields.items() if a is not None})
+    return getattr(mat, "name", None) or part.name, material, base
 
 
 class _Default:

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..scene import MAX_LIGHTS, Light, Scene, SceneError
+from ..scene.paths import resolve
 from .gltf import GLTF_SUFFIXES
 
 
@@ -148,9 +149,7 @@ def add_file_lights(scene: Scene) -> Scene:
             continue
         if Path(mesh.file).suffix.lower() not in GLTF_SUFFIXES:
             continue
-        p = Path(mesh.file)
-        if not p.is_absolute() and scene.base_dir:
-            p = Path(scene.base_dir) / p
+        p = resolve(mesh.file, scene.base_dir, f"meshes.{i}.file")
         try:
             added += file_lights(p, mesh.transform.to_matrix())
         except (OSError, ValueError) as e:

@@ -2,7 +2,7 @@
 
 :func:`expand_file_materials` turns every ``file`` mesh whose OBJ names MTL materials into one
 inline mesh per material, each with a :class:`~wgpu_shade.scene.Material` made from the MTL
-(glTF / GLB files: one inline mesh per primitive, materials by wgpu_shade/gltf.py's mapping):
+(glTF / GLB files: one inline mesh per primitive, materials by gltf.py's mapping):
 
 * ``Ka`` → ambient, ``Kd`` → diffuse, ``Ks`` → specular, ``Ke`` → emission, ``Ns`` → shininess
   (clamped to >= 0).  Keys the MTL leaves out keep the Material defaults.
@@ -21,55 +21,30 @@ A scene material whose name equals the MTL material's name overrides it; a mesh 
 ``material`` keeps it for all its parts.  New materials are added as ``"<file stem>/<name>"``.
 
 trimesh 5.2 is worked around: the MTL text is parsed here (trimesh drops lines with a trailing
-``# comment`` and keeps ``d`` / ``Tr`` only in ``material.kwargs``), and the OBJ text is
-pre-processed before trimesh sees it (tabs and runs of whitespace normalised, so ``v<TAB>x y z``
-lines are kept; negative, relative face indices resolved to positive ones).
+``# comment`` and keeps ``d`` / ``Tr`` only in ``material.kwargs``); the OBJ text is
+pre-processed before trimesh sees it by meshfiles.py (which loads every mesh file).
 """
 
 from __future__ import annotations
 
-import io
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from ..scene import Material, Mesh, Scene, SceneError
+from ..scene.paths import resolve
+from . import meshfiles
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
+from .normals import weld
+
+_TEXTURES_BESIDE = ("the OBJ file's folder (textures must sit beside it, for the service among "
+                    "the uploaded files)")
 
 _CACHE: dict = {}
 _CACHE_MAX = 64
 
 
 # -- OBJ / MTL text ---------------------------------------------------------------------------
-
-def preprocess_obj(text: str) -> str:
-    """Normalise whitespace and resolve negative (relative) indices in f / l / p lines."""
-    counts = {"v": 0, "vt": 0, "vn": 0}
-    out = []
-    for raw in text.splitlines():
-        parts = raw.split()  # any whitespace: tabs, runs of spaces
-        if not parts:
-            out.append("")
-            continue
-        key = parts[0]
-        if key in counts:
-            counts[key] += 1
-        elif key in ("f", "l", "p"):
-            refs = []
-            for ref in parts[1:]:
-                if ref.startswith("#"):
-                    break
-                idx = ref.split("/")
-                for k, kind in enumerate(("v", "vt", "vn")):
-                    if k < len(idx) and idx[k].lstrip("-").isdigit() and int(idx[k]) < 0:
-                        idx[k] = str(counts[kind] + 1 + int(idx[k]))
-                refs.append("/".join(idx))
-            parts = [key, *refs]
-        out.append(" ".join(parts))
-    return "\n".join(out) + "\n"
-
 
 def _floats(values: list[str]) -> list[float] | None:
     try:
@@ -116,11 +91,7 @@ def _texture(values: dict, key: str, folder: Path | None, where: str) -> str | N
     name = values.get(key)
     if name is None or folder is None:
         return name
-    p = _inside(folder, name)
-    if p is None:
-        raise SceneError(f"{where}: {key} {name!r} leaves the OBJ file's folder (textures must "
-                         f"sit beside it, for the service among the uploaded files)")
-    return str(p)
+    return str(resolve(name, folder, f"{where}: {key}", within=folder, sandbox=_TEXTURES_BESIDE))
 
 
 def mtl_material(values: dict, where: str = "material", folder: Path | None = None) -> Material:
@@ -160,75 +131,49 @@ def _stat(p: Path):
     return (st.st_mtime_ns, st.st_size)
 
 
-def load_obj(path: Path):
-    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it)."""
-    import trimesh
-
-    class Confined(trimesh.resolvers.FilePathResolver):
-        """Files next to the OBJ only (the service's uploads must not reach other files)."""
-
-        def get(self, name):
-            if _inside(path.parent, name) is None:
-                raise FileNotFoundError(name)
-            return super().get(name)
-
-    text = preprocess_obj(path.read_text(errors="replace"))
-    resolver = Confined(str(path.parent))
-    return trimesh.load(file_obj=io.StringIO(text), file_type="obj", resolver=resolver,
-                        process=False)
-
-
-def _inside(directory: Path, name: str) -> Path | None:
-    """``directory / name`` if it stays inside ``directory`` (no absolute or ``..`` escape)."""
-    base = directory.resolve()
-    p = (base / name).resolve()
-    return p if p.is_relative_to(base) and p != base else None
-
-
 def _mtl_files(path: Path) -> list[Path]:
     """The OBJ's mtllib files; names that leave the OBJ's directory are ignored."""
     libs = []
     for line in path.read_text(errors="replace").splitlines():
         parts = line.split("#", 1)[0].split()
         if parts and parts[0] == "mtllib":
-            libs += [p for name in parts[1:] if (p := _inside(path.parent, name)) is not None]
+            libs += [p for name in parts[1:] if (p := _beside(path, name)) is not None]
     return libs
 
 
-def _file_parts(path: Path):
-    """[(mtl name, Material, Mesh fields dict)] for an OBJ with MTL materials, else None."""
-    from .geometry import _parts, mesh_uv, weld
+def _beside(path: Path, name: str) -> Path | None:
+    """The file ``name`` in the OBJ's folder, or None when the name leaves it."""
+    try:
+        return resolve(name, path.parent, "mtllib", within=path.parent)
+    except SceneError:
+        return None
 
-    libs = _mtl_files(path)
+
+def _file_parts(path: Path):
+    """[(mtl name, Material, Mesh)] for an OBJ with MTL materials, else None."""
     mtl: dict[str, dict] = {}
-    for lib in libs:
+    for lib in _mtl_files(path):
         if lib.is_file():
             mtl.update(parse_mtl(lib.read_text(errors="replace")))
     if not mtl:
         return None
-    try:
-        loaded = load_obj(path)
-    except Exception as e:  # trimesh raises many kinds
-        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
     out = []
-    for g, m in _parts(loaded):
-        mat = getattr(getattr(g, "visual", None), "material", None)
-        name = getattr(mat, "name", None)
-        if name not in mtl:
+    for part in meshfiles.parts(meshfiles.load(path)):
+        if getattr(part.material, "name", None) not in mtl:
             return None  # a part without a file material: leave the whole file alone
-        v = np.asarray(g.vertices, np.float64) @ m[:3, :3].T + m[:3, 3]
-        f = np.asarray(g.faces, np.int64)
-        cached = g._cache.cache.get("vertex_normals")  # present only if the file had normals
-        n = (None if cached is None or len(cached) != len(v)
-             else np.asarray(cached, np.float64) @ np.linalg.inv(m[:3, :3]))
-        uv = mesh_uv(g)
-        if n is None:  # weld corners at the same point so vertex normals see the adjacency
-            v, n, f, _, uv = weld(v, f, None, uv, "auto")
-        fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv}
-        base = Mesh(**{k: a for k, a in fields.items() if a is not None})
-        material = mtl_material(mtl[name], f"{path.name}: material {name!r}", path.parent)
-        out.append((name, material, base))
+        out.append(_part(path, part, mtl))
     return out or None
+
+
+def _part(path: Path, part: meshfiles.Part, mtl: dict[str, dict]) -> tuple[str, Material, Mesh]:
+    name = part.material.name
+    v, f, n, uv = part.vertices, part.faces, part.normals, part.uv
+    if n is None:  # weld corners at the same point so vertex normals see the adjacency
+        v, n, f, _, uv = weld(v, f, None, uv, "auto")
+    fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv}
+    base = Mesh(**{k: a for k, a in fields.items() if a is not None})
+    material = mtl_material(mtl[name], f"{path.name}: material {name!r}", path.parent)
+    return name, material, base
 
 
 def _cached_parts(path: Path):
@@ -262,13 +207,10 @@ def expand_file_materials(scene: Scene) -> Scene:
     module docstring).  Other meshes pass through unchanged; a scene without such meshes is
     returned as it is.  (A glTF file's KHR_lights_punctual lights are a separate step.)"""
     meshes, materials, changed = [], dict(scene.materials), False
-    for mesh in scene.meshes:
+    for i, mesh in enumerate(scene.meshes):
         parts = None
         if mesh.file is not None and Path(mesh.file).suffix.lower() in (".obj", *GLTF_SUFFIXES):
-            p = Path(mesh.file)
-            if not p.is_absolute() and scene.base_dir:
-                p = Path(scene.base_dir) / p
-            parts = _cached_parts(p)
+            parts = _cached_parts(resolve(mesh.file, scene.base_dir, f"meshes.{i}.file"))
         if not parts:
             meshes.append(mesh)
             continue

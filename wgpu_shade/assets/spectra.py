@@ -22,12 +22,12 @@ That is the RGB restriction; the spectral benchmark measures what it costs.
 from __future__ import annotations
 
 import functools
-from pathlib import Path
 
 import numpy as np
 
 from .. import colorimetry as cm
 from ..scene import Light, Material, RenderSettings, Scene, SceneError, Spectrum
+from ..scene.paths import resolve
 from . import photometry
 
 REFLECTANCE_TERMS = ("ambient", "diffuse", "specular")
@@ -153,9 +153,7 @@ def distribution_table(scene: Scene, i: int) -> np.ndarray | None:
         return None
     if d.ies is None:
         return photometry.resample(d.angles_deg, d.intensity)
-    p = Path(d.ies)
-    if not p.is_absolute() and scene.base_dir:
-        p = Path(scene.base_dir) / p
+    p = resolve(d.ies, scene.base_dir, f"lights.{i}.distribution.ies")
     try:
         return photometry.ies_table(p)
     except OSError as e:

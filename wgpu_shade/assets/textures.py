@@ -24,12 +24,13 @@ from __future__ import annotations
 import functools
 import hashlib
 import re
-from pathlib import Path
 
 import numpy as np
 
 from ..image import srgb_encode
 from ..scene import Material, Mesh, Scene, SceneError
+from ..scene.paths import resolve
+from .gltf import embedded_image
 
 _CACHE: dict = {}
 _CACHE_MAX = 32
@@ -98,14 +99,10 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
     from PIL import Image as PILImage
 
     name, index = _split(ref)
-    p = Path(name)
-    if not p.is_absolute() and base_dir:
-        p = Path(base_dir) / p
+    p = resolve(name, base_dir, where)
     if not p.is_file():
         raise SceneError(f"{where}: texture file not found: {ref}")
     if index:
-        from .gltf import embedded_image
-
         return embedded_image(p, index, where)
     try:
         img = PILImage.open(p)
@@ -121,9 +118,7 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
 def _stamp(ref: str | None, base_dir: str | None):
     if ref is None:
         return None
-    p = Path(_split(ref)[0])
-    if not p.is_absolute() and base_dir:
-        p = Path(base_dir) / p
+    p = resolve(_split(ref)[0], base_dir, "texture")
     try:
         st = p.stat()
     except OSError:

@@ -1,8 +1,8 @@
 """The scene: a validated, immutable description (camera, lights, materials, meshes, fog,
-render settings) and its 4×4 transforms. The first layer: it imports nothing of the package but
-the colour tables."""
+render settings), its 4×4 transforms and the resolver of scene-relative file names (paths). The
+first layer: it imports nothing of the package but the colour tables."""
 
-from . import transforms
+from . import paths, transforms
 from .schema import (
     MAX_LIGHTS,
     MAX_MATERIALS,
@@ -25,5 +25,5 @@ from .schema import (
 __all__ = [
     "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES", "Camera", "Distribution", "Fog", "Light",
     "LightModel", "Material", "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum",
-    "Transform", "format_errors", "transforms",
+    "Transform", "format_errors", "paths", "transforms",
 ]

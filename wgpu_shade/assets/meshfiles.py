@@ -1,0 +1,192 @@
+"""Mesh files through trimesh: the one place they are loaded, and what the rest of assets reads
+from what trimesh made (a part's world-space arrays, its file normals, texture coordinates,
+vertex colours and material).  geometry.py, obj.py and gltf.py build on it; it imports none of
+them.
+
+* OBJ text is pre-processed before trimesh sees it (trimesh 5.2 traps: tabs and runs of
+  whitespace normalised, so ``v<TAB>x y z`` lines are kept; negative, relative face indices
+  resolved to positive ones), and the files it names (MTL, textures) must stay in its folder.
+* Whether a part's vertex normals came from the file is read from the loader's output before
+  trimesh builds the mesh (``Trimesh.vertex_normals`` is computed from the faces otherwise, and
+  trimesh has no public flag for it): the file's own normals are kept, others made here.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..scene import SceneError
+from ..scene.paths import resolve
+
+# Trimesh.metadata key set on every part loaded here: did the file give its vertex normals?
+FILE_NORMALS = "wgpu_shade.file_normals"
+# file types trimesh.load hands back as the mesh itself (not a Scene) when they hold one
+_BARE = {"obj", "stl", "ply", "off", "msh", "xaml"}
+
+
+def preprocess_obj(text: str) -> str:
+    """Normalise whitespace and resolve negative (relative) indices in f / l / p lines."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    out = []
+    for raw in text.splitlines():
+        parts = raw.split()  # any whitespace: tabs, runs of spaces
+        if not parts:
+            out.append("")
+            continue
+        key = parts[0]
+        if key in counts:
+            counts[key] += 1
+        elif key in ("f", "l", "p"):
+            parts = [key, *_absolute_refs(parts[1:], counts)]
+        out.append(" ".join(parts))
+    return "\n".join(out) + "\n"
+
+
+def _absolute_refs(refs: list[str], counts: dict[str, int]) -> list[str]:
+    """A face line's ``v/vt/vn`` references with negative indices made positive (counts: the
+    v, vt and vn lines so far); a trailing ``# comment`` dropped."""
+    out = []
+    for ref in refs:
+        if ref.startswith("#"):
+            break
+        idx = ref.split("/")
+        for k, kind in enumerate(("v", "vt", "vn")):
+            if k < len(idx) and idx[k].lstrip("-").isdigit() and int(idx[k]) < 0:
+                idx[k] = str(counts[kind] + 1 + int(idx[k]))
+        out.append("/".join(idx))
+    return out
+
+
+def obj_resolver(path: Path):
+    """trimesh's resolver for the files an OBJ names: those in its folder only (the service's
+    uploads must not reach other files)."""
+    import trimesh
+
+    class Confined(trimesh.resolvers.FilePathResolver):
+        def get(self, name):
+            try:
+                resolve(name, path.parent, "mtllib", within=path.parent)
+            except SceneError:
+                raise FileNotFoundError(name) from None
+            return super().get(name)
+
+    return Confined(str(path.parent))
+
+
+def load_obj(path: Path):
+    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it)."""
+    text = preprocess_obj(path.read_text(errors="replace"))
+    return _load(io.StringIO(text), "obj", obj_resolver(path))
+
+
+def load(path: Path):
+    """What trimesh loads from a mesh file (OBJ text pre-processed): a Trimesh, or a Scene of
+    them (always for glTF / GLB).  Raises SceneError."""
+    import trimesh
+
+    try:
+        if path.suffix.lower() == ".obj":
+            loaded = load_obj(path)
+        else:
+            file_type = path.suffix.lower().lstrip(".")
+            resolver = trimesh.resolvers.FilePathResolver(os.path.abspath(path))
+            with open(path, "rb") as f:
+                loaded = _load(f, file_type, resolver)
+    except Exception as e:  # trimesh raises many kinds
+        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
+    return loaded
+
+
+def _load(file_obj, file_type: str, resolver):
+    """trimesh.load(file_obj, file_type, resolver, process=False), with each part's
+    FILE_NORMALS set from the loader's keyword arguments (which hold ``vertex_normals`` only
+    when the file did)."""
+    import trimesh
+    from trimesh.exchange.load import mesh_loaders
+
+    if file_type not in mesh_loaders:  # archives, 2D paths, voxels: no file normals known
+        return trimesh.load(file_obj, file_type=file_type, resolver=resolver, process=False)
+    kwargs = {"process": False}
+    kwargs.update(mesh_loaders[file_type](file_obj=file_obj, file_type=file_type,
+                                          resolver=resolver, metadata=None, process=False))
+    for part in kwargs["geometry"].values() if "geometry" in kwargs else [kwargs]:
+        if isinstance(part, dict):
+            normals, vertices = part.get("vertex_normals"), part.get("vertices")
+            given = normals is not None and np.shape(normals) == np.shape(vertices)
+            part["metadata"] = {**(part.get("metadata") or {}), FILE_NORMALS: given}
+    loaded = trimesh.load_scene(kwargs)
+    if file_type in _BARE and len(loaded.geometry) == 1:  # as trimesh.load returns it
+        return next(iter(loaded.geometry.values()))
+    return loaded
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """One triangle mesh of a loaded file, placed by its node: ``name`` (the geometry's name in
+    a Scene, else ""), ``mesh`` (the trimesh.Trimesh), ``matrix`` (4×4 world transform)."""
+
+    name: str
+    mesh: object
+    matrix: np.ndarray
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """World-space positions, float64."""
+        m = self.matrix
+        return np.asarray(self.mesh.vertices, np.float64) @ m[:3, :3].T + m[:3, 3]
+
+    @property
+    def faces(self) -> np.ndarray:
+        return np.asarray(self.mesh.faces, np.int64)
+
+    @property
+    def normals(self) -> np.ndarray | None:
+        """The file's vertex normals in world space (by the inverse transpose), else None."""
+        if not self.mesh.metadata.get(FILE_NORMALS, False):
+            return None
+        n = np.asarray(self.mesh.vertex_normals, np.float64)
+        return n @ np.linalg.inv(self.matrix[:3, :3])
+
+    @property
+    def uv(self) -> np.ndarray | None:
+        """Texture coordinates (TextureVisuals.uv, one per vertex), else None."""
+        g = self.mesh
+        uv = getattr(getattr(g, "visual", None), "uv", None)
+        if getattr(g.visual, "kind", None) != "texture" or uv is None:
+            return None
+        if len(uv) != len(g.vertices):
+            return None
+        return np.asarray(uv, np.float64)[:, :2]
+
+    @property
+    def colors(self) -> np.ndarray | None:
+        """Per-vertex RGBA in [0, 1] when the file has vertex colours, else None."""
+        visual = self.mesh.visual
+        if getattr(visual, "kind", None) != "vertex":
+            return None
+        return np.asarray(getattr(visual, "vertex_colors", None), np.float64) / 255.0
+
+    @property
+    def material(self):
+        """The trimesh material (an OBJ's SimpleMaterial, a glTF PBRMaterial), or None."""
+        return getattr(getattr(self.mesh, "visual", None), "material", None)
+
+
+def parts(loaded) -> list[Part]:
+    """The triangle meshes in what :func:`load` returned, each with its world transform."""
+    import trimesh
+
+    if isinstance(loaded, trimesh.Scene):
+        out = []
+        for node in loaded.graph.nodes_geometry:
+            matrix, name = loaded.graph[node]
+            g = loaded.geometry.get(name)
+            if isinstance(g, trimesh.Trimesh) and len(g.faces):
+                out.append(Part(name, g, np.asarray(matrix, np.float64)))
+        return out
+    return [Part("", loaded, np.eye(4))] if isinstance(loaded, trimesh.Trimesh) else []

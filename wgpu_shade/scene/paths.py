@@ -1,0 +1,30 @@
+"""Scene-relative file names: the one place a name a scene (or a file it names) gives is turned
+into a path, and where a sandbox is enforced (an OBJ's MTL and textures stay in the OBJ's
+folder; the service's uploads stay in their upload folder)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .schema import SceneError
+
+
+def resolve(name: str | Path, base_dir: str | Path | None, where: str, *,
+            within: str | Path | None = None, sandbox: str = "the folder it must stay in") -> Path:
+    """``name`` joined to ``base_dir`` when it is relative (absolute names, and any name when
+    ``base_dir`` is empty, are taken as they are).
+
+    With ``within`` (a sandbox root) the joined path is resolved (``..`` and symlinks followed)
+    and returned only if it lies inside that root (the root itself does not count); otherwise a
+    SceneError "``where`` 'name' leaves ``sandbox``" names the field and the name as given,
+    never a server path (``sandbox`` says in words what the root is)."""
+    path = Path(name)
+    if base_dir and not path.is_absolute():
+        path = Path(base_dir) / path
+    if within is None:
+        return path
+    root = Path(within).resolve()
+    full = path.resolve()
+    if full == root or not full.is_relative_to(root):
+        raise SceneError(f"{where} {str(name)!r} leaves {sandbox}")
+    return full
