@@ -1,6 +1,11 @@
 """Assets: what a scene refers to, turned into numbers: primitives and mesh files (OBJ + MTL,
 glTF / GLB, PLY, STL) with their normals, glTF lights, textures, spectra and intensity diagrams.
-:func:`prepare` is the one preparation step the GPU renderer and the reference share."""
+:func:`prepare` is the one preparation step the GPU renderer and the reference share.
+
+The modules import one way, leaves first: normals (vertex-normal math), meshfiles (every
+trimesh load: a file's parts with world-space arrays and file normals), photometry; then
+geometry and gltf (on meshfiles); then obj (on gltf), textures (on gltf: embedded images),
+gltf_lights, spectra.  File names are joined to the scene's folder by scene.paths.resolve."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """Triangle meshes in float64 from a scene's Mesh: primitives, inline arrays or files (trimesh),
 with vertex normals from the source or from face normals (the lecture's normalised sum, or area-
-or angle-weighted).  Both the GPU path and the reference renderer start from these arrays."""
+or angle-weighted; normals.py).  Both the GPU path and the reference renderer start from these
+arrays; files are loaded by meshfiles.py."""
 
 from __future__ import annotations
 

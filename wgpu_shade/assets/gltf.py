@@ -1,9 +1,10 @@
 """glTF 2.0 / GLB mesh files: their meshes and PBR materials as scene meshes and Phong materials.
 
-trimesh 5.2 loads the file (node transforms from its scene graph are baked into the vertices;
-TEXCOORD_0 comes with v flipped to OpenGL's lower-left origin).  Each primitive becomes one
-inline mesh with a :class:`~wgpu_shade.scene.Material` by this mapping from metallic-roughness
-(base colour b = baseColorFactor, metallic m, roughness r; glTF's defaults 1, 1, 1):
+trimesh 5.2 loads the file (meshfiles.py; node transforms from its scene graph are baked into
+the vertices; TEXCOORD_0 comes with v flipped to OpenGL's lower-left origin).  Each primitive
+becomes one inline mesh with a :class:`~wgpu_shade.scene.Material` by this mapping from
+metallic-roughness (base colour b = baseColorFactor, metallic m, roughness r; glTF's defaults
+1, 1, 1):
 
 * diffuse k_d = b·(1 − m) (metals have no diffuse reflection), ambient k_a = k_d (glTF has no
   ambient colour: the surface colour reflects ambient light too), alpha = b's alpha;
@@ -24,8 +25,8 @@ inline mesh with a :class:`~wgpu_shade.scene.Material` by this mapping from meta
 Embedded images need no file: a material's texture is the reference ``"<file>#<geometry>"``,
 which :func:`embedded_image` resolves by loading the file again (cached).
 
-KHR_lights_punctual lights are not read here: :func:`wgpu_shade.gltf_lights.add_file_lights`
-adds a file's lights to the scene (before this module expands the file).
+KHR_lights_punctual lights are not read here: :func:`.gltf_lights.add_file_lights` adds a file's
+lights to the scene (before this module expands the file).
 """
 
 from __future__ import annotations
