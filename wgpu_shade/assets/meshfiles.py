@@ -88,29 +88,28 @@ def load(path: Path):
     """What trimesh loads from a mesh file (OBJ text pre-processed): a Trimesh, or a Scene of
     them (always for glTF / GLB).  Raises SceneError."""
     import trimesh
+    from trimesh.exchange.load import mesh_loaders
 
+    file_type = path.suffix.lower().lstrip(".")
     try:
-        if path.suffix.lower() == ".obj":
-            loaded = load_obj(path)
-        else:
-            file_type = path.suffix.lower().lstrip(".")
-            resolver = trimesh.resolvers.FilePathResolver(os.path.abspath(path))
-            with open(path, "rb") as f:
-                loaded = _load(f, file_type, resolver)
+        if file_type == "obj":
+            return load_obj(path)
+        if file_type not in mesh_loaders:  # archives, 2D paths, voxels: no file normals known
+            return trimesh.load(str(path), process=False)
+        resolver = trimesh.resolvers.FilePathResolver(os.path.abspath(path))
+        with open(path, "rb") as f:
+            return _load(f, file_type, resolver)
     except Exception as e:  # trimesh raises many kinds
         raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
-    return loaded
 
 
 def _load(file_obj, file_type: str, resolver):
-    """trimesh.load(file_obj, file_type, resolver, process=False), with each part's
-    FILE_NORMALS set from the loader's keyword arguments (which hold ``vertex_normals`` only
-    when the file did)."""
+    """trimesh.load(file_obj, file_type, resolver, process=False) for a type trimesh has a mesh
+    loader for, with each part's FILE_NORMALS set from the loader's keyword arguments (which
+    hold ``vertex_normals`` only when the file did)."""
     import trimesh
     from trimesh.exchange.load import mesh_loaders
 
-    if file_type not in mesh_loaders:  # archives, 2D paths, voxels: no file normals known
-        return trimesh.load(file_obj, file_type=file_type, resolver=resolver, process=False)
     kwargs = {"process": False}
     kwargs.update(mesh_loaders[file_type](file_obj=file_obj, file_type=file_type,
                                           resolver=resolver, metadata=None, process=False))
