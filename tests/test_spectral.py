@@ -309,8 +309,8 @@ def test_every_spectrum_kind_against_reference(renderer):
 
 # -- schema -----------------------------------------------------------------------------------
 @pytest.mark.parametrize("patch, where, says", [
-    ({"render": {"color": "spectral:3"}}, "render.color", "4..81"),
-    ({"render": {"color": "spectral:82"}}, "render.color", "4..81"),
+    ({"render": {"color": "spectral:3"}}, "render.color", "4..405"),
+    ({"render": {"color": "spectral:406"}}, "render.color", "4..405"),
     ({"render": {"color": "cmyk"}}, "render.color", "rgb or spectral:N"),
     ({"lights": [{"spectrum": {"wavelengths": [400, 500], "values": [1, 2, 3]}}]},
      "lights.0.spectrum", "one per value"),
@@ -353,3 +353,105 @@ def test_render_time_errors(renderer, tmp_path):
     s["lights"][0]["spectrum"] = {"wavelengths": [800, 900], "values": [0, 1]}  # 0 below 800
     with pytest.raises(SceneError, match=r"lights\.0\.spectrum: the spectrum has no visible"):
         renderer.render(s)
+
+
+# -- binning against a 1 nm integral (issue 13, item 17) --------------------------------------
+# A bin holds a spectrum's average and the lighting multiplies averages, so a product of two
+# narrow features (a reflectance notched at 589 nm under a 589 nm line) is only as good as the
+# bins are narrow.  Measured (XYZ error / Y against colour-science's 1 nm integration with the
+# CIE 1 nm CMFs; GPU and reference alike): spectral:81 X 3.7 %, Y 3.0 %; :162 1.0 %, 0.9 %;
+# :405 (1 nm bins) 0.24 %, 0.28 %.
+LINE = {"peak_nm": 589.0, "fwhm_nm": 20.0}
+NOTCH_WL = np.arange(380.0, 781.0)  # the reflectance is tabulated at 1 nm
+NOTCH = 0.6 * (1 - 0.95 * np.exp(-0.5 * ((NOTCH_WL - 589) / (20 / 2.3548)) ** 2))
+BINS_81_OFF, BINS_405_WITHIN = 0.025, 0.005  # XYZ error / Y
+
+
+def line_on_notch(n: int, size: int = 16) -> dict:
+    """Only the ambient term of one light (the line) on the notched reflectance: every covered
+    pixel is the integral of their product, with no geometry in it."""
+    return {
+        "camera": {"eye": [0, 0, 3], "center": [0, 0, 0], "fovy": 40},
+        "render": {"width": size, "height": size, "color": f"spectral:{n}", "hdr": True},
+        "light_model": {"ambient": [0, 0, 0]},
+        "lights": [{"position": [0, 0, 1, 0], "ambient": [1, 1, 1], "diffuse": [0, 0, 0],
+                    "specular": [0, 0, 0], "spectrum": LINE}],
+        "materials": {"notched": {
+            "ambient": [0.3, 0.3, 0.3], "diffuse": [0, 0, 0], "specular": [0, 0, 0],
+            "ambient_spectrum": {"wavelengths": NOTCH_WL.tolist(), "values": NOTCH.tolist()}}},
+        "meshes": [{"primitive": "plane", "size": 4, "material": "notched"}],
+    }
+
+
+def integral_1nm_xyz(cie_1nm: bool) -> np.ndarray:
+    """XYZ of the notched reflectance under the line (a white surface: Y = 1) by a 1 nm sum:
+    colour-science's with the CIE 1 nm CMFs, or numpy's with the package's 5 nm tables
+    interpolated linearly (the tables the bins average)."""
+    from wgpu_shade.scene import Spectrum
+
+    line = np.interp(NOTCH_WL, *Spectrum(**LINE).sampled())
+    if cie_1nm:
+        shape = colour.SpectralShape(380, 780, 1)
+        cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape)
+        sd = colour.SpectralDistribution(dict(zip(NOTCH_WL, NOTCH, strict=True)))
+        light = colour.SpectralDistribution(dict(zip(NOTCH_WL, line, strict=True)))
+        return colour.sd_to_XYZ(sd, cmfs, light, method="Integration") / 100
+    wl, cmf, _ = cm.tables()
+    cmf = np.stack([np.interp(NOTCH_WL, wl, cmf[:, j]) for j in range(3)], 1)
+    return (line * NOTCH) @ cmf / (line @ cmf[:, 1])
+
+
+def xyz_error(rgb: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """|XYZ - truth| / Y_truth of a linear sRGB colour."""
+    return np.abs(cm.SRGB_TO_XYZ @ np.asarray(rgb)[:3] - truth) / truth[1]
+
+
+def test_spectral_accepts_1nm_bins():
+    assert Scene.parse({"render": {"color": "spectral:405"}}).render.spectral_bins == 405
+    assert Scene.parse({"render": {"color": "spectral:401"}}).render.spectral_bins == 401
+    b, b81 = cm.bins(405), cm.bins(81)
+    assert b.width == 1.0 and b.centers[0] == 378 and b.centers[-1] == 782
+    # five 1 nm bins to each 5 nm bin: the 81-bin averages are the means of the 405-bin ones
+    np.testing.assert_allclose(b.cmf.reshape(81, 5, 3).mean(1), b81.cmf, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(b.rgb(b.d65), 1.0, atol=1e-12)  # D65 white at every N
+    for rgb in [(0.8, 0.3, 0.1), (0, 0, 1), (1, 1, 0)]:  # the RGB fit round-trips at 405 too
+        rho = cm.rgb_to_reflectance(rgb, 405)
+        np.testing.assert_allclose(b.reflectance_rgb(rho), rgb, atol=1e-9)
+        assert rho.min() >= 0 and rho.max() <= 1
+
+
+def test_binning_error_against_1nm_integral():
+    """The products both renderers form (assets.spectra: light term x reflectance, weighted to
+    sRGB) against 1 nm sums: 81 bins are percents off, 1 nm bins a few tenths of a percent (and
+    the finer, the closer)."""
+    from wgpu_shade.assets import spectra
+
+    scene = Scene.parse(line_on_notch(81))
+    mat = scene.materials["notched"]
+    errs = {}
+    for n in (81, 162, 405):
+        light = spectra.light_terms(scene, 0, n)[0]  # the ambient term: the line
+        rgb = (light * spectra.material_terms(mat, n)[0]) @ spectra.weights(n)
+        errs[n] = [xyz_error(rgb, integral_1nm_xyz(cie)).max() for cie in (False, True)]
+    print({n: np.round(e, 5).tolist() for n, e in errs.items()})
+    assert min(errs[81]) > BINS_81_OFF, errs
+    assert max(errs[405]) < BINS_405_WITHIN, errs
+    assert errs[81][0] > errs[162][0] > errs[405][0], errs
+    # the two 1 nm sums differ by the CMFs (CIE 1 nm against 5 nm interpolated): 0.1 %
+    np.testing.assert_allclose(integral_1nm_xyz(False)[:2], integral_1nm_xyz(True)[:2], rtol=2e-3)
+
+
+def test_notch_under_line_renders_at_1nm(renderer):
+    """GPU and reference at spectral:405 are the 1 nm integral (colour-science) within 0.5 % in
+    XYZ; at spectral:81 they are more than 2.5 % off.  Every covered pixel is the same colour."""
+    truth = integral_1nm_xyz(True)
+    for n, ok in ((405, True), (81, False)):
+        s = line_on_notch(n)
+        for name, img in (("gpu", renderer.render(s)), ("reference", render_reference(s))):
+            px = img.hdr[..., :3].reshape(-1, 3)
+            assert np.ptp(px, 0).max() < 1e-6, (n, name)
+            err = xyz_error(px[0], truth)
+            if ok:
+                assert err.max() < BINS_405_WITHIN, (n, name, err)
+            else:
+                assert err[:2].min() > BINS_81_OFF, (n, name, err)

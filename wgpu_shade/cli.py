@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--height", type=int)
     r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
     r.add_argument("--msaa", type=int, choices=[1, 4])
-    r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..81)")
+    r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..405; 405: 1 nm)")
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
     service.add_arguments(s)
     sub.add_parser("bench", add_help=False,

@@ -2,11 +2,17 @@
 reduction of spectra to linear sRGB (D65), RGB -> spectrum (Jakob & Hanika 2019) and CIEDE2000.
 
 Quadrature: ``spectral:N`` splits 377.5–782.5 nm into N equal bins (N = 81: the CIE tables'
-5 nm samples, each the centre of its bin).  A spectrum's value in a bin is its average there
-(the 5 nm tables linearly interpolated, held at the ends).  Linear sRGB of a spectral power
-distribution s (relative, per bin) is ``rgb = Σ_b W[b] s[b]``; W[b] = M · CMF[b] · Δλ, scaled
-per channel so that D65 gives exactly (1, 1, 1) at every N (at N = 81 that scale differs from
-1 by about 1e-4): white light is D65 and a white light on a white surface stays white.
+5 nm samples, each the centre of its bin; N = 405: 1 nm bins, five to each of those).  A
+spectrum's value in a bin is its average there (the 5 nm tables linearly interpolated, held at
+the ends), and the lighting multiplies those averages: a light times a reflectance is exact in
+a bin only where one of them is flat across it.  So narrow features need narrow bins: a
+reflectance notched at 589 nm (95 %, 20 nm FWHM) under a 589 nm line (20 nm FWHM) is 3–4 % off
+a 1 nm integral in XYZ at 81 bins, 1 % at 162, 0.3 % at 405 (tests/test_spectral.py).
+
+Linear sRGB of a spectral power distribution s (relative, per bin) is ``rgb = Σ_b W[b] s[b]``;
+W[b] = M · CMF[b] · Δλ, scaled per channel so that D65 gives exactly (1, 1, 1) at every N (at
+N = 81 that scale differs from 1 by about 1e-4): white light is D65 and a white light on a white
+surface stays white.
 
 Only numpy: colour-science checks these numbers in the tests but is no dependency.
 """
@@ -20,7 +26,7 @@ from importlib import resources
 import numpy as np
 
 LAMBDA_MIN, LAMBDA_MAX, LAMBDA_STEP = 380.0, 780.0, 5.0
-MAX_BINS = 81
+MAX_BINS = 405  # 1 nm bins; the shaders loop over the bins, nothing on the GPU is sized by N
 FINE_STEP = 0.25  # nm: bins average spectra sampled this finely (midpoint rule)
 
 # IEC 61966-2-1 (sRGB), XYZ -> linear RGB, primaries and white D65 (the standard's 4 decimals)
@@ -99,7 +105,9 @@ def bins(n: int) -> Bins:
     return Bins(n, centers, width, cmf_b, d65_b, weights)
 
 
-REFERENCE_BINS = MAX_BINS  # spectra reduce to RGB (render.color = rgb) at this resolution
+# spectra reduce to RGB (render.color = rgb) and lights normalise to D65's luminance at this
+# resolution, whatever N renders: a single spectrum against the smooth CMFs needs no finer bins
+REFERENCE_BINS = 81
 
 
 def luminance(spd_fine: np.ndarray) -> float:

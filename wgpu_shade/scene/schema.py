@@ -37,11 +37,12 @@ from pydantic import (
     model_validator,
 )
 
+from ..colorimetry import MAX_BINS as MAX_SPECTRAL_BINS
 from . import transforms
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MAX_MATERIALS = 256
-MIN_BINS, MAX_BINS = 4, 81  # render.color = spectral:N
+MIN_BINS, MAX_BINS = 4, MAX_SPECTRAL_BINS  # render.color = spectral:N (N = 405: 1 nm bins)
 
 
 class SceneError(ValueError):
@@ -553,8 +554,9 @@ class RenderSettings(_Model):
     oit_precision: Literal["f16", "f32"] = "f16"
     oit_max_fragments: Annotated[int, Field(ge=1)] = 1 << 24
     color: Annotated[str, AfterValidator(_color_mode)] = Field(
-        "rgb", description="rgb | spectral:N (N wavelength bins, 4..81): lighting per "
-        "wavelength, integrated with the CIE 1931 observer")
+        "rgb", description=f"rgb | spectral:N (N wavelength bins over 377.5–782.5 nm, "
+        f"{MIN_BINS}..{MAX_BINS}; {MAX_BINS}: 1 nm): lighting per wavelength, integrated with the "
+        "CIE 1931 observer")
 
     @model_validator(mode="after")
     def _check(self) -> RenderSettings:
