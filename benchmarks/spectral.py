@@ -7,14 +7,20 @@ bottom row the same colour with a 95 % notch at 589 nm (30 nm wide), re-balanced
 that it still matches under D65 (to 1e-4).  In ``rgb`` both members of a pair are the same RGB,
 lit by the lamp's RGB; the notched ones are nearly black in the lamp's light.
 
-Per colour mode (``rgb``, ``spectral:N`` for N = 4, 8, 16, 32, 81): mean CIEDE2000 over the
+Per colour mode (``rgb``, ``spectral:N`` for N = 4, 8, 16, 32, 81, 405): mean CIEDE2000 over the
 covered pixels of the GPU's linear float image (``hdr``, clipped to [0, 1] as displayed) against
 ``spectral:81``, and the median wall time of ``Renderer.render`` (one Renderer, the modes
 interleaved frame by frame).  ``spectral:81`` against the float64 reference's is listed too.
 
+The binning table (numpy, no render) measures the quadrature itself: a bin holds a spectrum's
+average and the lighting multiplies averages, so per N it lists the XYZ error (/ Y) and CIEDE2000
+of a reflectance notched at 589 nm (95 %, 20 nm FWHM, tabulated at 1 nm) under the lamp against
+a 1 nm sum of the same spectra with the same CIE tables.
+
     PYTHONPATH=. python benchmarks/spectral.py                 # full run, writes docs/benchmarks/
     PYTHONPATH=. python benchmarks/spectral.py --quick         # smoke run, writes nothing
     PYTHONPATH=. python benchmarks/spectral.py --write-scenes  # regenerate the scene JSON
+    PYTHONPATH=. python benchmarks/spectral.py --binning       # the binning table only
 """
 
 from __future__ import annotations
@@ -38,12 +44,15 @@ from wgpu_shade import colorimetry as cm  # noqa: E402
 from wgpu_shade.reference import render_reference  # noqa: E402
 
 SCENE = ROOT / "examples" / "gallery" / "spectral_metamers.json"
-MODES = ("rgb", "spectral:4", "spectral:8", "spectral:16", "spectral:32", "spectral:81")
+MODES = ("rgb", "spectral:4", "spectral:8", "spectral:16", "spectral:32", "spectral:81",
+         "spectral:405")
 REFERENCE_MODE = "spectral:81"
 SIZE = 256
 LAMP_NM, LAMP_FWHM = 589.0, 20.0
 NOTCH_DEPTH, NOTCH_FWHM = 0.95, 30.0
 PAIR_RGB = ((0.7, 0.45, 0.15), (0.45, 0.6, 0.25), (0.6, 0.55, 0.5))
+BINNING_N = (4, 8, 16, 32, 81, 162, 405)
+BINNING_NOTCH_FWHM = 20.0  # the binning table's notch (tests/test_spectral.py's)
 
 
 # -- the scene --------------------------------------------------------------------------------
@@ -98,6 +107,44 @@ def scene_in(mode: str, size: int) -> dict:
 
 
 # -- measurement ------------------------------------------------------------------------------
+def binning_errors() -> list[dict]:
+    """Per N: the notched reflectance under the lamp, binned (as assets.spectra bins it: averages
+    multiplied), against the 1 nm sum; errors in XYZ relative to Y, and CIEDE2000."""
+    from wgpu_shade.scene import Spectrum
+
+    wl1 = np.arange(380.0, 781.0)
+    sigma = BINNING_NOTCH_FWHM / 2.3548
+    rho = 0.6 * (1 - NOTCH_DEPTH * np.exp(-0.5 * ((wl1 - LAMP_NM) / sigma) ** 2))
+    lamp = Spectrum(peak_nm=LAMP_NM, fwhm_nm=LAMP_FWHM).sampled()
+    wl, cmf, _ = cm.tables()
+    cmf1 = np.stack([np.interp(wl1, wl, cmf[:, j]) for j in range(3)], 1)
+    line = np.interp(wl1, *lamp)
+    truth = (line * rho) @ cmf1 / (line @ cmf1[:, 1])  # a white surface: Y = 1
+    lum = cm.luminance(cm.bins(cm.REFERENCE_BINS).average(*lamp))  # as assets.spectra does
+    rows = []
+    for n in BINNING_N:
+        b = cm.bins(n)
+        xyz = cm.SRGB_TO_XYZ @ ((b.average(*lamp) / lum * b.average(wl1, rho)) @ b.weights)
+        err = (xyz - truth) / truth[1]
+        de = cm.delta_e_2000(cm.xyz_to_lab(xyz), cm.xyz_to_lab(truth))
+        rows.append({"bins": n, "width_nm": b.width, "dx": float(err[0]), "dy": float(err[1]),
+                     "dz": float(err[2]), "delta_e": float(de)})
+    return rows
+
+
+def binning_markdown(rows: list[dict]) -> list[str]:
+    lines = ["", f"Binning alone: a reflectance notched at {LAMP_NM:.0f} nm "
+             f"({100 * NOTCH_DEPTH:.0f} %, {BINNING_NOTCH_FWHM:.0f} nm FWHM, tabulated at 1 nm) "
+             "under the "
+             "lamp, N bins against a 1 nm sum of the same spectra (XYZ error / Y; ΔE2000).", "",
+             "| N | bin width nm | ΔX / Y | ΔY / Y | ΔZ / Y | ΔE2000 |",
+             "|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['bins']} | {r['width_nm']:.2f} | {100 * r['dx']:+.2f} % | "
+                     f"{100 * r['dy']:+.2f} % | {100 * r['dz']:+.3f} % | {r['delta_e']:.2f} |")
+    return lines
+
+
 def mean_delta_e(img: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
     return float(cm.delta_e_images(img, ref)[mask].mean())
 
@@ -142,12 +189,13 @@ def plot(rows: list[dict], path: Path) -> None:
 
     spec = [r for r in rows if r["bins"]]
     rgb = next(r for r in rows if not r["bins"])
+    err = [r for r in spec if r["mode"] != REFERENCE_MODE]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-    ns = [r["bins"] for r in spec]
-    ax1.plot(ns[:-1], [r["delta_e"] for r in spec[:-1]], "o-", label="spectral:N")
+    ns, ne = [r["bins"] for r in spec], [r["bins"] for r in err]
+    ax1.plot(ne, [r["delta_e"] for r in err], "o-", label="spectral:N")
     ax1.axhline(rgb["delta_e"], color="C3", ls="--", label=f"rgb ({rgb['delta_e']:.1f})")
     ax1.set_xscale("log", base=2)
-    ax1.set_xticks(ns[:-1], [str(n) for n in ns[:-1]])
+    ax1.set_xticks(ne, [str(n) for n in ne])
     ax1.set_xlabel("wavelength bins N")
     ax1.set_ylabel("mean CIEDE2000 vs spectral:81")
     ax1.set_title("colour error, metamers under a 589 nm lamp")
@@ -166,7 +214,7 @@ def plot(rows: list[dict], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
-def markdown(rows: list[dict], extra: dict, meta: dict) -> str:
+def markdown(rows: list[dict], extra: dict, meta: dict, binning: list[dict]) -> str:
     lines = ["# Spectral colour benchmark: the RGB restriction's error, spectral:N's cost", ""]
     lines += [f"- {k}: {v}" for k, v in meta.items()]
     lines += ["", f"Scene: `examples/gallery/spectral_metamers.json` at {meta['size']} "
@@ -182,8 +230,8 @@ def markdown(rows: list[dict], extra: dict, meta: dict) -> str:
                      f"{r['ms']:.2f} | {r['ms_p10']:.1f}–{r['ms_p90']:.1f} |")
     lines += ["", f"GPU `spectral:81` against the float64 reference's `spectral:81`: mean ΔE2000 "
               f"{extra['gpu_vs_reference_delta_e']:.1e}.", "",
-              "![colour error and time against N](spectral.png)", ""]
-    return "\n".join(lines)
+              "![colour error and time against N](spectral.png)"]
+    return "\n".join([*lines, *binning_markdown(binning), ""])
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -193,10 +241,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--size", type=int, default=SIZE)
     ap.add_argument("--quick", action="store_true", help="a few small frames, writes nothing")
     ap.add_argument("--write-scenes", action="store_true", help="regenerate the scene JSON")
+    ap.add_argument("--binning", action="store_true", help="the binning table only (no render)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks")
     a = ap.parse_args(argv)
     if a.write_scenes:
         write_scenes()
+        return
+    binning = binning_errors()
+    print("\n".join(binning_markdown(binning)))
+    if a.binning:
         return
     if a.quick:
         a.frames, a.warmup, a.size = 2, 1, 64
@@ -213,7 +266,7 @@ def main(argv: list[str] | None = None) -> None:
                       **{"run time": f"{time.time() - t0:.0f} s"})
     a.out.mkdir(parents=True, exist_ok=True)
     plot(rows, a.out / "spectral.png")
-    (a.out / "spectral.md").write_text(markdown(rows, extra, meta))
+    (a.out / "spectral.md").write_text(markdown(rows, extra, meta, binning))
     print("wrote", a.out / "spectral.md", a.out / "spectral.png")
 
 
