@@ -32,7 +32,8 @@ from PIL import Image as PILImage
 
 from wgpu_shade import Renderer, Scene
 from wgpu_shade.assets import geometry
-from wgpu_shade.service import ServiceConfig, create_app, to_16bit
+from wgpu_shade.encode import to_16bit
+from wgpu_shade.service import ServiceConfig, create_app
 
 from .conftest import ADAPTER
 
@@ -574,7 +575,7 @@ def test_health_ready_metrics_openapi(client):
 
 
 def test_triangle_counts_match_geometry():
-    from wgpu_shade.service import _triangles
+    from wgpu_shade.api import triangle_count as _triangles
 
     for prim in ("sphere", "plane", "cube", "torus"):
         for sub in (None, 0, 1, 3):

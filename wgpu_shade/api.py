@@ -1,14 +1,16 @@
 """The public API, in one place: what the front ends (cli, service, gallery), notebooks and other
-programs use. Nothing here does work of its own beyond choosing a renderer."""
+programs use. Nothing here does work of its own beyond choosing a renderer (and counting a
+mesh's triangles without building it where the count is known)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from .assets import geometry
 from .gpu import NoAdapterError, Renderer
 from .image import Image
 from .reference import render_reference
-from .scene import Scene, SceneError
+from .scene import Mesh, Scene, SceneError
 
 _default: Renderer | None = None
 
@@ -23,5 +25,21 @@ def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     return _default.render(scene)
 
 
+def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = "mesh") -> int:
+    """How many triangles ``mesh`` renders with: inline faces counted, sphere, plane and cube
+    from their subdivisions, tori and mesh files built (relative to ``base_dir``).  Raises
+    SceneError naming ``where`` for a file that cannot be read."""
+    if mesh.faces is not None:
+        return len(mesh.faces)
+    s = mesh.subdivisions
+    if mesh.primitive == "sphere":  # icosphere: 20 · 4^s
+        return 20 * 4 ** (3 if s is None else s)
+    if mesh.primitive == "plane":
+        return 2 * 4 ** (0 if s is None else s)
+    if mesh.primitive == "cube":
+        return 12
+    return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
+
+
 __all__ = ["Image", "NoAdapterError", "Renderer", "Scene", "SceneError", "render",
-           "render_reference"]
+           "render_reference", "triangle_count"]

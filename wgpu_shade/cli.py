@@ -1,4 +1,4 @@
-"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--reference] [--info]``,
+"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--format F] [--reference] [--info]``,
 ``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra) and
 ``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``)."""
 
@@ -12,6 +12,7 @@ from pathlib import Path
 
 from . import gallery, service
 from .api import NoAdapterError
+from .encode import FORMATS, FormatError, format_for
 from .scene import Scene, SceneError
 
 
@@ -22,17 +23,27 @@ def default_scene() -> Scene:
     return Scene.parse(text)
 
 
-def _render(args: argparse.Namespace) -> int:
+def _scene(args: argparse.Namespace, fmt: str) -> Scene:
+    """The scene file (or the built-in one) with the command line's overrides, and the float
+    colour or depth that ``fmt`` needs."""
     scene = Scene.parse(args.scene) if args.scene else default_scene()
     overrides = {k: v for k, v in (("width", args.width), ("height", args.height),
                                    ("shading", args.shading), ("msaa", args.msaa),
                                    ("color", args.color)) if v}
-    if args.output.suffix == ".npy":
+    if fmt in ("hdr", "png16"):
         overrides["hdr"] = True
+    elif fmt == "depth":
+        overrides["depth"] = True
     if overrides:
         data = scene.model_dump(exclude_unset=True)
         data["render"] = {**data.get("render", {}), **overrides}
         scene = Scene.parse(data)
+    return scene
+
+
+def _render(args: argparse.Namespace) -> int:
+    fmt = format_for(args.output, args.format)  # before rendering: a bad name fails at once
+    scene = _scene(args, fmt)
     if args.reference:
         from .api import render_reference
 
@@ -41,7 +52,8 @@ def _render(args: argparse.Namespace) -> int:
         from .api import Renderer
 
         img = Renderer().render(scene)
-    img.save(args.output)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    img.save(args.output, fmt, scene.output)
     if args.info:
         shown = {k: v for k, v in img.info.items() if k in ("adapter", "variant", "triangles",
                                                              "pipelines_compiled", "ms")}
@@ -75,7 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     r = sub.add_parser("render", help="render a scene (default: the built-in one) to PNG or .npy")
     r.add_argument("scene", nargs="?", type=Path, help="scene JSON file")
     r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
-                   help="PNG, or .npy for float32 HDR colour")
+                   help="PNG, or .npy for float32 HDR colour (its folder is made if missing)")
+    r.add_argument("--format", choices=list(FORMATS),
+                   help="; ".join(f"{k}: {f.doc} ({f.suffix})" for k, f in FORMATS.items())
+                   + " (default: from the -o suffix)")
     r.add_argument("--reference", action="store_true", help="use the float64 reference renderer")
     r.add_argument("--info", action="store_true", help="print adapter, shader variant, timings")
     r.add_argument("--width", type=int)
@@ -102,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         return _render(args)
-    except (SceneError, NoAdapterError) as e:
+    except (SceneError, NoAdapterError, FormatError) as e:
         print(f"wgpu-shade: {e}", file=sys.stderr)
         return 2
 

@@ -7,19 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+# the transfer functions live with the encoders; the renderers and assets import them from here
+from .encode import encode, format_for, srgb_encode, to_8bit, to_16bit
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """IEC 61966-2-1 transfer function on values clamped to [0, 1]."""
-    c = np.clip(linear, 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-
-
-def to_8bit(rgba: np.ndarray, output: str) -> np.ndarray:
-    """Linear float RGBA -> 8-bit, sRGB-encoding the colour (not alpha) when output is 'srgb'."""
-    out = np.clip(np.asarray(rgba, np.float64), 0.0, 1.0)
-    if output == "srgb":
-        out[..., :3] = srgb_encode(out[..., :3])
-    return np.floor(out * 255.0 + 0.5).astype(np.uint8)
+__all__ = ["Image", "srgb_encode", "to_8bit", "to_16bit"]
 
 
 @dataclass
@@ -42,13 +33,13 @@ class Image:
     def width(self) -> int:
         return self.color.shape[1]
 
-    def save(self, path: str | Path) -> Path:
-        """PNG (RGBA 8-bit) of ``color``; ``.npy`` saves the float colour if there is one."""
+    def save(self, path: str | Path, format: str | None = None, output: str = "srgb") -> Path:
+        """Writes the image in ``format`` (a name in :data:`wgpu_shade.encode.FORMATS`), by
+        default the suffix's: ``.png`` an 8-bit RGBA PNG of ``color``, ``.npy`` the float colour
+        if there is one, else ``color`` (rgba8).  ``output`` (the scene's) is how ``png16``
+        encodes the float colour.  Raises :class:`~wgpu_shade.encode.FormatError` for an
+        unknown format or suffix, or a format whose data the image lacks."""
         path = Path(path)
-        if path.suffix == ".npy":
-            np.save(path, self.hdr if self.hdr is not None else self.color)
-            return path
-        from PIL import Image as PILImage
-
-        PILImage.fromarray(self.color, "RGBA").save(path)
+        data = encode(self, format_for(path, format, self.hdr is not None), output)
+        path.write_bytes(data)
         return path

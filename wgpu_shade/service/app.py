@@ -1,0 +1,64 @@
+"""The ASGI app: a device worker, its metrics and the routes, started and stopped with the
+app's lifespan."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from .config import ServiceConfig
+
+if TYPE_CHECKING:
+    from fastapi import FastAPI
+
+    from ..api import Renderer
+
+
+def _default_factory() -> Renderer:
+    from ..api import Renderer
+
+    return Renderer()
+
+
+def _check_trimesh() -> None:
+    import trimesh
+
+    if int(trimesh.__version__.split(".")[0]) < 5:  # 4.x resolves references anywhere on disk
+        raise RuntimeError("the service needs trimesh >= 5, which keeps the files a mesh file "
+                           "refers to (MTL, textures, glTF buffers) inside the upload directory")
+
+
+def create_app(config: ServiceConfig | None = None,
+               renderer_factory: Callable[[], Renderer] | None = None) -> FastAPI:
+    """The service as an ASGI app; ``uvicorn --factory wgpu_shade.service:create_app`` makes one
+    per worker process from the environment.  ``renderer_factory`` is called on the device
+    thread (tests pass one that fails on purpose)."""
+    from fastapi import FastAPI
+    from starlette.concurrency import run_in_threadpool
+
+    from .. import __version__
+    from .metrics import Metrics
+    from .routes import State, add_routes
+    from .worker import RenderWorker
+
+    _check_trimesh()
+    cfg = config or ServiceConfig.from_env()
+    metrics = Metrics()
+    worker = RenderWorker(renderer_factory or _default_factory, cfg.queue_size, metrics)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI):
+        worker.start()
+        try:
+            yield
+        finally:
+            await run_in_threadpool(worker.stop)
+            metrics.close()
+
+    app = FastAPI(title="wgpu-shade", version=__version__, lifespan=lifespan,
+                  description="Offscreen WGSL rendering of wgpu-shade scenes.")
+    app.state.service = State(cfg, worker, metrics)
+    app.state.worker, app.state.metrics, app.state.config = worker, metrics, cfg
+    add_routes(app)
+    return app

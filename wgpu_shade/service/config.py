@@ -1,0 +1,52 @@
+"""The service's limits: one :class:`ServiceConfig`, each field set by ``WGPU_SHADE_<FIELD>`` or
+``wgpu-shade serve --<field>``."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+ENV_PREFIX = "WGPU_SHADE_"
+# prometheus_client's: where worker processes share their metrics (set by serve --workers N)
+MULTIPROC_ENV = "PROMETHEUS_MULTIPROC_DIR"
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """Queue, time limit and request limits; each is ``WGPU_SHADE_<NAME>`` in the environment."""
+
+    queue_size: int = 16  # renders waiting for the device (the one rendering not counted)
+    render_timeout_s: float = 30.0  # from the body being read to the image being ready
+    max_body_bytes: int = 16 << 20
+    max_pixels: int = 2048 * 2048  # render.width * render.height
+    max_triangles: int = 1_000_000  # over all meshes
+    max_vertices: int = 3_000_000  # inline vertices over all meshes
+    max_lights: int = 64
+    max_meshes: int = 256
+    max_upload_files: int = 8
+    max_upload_bytes: int = 16 << 20  # all uploaded files together
+    max_abs_number: float = 1e9  # any number in the scene
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if not getattr(self, f.name) > 0:
+                raise ValueError(f"{f.name} must be > 0 (got {getattr(self, f.name)})")
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None) -> ServiceConfig:
+        env = os.environ if env is None else env
+        kw: dict[str, Any] = {}
+        for f in fields(cls):
+            raw = env.get(ENV_PREFIX + f.name.upper())
+            if raw is not None:
+                try:
+                    kw[f.name] = type(f.default)(raw)
+                except ValueError:
+                    raise ValueError(f"{ENV_PREFIX}{f.name.upper()}={raw!r} is not "
+                                     f"a valid {type(f.default).__name__}") from None
+        return cls(**kw)
+
+    def to_env(self) -> dict[str, str]:
+        return {ENV_PREFIX + f.name.upper(): str(getattr(self, f.name)) for f in fields(self)}

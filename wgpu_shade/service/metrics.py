@@ -1,0 +1,91 @@
+"""Prometheus metrics by ``prometheus_client``.
+
+One worker process (the default, and every app the tests make): the metrics live in the app's
+own :class:`~prometheus_client.CollectorRegistry`, so many apps in one process do not collide.
+Several (``serve --workers N``): ``serve`` points ``PROMETHEUS_MULTIPROC_DIR`` at a fresh
+directory before uvicorn starts the workers; each worker writes its values there and a scrape,
+whichever worker answers it, adds up every worker's files (counters and histograms summed, the
+queue depth and renders in progress summed over live workers, ``device_ready`` the least of
+the live workers').  A worker's live gauges are dropped when it exits (:meth:`Metrics.close`)."""
+
+from __future__ import annotations
+
+import os
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, generate_latest
+from prometheus_client import multiprocess as mp
+
+from .config import MULTIPROC_ENV
+from .errors import FAILURE_KINDS
+
+MEDIA_TYPE = "text/plain; version=0.0.4; charset=utf-8"
+BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0)
+P = "wgpu_shade"
+
+
+def multiprocess() -> bool:
+    """Whether this process shares its metrics with sibling workers (the variable is read by
+    prometheus_client when it is first imported)."""
+    return bool(os.environ.get(MULTIPROC_ENV))
+
+
+class Metrics:
+    """The service's metrics; thread-safe (the event loop and the device thread update them)."""
+
+    def __init__(self) -> None:
+        self.shared = multiprocess()
+        self.registry = CollectorRegistry()
+        if self.shared:
+            mp.MultiProcessCollector(self.registry)
+        own = None if self.shared else self.registry  # shared: values go to the files
+
+        self.renders = Counter(f"{P}_renders", "Renders that returned an image.",
+                               registry=own)
+        self.failures = Counter(f"{P}_failures", "Failed /render requests by kind.", ["kind"],
+                                registry=own)
+        for kind in FAILURE_KINDS:
+            self.failures.labels(kind=kind)  # every kind shows, at 0
+        self.queue_depth = Gauge(f"{P}_queue_depth", "Renders waiting for the device.",
+                                 registry=own, multiprocess_mode="livesum")
+        self.in_progress = Gauge(f"{P}_renders_in_progress",
+                                 "Renders on the device now (0 or 1 a worker process).",
+                                 registry=own, multiprocess_mode="livesum")
+        self.device_ready = Gauge(f"{P}_device_ready", "Whether the device is ready (every "
+                                  "worker process's).", registry=own, multiprocess_mode="livemin")
+        self.device_resets = Counter(f"{P}_device_resets",
+                                     "Devices recreated after a render failed.", registry=own)
+        self.latency = Histogram(f"{P}_request_seconds", "/render latency of successful renders.",
+                                 buckets=BUCKETS, registry=own)
+        self.render = Histogram(f"{P}_render_seconds", "Device time of successful renders.",
+                                buckets=BUCKETS, registry=own)
+
+    # -- the worker's state, as it changes
+    def set_queue_depth(self, n: int) -> None:
+        self.queue_depth.set(n)
+
+    def set_in_progress(self, busy: bool) -> None:
+        self.in_progress.set(int(busy))
+
+    def set_device_ready(self, ready: bool) -> None:
+        self.device_ready.set(int(ready))
+
+    def device_reset(self) -> None:
+        self.device_resets.inc()
+
+    # -- requests
+    def rendered(self, request_s: float, render_s: float) -> None:
+        self.renders.inc()
+        self.latency.observe(request_s)
+        self.render.observe(render_s)
+
+    def failed(self, kind: str) -> None:
+        self.failures.labels(kind=kind).inc()
+
+    def text(self) -> bytes:
+        """The Prometheus text format (0.0.4), of every worker process when shared."""
+        return generate_latest(self.registry)
+
+    def close(self) -> None:
+        """This worker is exiting: its live gauges no longer count."""
+        if self.shared:
+            mp.mark_process_dead(os.getpid())

@@ -1,0 +1,202 @@
+"""The HTTP routes: /render, /healthz, /readyz, /metrics, and the OpenAPI document (the Scene
+schema, and the base64 mesh fields the service adds).  Each route reads the app's
+:class:`State`.  (No ``from __future__ import annotations``: FastAPI reads the route functions'
+annotations.)"""
+
+import asyncio
+import contextlib
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal, get_args
+
+from fastapi import FastAPI, Query, Request
+from fastapi.openapi.utils import get_openapi
+from fastapi.responses import JSONResponse, PlainTextResponse, Response
+from starlette.concurrency import run_in_threadpool
+
+from ..api import Image
+from ..encode import FORMATS, encode
+from ..scene import Scene, SceneError
+from .config import ServiceConfig
+from .errors import ApiError, invalid, short
+from .intake import prepare, read_body, read_multipart
+from .metrics import MEDIA_TYPE, Metrics
+from .prechecks import ARRAYS
+from .worker import DeviceUnavailable, Job, QueueFull, RenderFailed, RenderWorker
+
+log = logging.getLogger("wgpu_shade.service")
+
+Format = Literal["png", "png16", "hdr", "depth"]  # of wgpu_shade.encode.FORMATS
+FORMAT_DOC = "; ".join(f"{name}: {FORMATS[name].doc}" for name in get_args(Format))
+MEDIA = {name: FORMATS[name].media_type for name in get_args(Format)}
+PNG_LEVEL = 1  # zlib level of PNG replies: the encoding is on the request's clock
+
+
+@dataclass
+class State:
+    """What the routes share: ``app.state.service``."""
+
+    config: ServiceConfig
+    worker: RenderWorker
+    metrics: Metrics
+
+
+def _state(request: Request) -> State:
+    return request.app.state.service
+
+
+# -- /render ----------------------------------------------------------------------------------
+
+def _reraise(e: BaseException) -> None:
+    """A job's exception as the reply it means."""
+    if isinstance(e, SceneError):
+        raise invalid(short(str(e))) from None
+    if isinstance(e, RenderFailed):
+        raise ApiError(500, "render_failed", f"the device failed: {e}; it has been recreated, "
+                       "the request can be retried") from None
+    if isinstance(e, DeviceUnavailable):
+        raise ApiError(503, "unavailable", f"no device: {e}", {"Retry-After": "5"}) from None
+    raise e
+
+
+async def _wait(request: Request, worker: RenderWorker, job: Job, deadline: float) -> Image:
+    """The job's image; 504 past the deadline; a client gone away drops the queued job."""
+    fut = asyncio.wrap_future(job.future)
+    try:
+        while True:
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0:
+                raise ApiError(504, "timeout", "the render did not finish within "
+                               "render_timeout_s", limit="render_timeout_s")
+            done, _ = await asyncio.wait({fut}, timeout=min(0.05, remaining))
+            if done:
+                try:
+                    return fut.result()
+                except Exception as e:
+                    _reraise(e)
+            if await request.is_disconnected():
+                raise ApiError(499, "cancelled", "the client went away")
+    finally:
+        if not fut.done():
+            worker.discard(job)
+            fut.cancel()
+
+
+def _submit(s: State, make_scene) -> Job:
+    try:
+        return s.worker.submit(make_scene)
+    except QueueFull:
+        wait = math.ceil((s.worker.depth + 1) * s.worker.mean_job_s)
+        raise ApiError(503, "overloaded", f"the render queue is full (queue_size "
+                       f"{s.config.queue_size})", {"Retry-After": str(max(1, wait))},
+                       limit="queue_size") from None
+
+
+async def _render(request: Request, s: State, fmt: str, t0: float) -> tuple[Image, Job, bytes]:
+    """Read, precheck, queue, wait, encode: the image, its job and its bytes."""
+    body = await read_body(request, s.config.max_body_bytes)
+    with contextlib.ExitStack() as stack:
+        if request.headers.get("content-type", "").startswith("multipart/form-data"):
+            text, files = await read_multipart(request, body, s.config)
+        else:
+            text, files = body, None
+        make_scene = await run_in_threadpool(prepare, text, fmt, s.config, files, stack)
+        job = _submit(s, make_scene)
+        img = await _wait(request, s.worker, job, t0 + s.config.render_timeout_s)
+    content = await run_in_threadpool(encode, img, fmt, job.scene.output, PNG_LEVEL)
+    return img, job, content
+
+
+async def render(request: Request,
+                 format: Annotated[Format, Query(description=FORMAT_DOC)] = "png") -> Response:
+    """Render a scene (JSON, or multipart/form-data with uploaded mesh files)."""
+    s, t0 = _state(request), time.perf_counter()
+    try:
+        img, job, content = await _render(request, s, format, t0)
+    except ApiError as e:
+        s.metrics.failed(e.error)
+        raise
+    except Exception as e:  # a bug: still a JSON reply, and counted
+        log.exception("internal error")
+        s.metrics.failed("internal_error")
+        raise ApiError(500, "internal_error", f"{type(e).__name__}: {e}") from None
+    s.metrics.rendered(time.perf_counter() - t0, job.render_s)
+    return Response(content, media_type=MEDIA[format], headers={
+        "X-Render-Time-Ms": f"{1e3 * job.render_s:.3f}",
+        "X-Queue-Time-Ms": f"{1e3 * (job.started - job.submitted):.3f}",
+        "X-Shader-Variant": str(img.info.get("variant", "")),
+        "X-Triangles": str(img.info.get("triangles", "")),
+        "X-Image-Size": f"{img.width}x{img.height}"})
+
+
+ERRORS = {s: {"description": d, "content": {"application/json": {}}} for s, d in (
+    (400, "malformed body"), (413, "body or uploads over a limit"),
+    (422, "invalid scene, or over a limit"), (500, "the device failed (it is recreated)"),
+    (503, "queue full (Retry-After) or no device"), (504, "render_timeout_s passed"))}
+MULTIPART = {"type": "object", "required": ["scene"], "properties": {
+    "scene": {"type": "string", "description": "the scene JSON; meshes name uploads by "
+                                               "{\"file\": \"name.obj\"}"},
+    "files": {"type": "array", "items": {"type": "string", "format": "binary"},
+              "description": "mesh files (OBJ + MTL, GLB, PLY, STL) and textures "
+                             "(PNG, JPEG), any field name"}}}
+RENDER_DOC = {
+    "responses": {200: {"description": "the image", "content": dict.fromkeys(MEDIA.values(), {})},
+                  **ERRORS},
+    "openapi_extra": {"requestBody": {"required": True, "content": {
+        "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}},
+        "multipart/form-data": {"schema": MULTIPART}}}}}
+
+
+# -- the other endpoints ------------------------------------------------------------------------
+
+async def healthz() -> dict:
+    """The process is alive."""
+    return {"status": "ok"}
+
+
+async def readyz(request: Request) -> JSONResponse:
+    """The device is ready to render."""
+    worker = _state(request).worker
+    renderer = worker.renderer
+    if renderer is None:
+        return JSONResponse({"ready": False, "error": worker.error}, 503)
+    return JSONResponse({"ready": True, "adapter": renderer.info.get("device"),
+                         "queue_depth": worker.depth})
+
+
+async def prometheus(request: Request) -> PlainTextResponse:
+    """Prometheus text format: renders, failures by kind, queue depth, latency."""
+    return PlainTextResponse(_state(request).metrics.text(), media_type=MEDIA_TYPE)
+
+
+async def api_error(request: Request, e: ApiError) -> JSONResponse:
+    return JSONResponse(e.body(), e.status, e.headers)
+
+
+def openapi(app: FastAPI) -> dict[str, Any]:
+    """FastAPI's document, with the Scene schema as the JSON body and the base64 mesh fields."""
+    if app.openapi_schema is None:
+        schema = get_openapi(title=app.title, version=app.version,
+                             description=app.description, routes=app.routes)
+        scene = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
+        defs = scene.pop("$defs", {})
+        defs["Mesh"]["properties"].update({
+            f"{k}_b64": {"type": "string", "format": "byte",
+                         "description": f"{k}: base64 of little-endian {dtype[1:]} rows, "
+                                        f"{widths[-1]} a row"}
+            for k, (_, widths, dtype) in ARRAYS.items()})
+        schema.setdefault("components", {}).setdefault("schemas", {}).update(defs, Scene=scene)
+        app.openapi_schema = schema
+    return app.openapi_schema
+
+
+def add_routes(app: FastAPI) -> None:
+    app.add_exception_handler(ApiError, api_error)
+    app.add_api_route("/render", render, methods=["POST"], response_class=Response, **RENDER_DOC)
+    app.add_api_route("/healthz", healthz, methods=["GET"])
+    app.add_api_route("/readyz", readyz, methods=["GET"],
+                      responses={503: {"description": "no device yet (or it failed)"}})
+    app.add_api_route("/metrics", prometheus, methods=["GET"], response_class=PlainTextResponse)
+    app.openapi = lambda: openapi(app)  # type: ignore[method-assign]
