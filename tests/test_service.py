@@ -709,3 +709,10 @@ def test_memory_after_1000_renders(tmp_path):
         with httpx.Client(base_url=url) as c:
             assert metrics(c)["wgpu_shade_renders_total"] == 1000
     assert after_1000 - after_100 < 50, (after_100, after_1000)
+
+
+def test_lists_of_the_wrong_type_are_422_not_500(client):
+    for body in ({"meshes": 3}, {"lights": 3}, {"meshes": "abc"}, {"lights": {"a": 1}}):
+        r = client.post("/render", json=body)
+        assert r.status_code == 422, (body, r.text)
+        assert r.json()["error"] == "invalid_scene" and r.json()["detail"]

@@ -119,12 +119,18 @@ def _prepare_mesh(m: dict, i: int, uploads: Collection[str], cfg: ServiceConfig,
     return count("vertices"), count("faces")
 
 
+def _list(data: dict, key: str) -> list:
+    """``data[key]`` if it is a list, else [] (the schema reports a wrong type)."""
+    value = data.get(key)
+    return value if isinstance(value, list) else []
+
+
 def _check_textures(data: dict, uploads: Collection[str]) -> None:
     """A material's texture fields name uploaded image files, never server paths."""
     found = []
     if isinstance(data.get("materials"), dict):
         found += [(f"materials.{k}", m) for k, m in data["materials"].items()]
-    for i, m in enumerate(data.get("meshes") or []):
+    for i, m in enumerate(_list(data, "meshes")):
         if isinstance(m, dict):
             found += [(f"meshes.{i}.{k}", m[k]) for k in ("material", "back_material") if k in m]
     for path, mat in found:
@@ -143,7 +149,7 @@ def _check_textures(data: dict, uploads: Collection[str]) -> None:
 
 def _check_distributions(data: dict, uploads: Collection[str]) -> None:
     """A light's IES file names an uploaded .ies file, never a server path."""
-    for i, light in enumerate(data.get("lights") or []):
+    for i, light in enumerate(_list(data, "lights")):
         dist = light.get("distribution") if isinstance(light, dict) else None
         name = dist.get("ies") if isinstance(dist, dict) else None
         if name is None:
