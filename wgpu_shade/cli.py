@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
                    help="PNG, or .npy for float32 HDR colour (its folder is made if missing)")
     r.add_argument("--format", choices=list(FORMATS),
-                   help="; ".join(f"{k}: {f.doc} ({f.suffix})" for k, f in FORMATS.items())
+                   help="; ".join(f"{k}: {f.doc}" for k, f in FORMATS.items())
                    + " (default: from the -o suffix)")
     r.add_argument("--reference", action="store_true", help="use the float64 reference renderer")
     r.add_argument("--info", action="store_true", help="print adapter, shader variant, timings")
