@@ -2,13 +2,26 @@
 //   I = e + ka*Ia_global + sum_i att_i * spot_i * (ka*Ia_i + kd*Id_i*(N.L) + f_i*ks*Is_i*spec_i)
 // with spec_i = (N.H)^n (Blinn-Phong) or (R.V)^n (Phong) and f_i = 0 when N.L <= 0.
 // Evaluated per face (flat), per vertex (Gouraud) or per fragment (Phong); never anything else.
+//
+// Split as three.js splits it (getPointLightInfo, then RE_Direct_BlinnPhong):
+//   the incident light     incident_light(): where the light comes from (L) and how much of it
+//                          arrives (scale = attenuation x spot x intensity diagram); one function
+//                          per light type or modifier (directional_light, point_light,
+//                          attenuation and its forms, gl_cone, smooth_cone, distribution)
+//   the reflection model   reflect_light(): the surface's diffuse factor max(N.L, 0) and
+//                          specular factor f (N.H)^n or f (R.V)^n, kept apart
+//   the sum                light_rgb() / light_spectral(): colours x factors over the lights;
+//                          the diffuse part (ka*Ia_i + (N.L) kd*Id_i) is what a texture scales,
+//                          computed once and reused for Lit.modulated
+// The floating-point operations and their order are those of the single function this was
+// split from (the renders are bit-identical): do not re-associate or fuse them.
 
 override N_LIGHTS: u32 = 0u;
 override HAS_POSITIONAL: bool = true;   // any light with w != 0
 override HAS_DIRECTIONAL: bool = true;  // any light with w = 0 (both: a test per light)
 override HAS_SPOT: bool = true;         // any light with spot_cutoff != 180 or a smooth cone
 override HAS_SMOOTH_CONE: bool = true;  // any light with KHR_lights_punctual's smooth cone
-override ATTENUATION_FORMS: u32 = 15u;   // bit ATT_* set for each form a light uses
+override ATTENUATION_FORMS: u32 = ATT_ALL_FORMS;  // bit ATT_* set for each form a light uses
 override USE_SPECULAR: bool = true;     // false when no material and light has a specular colour
 override SPECULAR_BLINN: bool = true;   // (N.H)^n; false: (R.V)^n
 override LOCAL_VIEWER: bool = false;    // V towards the eye; false: V = (0, 0, 1)
@@ -17,10 +30,11 @@ override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient an
 override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N wavelength bins; 0: rgb
 override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
 
-// `tables` (bindings.wgsl), f32, in this order (wgpu_shade/spectral.py fills it): the per-bin
-// weights to linear sRGB (3 a bin), the global ambient spectrum, the vertex-colour basis (the
-// sRGB primaries' reflectances), each light's ambient, diffuse and specular spectra, then (HAS_DISTRIBUTION) each light's intensity diagram, then each material's
-// ambient, diffuse, specular and emission spectra.  N = 0 leaves only the diagrams.
+// `tables` (bindings.wgsl), f32, in this order (wgpu_shade/assets/spectra.py fills it): the
+// per-bin weights to linear sRGB (3 a bin), the global ambient spectrum, the vertex-colour basis
+// (the sRGB primaries' reflectances), each light's ambient, diffuse and specular spectra, then
+// (HAS_DISTRIBUTION) each light's intensity diagram, then each material's ambient, diffuse,
+// specular and emission spectra.  N = 0 leaves only the diagrams.
 fn light_spectra_base() -> u32 {
     return 7u * SPECTRAL_BINS;  // after the weights, the global ambient and the colour basis
 }
@@ -45,6 +59,10 @@ fn material_spectra_base() -> u32 {
     return distribution_base() + select(0u, DISTRIBUTION_SAMPLES * N_LIGHTS, HAS_DISTRIBUTION);
 }
 
+fn bin_weight(b: u32) -> vec3<real> {
+    return vec3<real>(real(tables[3u * b]), real(tables[3u * b + 1u]), real(tables[3u * b + 2u]));
+}
+
 // The arithmetic runs in `real`, the scene's render.precision: the renderer puts a prelude
 // before this file (wgsl/precision_f16.wgsl, _f32 or _f64) that defines `real`, REAL_TINY (a
 // positive number the type still holds) and real_pow (SPIR-V has no f64 pow: f32 there).
@@ -66,34 +84,94 @@ fn safe_normalize(v: vec3<real>) -> vec3<real> {
 }
 
 // x^e for x >= 0 with 0^0 = 1 (OpenGL's convention for shininess and spot exponent 0);
-// branch-free, see the specular term.
+// branch-free, see reflect_light.
 fn power(x: real, e: real) -> real {
     let p = real_pow(max(x, REAL_TINY), e);
     return select(select(real(0.0), p, x > real(0.0)), real(1.0), e == real(0.0));
 }
 
+// ---- the incident light --------------------------------------------------------------------
+
+// What arrives at the surface point from one light: the unit direction towards it (zero when
+// the light is on the surface) and the wavelength-independent factor att x spot x diagram.
+struct Incident {
+    direction: vec3<real>,
+    scale: real,
+}
+
+// The distance laws, Light.attenuation_form; the ATT_* constants are generated from
+// wgpu_shade.scene.ATTENUATION_FORMS (plan/structs.py), each form's test compiled only where
+// a light of the scene uses it (bit ATT_* of ATTENUATION_FORMS).
+fn uses_form(form: u32) -> bool {
+    return (ATTENUATION_FORMS & (1u << form)) != 0u;
+}
+
+fn att_inverse_square(d: real) -> real {
+    return real(1.0) / max(d * d, REAL_TINY);
+}
+
+fn att_range_window(d: real, range: real) -> real {  // KHR_lights_punctual
+    let q = d / range;
+    let w = clamp(real(1.0) - (q * q) * (q * q), real(0.0), real(1.0));
+    return w / max(d * d, REAL_TINY);
+}
+
+fn att_gl(k: vec3<real>, d: real) -> real {  // k: c1, c2, c3
+    return real(1.0) / max(k.x + (k.y + k.z * d) * d, REAL_TINY);
+}
+
 fn attenuation(light: Light, d: real) -> real {
     let form = light.attenuation_form;
-    if ((ATTENUATION_FORMS & (1u << ATT_INVERSE_SQUARE)) != 0u) {
+    if (uses_form(ATT_INVERSE_SQUARE)) {
         if (form == ATT_INVERSE_SQUARE) {
-            return real(1.0) / max(d * d, REAL_TINY);
+            return att_inverse_square(d);
         }
     }
     let k = vec3<real>(light.attenuation);
-    if ((ATTENUATION_FORMS & (1u << ATT_RANGE_WINDOW)) != 0u) {
-        if (form == ATT_RANGE_WINDOW) {  // KHR_lights_punctual: k.x is the range
-            let q = d / k.x;
-            let w = clamp(real(1.0) - (q * q) * (q * q), real(0.0), real(1.0));
-            return w / max(d * d, REAL_TINY);
+    if (uses_form(ATT_RANGE_WINDOW)) {
+        if (form == ATT_RANGE_WINDOW) {  // k.x is the range
+            return att_range_window(d, k.x);
         }
     }
-    let a = real(1.0) / max(k.x + (k.y + k.z * d) * d, REAL_TINY);
-    if ((ATTENUATION_FORMS & (1u << ATT_CLAMPED)) != 0u) {
+    let a = att_gl(k, d);
+    if (uses_form(ATT_CLAMPED)) {
         if (form == ATT_CLAMPED) {
             return min(a, real(1.0));
         }
     }
-    return a;
+    return a;  // ATT_GL
+}
+
+// A light at infinity (w = 0): position.xyz is the unit direction towards it; no attenuation.
+fn directional_light(light: Light) -> Incident {
+    return Incident(vec3<real>(light.position.xyz), real(1.0));
+}
+
+// A light at a point: the direction towards it and its distance law.
+fn point_light(light: Light, p: vec3<real>, on_surface: real) -> Incident {
+    let to_light = vec3<real>(light.position.xyz) - p;
+    let d = length(to_light);
+    let l = select(vec3<real>(0.0), to_light / d, d > on_surface);
+    return Incident(l, attenuation(light, d));
+}
+
+// OpenGL's spot cone on `scale`: (-L·L')^p inside the cutoff, 0 outside (cos_a = -L·L').
+fn gl_cone(light: Light, cos_a: real, scale: real) -> real {
+    var s = scale;
+    if (cos_a < real(light.spot_cos_cutoff)) {
+        s = real(0.0);
+    } else {
+        s *= power(cos_a, real(light.spot_exponent));
+    }
+    return s;
+}
+
+// KHR_lights_punctual's smooth cone on `scale`: t² with t = clamp(cos_a·cone_scale + cone_offset,
+// 0, 1).
+fn smooth_cone(light: Light, cos_a: real, scale: real) -> real {
+    let t = clamp(cos_a * real(light.cone_scale) + real(light.cone_offset),
+                  real(0.0), real(1.0));
+    return scale * (t * t);
 }
 
 // Light i's intensity diagram at cos_a (the cosine of the angle from its axis), linear in the
@@ -105,51 +183,58 @@ fn distribution(i: u32, cos_a: real) -> real {
     return real(mix(tables[base], tables[base + 1u], x - f32(j)));
 }
 
-// The wavelength-independent factors of light i at point p: attenuation x spot (x intensity
-// diagram), max(N·L, 0), and the specular factor f·(N·H)^n (0 without USE_SPECULAR).
-struct LightFactors {
-    scale: real,
-    diffuse: real,
-    specular: real,
-}
-
-fn light_factors(i: u32, p: vec3<real>, n: vec3<real>, v: vec3<real>, on_surface: real,
-                 shininess: real) -> LightFactors {
+// Light i at point p: its type (directional or point) gives L and the attenuation; a spot cone
+// (either kind) and an intensity diagram then scale it.  The HAS_* switches leave out the tests
+// for kinds of light the scene has none of.
+fn incident_light(i: u32, p: vec3<real>, on_surface: real) -> Incident {
     let light = lights[i];
-    var l = vec3<real>(light.position.xyz);
-    var scale = real(1.0);
     var positional = HAS_POSITIONAL;
     if (HAS_POSITIONAL && HAS_DIRECTIONAL) {
         positional = (light.flags & LIGHT_POSITIONAL) != 0u;
     }
+    var inc = directional_light(light);
     if (positional) {
-        let to_light = vec3<real>(light.position.xyz) - p;
-        let d = length(to_light);
-        l = select(vec3<real>(0.0), to_light / d, d > on_surface);
-        scale = attenuation(light, d);
+        inc = point_light(light, p, on_surface);
     }
     if (HAS_SPOT) {
         if ((light.flags & LIGHT_SPOT) != 0u) {
-            let cos_a = dot(-l, vec3<real>(light.spot_direction));
-            var smooth_cone = false;
+            let cos_a = dot(-inc.direction, vec3<real>(light.spot_direction));
+            var is_smooth = false;
             if (HAS_SMOOTH_CONE) {
-                smooth_cone = (light.flags & LIGHT_SMOOTH_CONE) != 0u;
+                is_smooth = (light.flags & LIGHT_SMOOTH_CONE) != 0u;
             }
-            if (smooth_cone) {
-                let t = clamp(cos_a * real(light.cone_scale) + real(light.cone_offset),
-                              real(0.0), real(1.0));
-                scale *= t * t;
-            } else if (cos_a < real(light.spot_cos_cutoff)) {
-                scale = real(0.0);
+            if (is_smooth) {
+                inc.scale = smooth_cone(light, cos_a, inc.scale);
             } else {
-                scale *= power(cos_a, real(light.spot_exponent));
+                inc.scale = gl_cone(light, cos_a, inc.scale);
             }
         }
     }
     if (HAS_DISTRIBUTION) {
-        let g = distribution(i, dot(-l, vec3<real>(light.spot_direction)));
-        scale *= select(real(1.0), g, (light.flags & LIGHT_DISTRIBUTION) != 0u);
+        let g = distribution(i, dot(-inc.direction, vec3<real>(light.spot_direction)));
+        inc.scale *= select(real(1.0), g, (light.flags & LIGHT_DISTRIBUTION) != 0u);
     }
+    return inc;
+}
+
+// ---- the reflection model --------------------------------------------------------------------
+
+// The surface's response to light from direction l, apart from any colour: diffuse max(N·L, 0)
+// and specular f·(N·H)^n or f·(R·V)^n (0 without USE_SPECULAR).
+struct Reflected {
+    diffuse: real,
+    specular: real,
+}
+
+fn blinn_specular(n: vec3<real>, l: vec3<real>, v: vec3<real>) -> real {
+    return max(dot(n, safe_normalize(l + v)), real(0.0));  // N·H
+}
+
+fn phong_specular(n: vec3<real>, l: vec3<real>, v: vec3<real>, n_dot_l: real) -> real {
+    return max(dot(real(2.0) * n_dot_l * n - l, v), real(0.0));  // R·V
+}
+
+fn reflect_light(n: vec3<real>, l: vec3<real>, v: vec3<real>, shininess: real) -> Reflected {
     let n_dot_l = dot(n, l);
     var spec = real(0.0);
     // branch-free: data-dependent branches around pow() here segfault lavapipe's (Mesa 22.3)
@@ -157,39 +242,33 @@ fn light_factors(i: u32, p: vec3<real>, n: vec3<real>, v: vec3<real>, on_surface
     if (USE_SPECULAR) {
         var s: real;
         if (SPECULAR_BLINN) {
-            s = max(dot(n, safe_normalize(l + v)), real(0.0));
+            s = blinn_specular(n, l, v);
         } else {
-            s = max(dot(real(2.0) * n_dot_l * n - l, v), real(0.0));
+            s = phong_specular(n, l, v, n_dot_l);
         }
         let f = select(real(0.0), real(1.0), n_dot_l > real(SPECULAR_GATE));
         spec = f * power(s, shininess);
     }
-    return LightFactors(scale, max(n_dot_l, real(0.0)), spec);
+    return Reflected(max(n_dot_l, real(0.0)), spec);
 }
 
-fn bin_weight(b: u32) -> vec3<real> {
-    return vec3<real>(real(tables[3u * b]), real(tables[3u * b + 1u]), real(tables[3u * b + 2u]));
+// ---- the sum over the lights -------------------------------------------------------------
+
+// The shade point: eye-space position, unit normal and view direction, the material's (or the
+// vertex colour's) reflectances, and the distance below which a light is on the surface.
+struct Surface {
+    p: vec3<real>,
+    n: vec3<real>,
+    v: vec3<real>,
+    ka: vec3<real>,
+    kd: vec3<real>,
+    ks: vec3<real>,
+    shininess: real,
+    on_surface: real,
+    alpha: f32,
 }
 
-// Colour (rgb) and alpha of surface point p (eye space) with normal n (any length) under all
-// lights, for material m; vcolor is the vertex colour (used when VERTEX_COLORS).  Spectral mode
-// evaluates the same equation per wavelength bin and integrates it to linear sRGB.
-fn light_surface(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> vec4<f32> {
-    return light_parts(p_in, n_in, m, vcolor).color;
-}
-
-// The lit colour and, for textured meshes (TEXTURED, from the texture prelude), the part of it
-// a diffuse texture scales: ka*Ia_global + sum_i att_i*spot_i*(ka*Ia_i + kd*Id_i*(N.L)), the
-// terms proportional to the surface colour (ka, kd); emission and specular are not in it (as
-// GL_MODULATE with GL_SEPARATE_SPECULAR_COLOR leaves the specular out).  Untextured shaders do
-// not compute it: their colour is the same arithmetic as before textures existed.  Textures
-// are RGB only (the renderer refuses them with spectral colour).
-struct Lit {
-    color: vec4<f32>,
-    modulated: vec3<f32>,
-}
-
-fn light_parts(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> Lit {
+fn surface_point(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> Surface {
     var ka = vec3<real>(m.ambient.rgb);
     var kd = vec3<real>(m.diffuse.rgb);
     var alpha = m.alpha;
@@ -204,52 +283,91 @@ fn light_parts(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>)
     if (LOCAL_VIEWER) {
         v = safe_normalize(-p);
     }
-    let ks = vec3<real>(m.specular.rgb);
-    let shininess = real(m.shininess);
     let on_surface = real(ON_SURFACE) * length(p);  // lights nearer than this have no direction
-    var c = vec3<real>(0.0);
+    return Surface(p, n, v, ka, kd, vec3<real>(m.specular.rgb), real(m.shininess), on_surface,
+                   alpha);
+}
+
+// The lit colour and the part of it a texture scales (rgb mode with TEXTURED only; else 0).
+struct Sum {
+    color: vec3<real>,
+    modulated: vec3<real>,
+}
+
+fn light_rgb(s: Surface, m: Material) -> Sum {
+    let ambient = s.ka * vec3<real>(frame.global_ambient.rgb);
+    var c = vec3<real>(m.emission.rgb) + ambient;
     var modulated = vec3<real>(0.0);
-    if (SPECTRAL_BINS == 0u) {
-        c = vec3<real>(m.emission.rgb) + ka * vec3<real>(frame.global_ambient.rgb);
+    if (TEXTURED) {
+        modulated = ambient;
+    }
+    for (var i = 0u; i < N_LIGHTS; i++) {
+        let light = lights[i];
+        let inc = incident_light(i, s.p, s.on_surface);
+        let r = reflect_light(s.n, inc.direction, s.v, s.shininess);
+        // the diffuse part: the terms proportional to the surface colour
+        let diffuse = s.ka * vec3<real>(light.ambient.rgb)
+                    + r.diffuse * s.kd * vec3<real>(light.diffuse.rgb);
+        var term = diffuse;
+        if (USE_SPECULAR) {
+            term += r.specular * s.ks * vec3<real>(light.specular.rgb);
+        }
+        c += inc.scale * term;
         if (TEXTURED) {
-            modulated = ka * vec3<real>(frame.global_ambient.rgb);
-        }
-        for (var i = 0u; i < N_LIGHTS; i++) {
-            let light = lights[i];
-            let g = light_factors(i, p, n, v, on_surface, shininess);
-            var term = ka * vec3<real>(light.ambient.rgb)
-                     + g.diffuse * kd * vec3<real>(light.diffuse.rgb);
-            if (USE_SPECULAR) {
-                term += g.specular * ks * vec3<real>(light.specular.rgb);
-            }
-            c += g.scale * term;
-            if (TEXTURED) {
-                modulated += g.scale * (ka * vec3<real>(light.ambient.rgb)
-                                        + g.diffuse * kd * vec3<real>(light.diffuse.rgb));
-            }
-        }
-    } else {
-        let nb = SPECTRAL_BINS;
-        let mb = material_spectra_base() + m.spectrum_row * 4u * nb;  // ka, kd, ks, emission
-        for (var b = 0u; b < nb; b++) {  // emission + ka x global ambient
-            c += (real(tables[mb + 3u * nb + b])
-                  + surface_bin(mb, 0u, b, vcolor) * real(tables[3u * nb + b])) * bin_weight(b);
-        }
-        for (var i = 0u; i < N_LIGHTS; i++) {
-            let g = light_factors(i, p, n, v, on_surface, shininess);
-            let lb = light_spectra_base() + i * 3u * nb;  // ambient, diffuse, specular
-            for (var b = 0u; b < nb; b++) {
-                var e = surface_bin(mb, 0u, b, vcolor) * real(tables[lb + b])
-                      + g.diffuse * surface_bin(mb, 1u, b, vcolor) * real(tables[lb + nb + b]);
-                if (USE_SPECULAR) {
-                    e += g.specular * real(tables[mb + 2u * nb + b]) * real(tables[lb + 2u * nb + b]);
-                }
-                c += (g.scale * e) * bin_weight(b);
-            }
+            modulated += inc.scale * diffuse;
         }
     }
+    return Sum(c, modulated);
+}
+
+// The same equation per wavelength bin, integrated to linear sRGB bin by bin.
+fn light_spectral(s: Surface, m: Material, vcolor: vec4<f32>) -> Sum {
+    let nb = SPECTRAL_BINS;
+    let mb = material_spectra_base() + m.spectrum_row * 4u * nb;  // ka, kd, ks, emission
+    var c = vec3<real>(0.0);
+    for (var b = 0u; b < nb; b++) {  // emission + ka x global ambient
+        c += (real(tables[mb + 3u * nb + b])
+              + surface_bin(mb, 0u, b, vcolor) * real(tables[3u * nb + b])) * bin_weight(b);
+    }
+    for (var i = 0u; i < N_LIGHTS; i++) {
+        let inc = incident_light(i, s.p, s.on_surface);
+        let r = reflect_light(s.n, inc.direction, s.v, s.shininess);
+        let lb = light_spectra_base() + i * 3u * nb;  // ambient, diffuse, specular
+        for (var b = 0u; b < nb; b++) {
+            var e = surface_bin(mb, 0u, b, vcolor) * real(tables[lb + b])
+                  + r.diffuse * surface_bin(mb, 1u, b, vcolor) * real(tables[lb + nb + b]);
+            if (USE_SPECULAR) {
+                e += r.specular * real(tables[mb + 2u * nb + b]) * real(tables[lb + 2u * nb + b]);
+            }
+            c += (inc.scale * e) * bin_weight(b);
+        }
+    }
+    return Sum(c, vec3<real>(0.0));
+}
+
+// The lit colour and, for textured meshes (TEXTURED, from the texture prelude), the part of it
+// a diffuse texture scales: ka*Ia_global + sum_i att_i*spot_i*(ka*Ia_i + kd*Id_i*(N.L)), the
+// terms proportional to the surface colour (ka, kd); emission and specular are not in it (as
+// GL_MODULATE with GL_SEPARATE_SPECULAR_COLOR leaves the specular out).  Untextured shaders do
+// not compute it.  Textures are RGB only (the renderer refuses them with spectral colour).
+// p_in is the surface point (eye space), n_in its normal (any length), m the material, vcolor
+// the vertex colour (used when VERTEX_COLORS).
+struct Lit {
+    color: vec4<f32>,
+    modulated: vec3<f32>,
+}
+
+fn light_parts(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> Lit {
+    let s = surface_point(p_in, n_in, m, vcolor);
+    var sum: Sum;
+    if (SPECTRAL_BINS == 0u) {
+        sum = light_rgb(s, m);
+    } else {
+        sum = light_spectral(s, m, vcolor);
+    }
+    var c = sum.color;
     if (CLAMP_COLOR) {
         c = clamp(c, vec3<real>(0.0), vec3<real>(1.0));
     }
-    return Lit(vec4<f32>(vec3<f32>(c), alpha), vec3<f32>(modulated));
+    return Lit(vec4<f32>(vec3<f32>(c), s.alpha), vec3<f32>(sum.modulated));
 }

@@ -1,5 +1,8 @@
-// GPU-side data, declared once.  wgpu_shade/layout.py parses these structs into numpy dtypes
-// with WGSL's alignment rules, so Python packs exactly what the shaders read.
+// GPU-side data, declared once.  wgpu_shade/plan/structs.py parses these structs into numpy
+// dtypes with WGSL's alignment rules, so Python packs exactly what the shaders read.  It also
+// puts generated constants before this file: ATT_<FORM> (Light.attenuation_form) and
+// ATT_ALL_FORMS from wgpu_shade.scene.ATTENUATION_FORMS, ALPHA_<MODE> (Material.alpha_mode)
+// from ALPHA_MODES, each name's index in its tuple.
 // Every vector here is in eye space (camera at the origin looking down -z), as in OpenGL.
 
 const MAX_LIGHTS: u32 = 512u;
@@ -21,12 +24,6 @@ const LIGHT_DISTRIBUTION: u32 = 8u; // an intensity diagram (wgpu_shade/photomet
 
 const DISTRIBUTION_SAMPLES: u32 = 361u;  // a diagram's table: θ = 0..180° in 0.5° steps
 
-// Light.attenuation_form (also the bit index in ATTENUATION_FORMS)
-const ATT_GL: u32 = 0u;            // 1 / (c1 + c2 d + c3 d^2)
-const ATT_CLAMPED: u32 = 1u;       // min(1 / (c1 + c2 d + c3 d^2), 1)
-const ATT_INVERSE_SQUARE: u32 = 2u; // 1 / d^2
-const ATT_RANGE_WINDOW: u32 = 3u;  // clamp(1 - (d / range)^4, 0, 1) / d^2, range in attenuation.x
-
 struct Light {
     position: vec4<f32>,       // w = 1: a point; w = 0: unit direction towards the light
     ambient: vec4<f32>,
@@ -37,7 +34,7 @@ struct Light {
     attenuation: vec3<f32>,    // c1, c2, c3 (ATT_RANGE_WINDOW: range, 0, 0)
     spot_cos_cutoff: f32,
     flags: u32,
-    attenuation_form: u32,
+    attenuation_form: u32,     // ATT_* (generated; the forms are lighting.wgsl's att_*)
     cone_scale: f32,           // smooth cone: t = clamp(cos_a * cone_scale + cone_offset, 0, 1)
     cone_offset: f32,
 }
@@ -51,16 +48,11 @@ struct Material {
     alpha: f32,
     spectrum_row: u32,         // spectral mode: the material's row of spectra in `tables`
     alpha_cutoff: f32,         // alpha_mode mask: fragments with alpha below it are discarded
-    alpha_mode: u32,           // ALPHA_BLEND / ALPHA_MASK / ALPHA_OPAQUE (textured meshes)
+    alpha_mode: u32,           // ALPHA_BLEND / _MASK / _OPAQUE (generated; textured meshes)
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
 }
-
-// Material.alpha_mode
-const ALPHA_BLEND: u32 = 0u;
-const ALPHA_MASK: u32 = 1u;
-const ALPHA_OPAQUE: u32 = 2u;
 
 struct Frame {
     projection: mat4x4<f32>,

@@ -9,11 +9,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..assets import spectra as spectral
-from ..scene import MAX_MATERIALS, Material, Scene, SceneError, transforms
-from .structs import wgsl_constants, zeros
+from ..scene import (
+    ALPHA_MODES,
+    ATTENUATION_FORMS,
+    MAX_MATERIALS,
+    Light,
+    Material,
+    Scene,
+    SceneError,
+    transforms,
+)
+from .structs import ALL_ATTENUATION_FORMS, wgsl_constants, zeros
 
-_ATT_BIT = {"gl": "ATT_GL", "clamped": "ATT_CLAMPED", "inverse_square": "ATT_INVERSE_SQUARE",
-            "range_window": "ATT_RANGE_WINDOW"}
+_FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
 
 
 def cone_scale_offset(inner_deg: float, outer_deg: float) -> tuple[float, float]:
@@ -22,7 +30,6 @@ def cone_scale_offset(inner_deg: float, outer_deg: float) -> tuple[float, float]
     cos_in, cos_out = math.cos(math.radians(inner_deg)), math.cos(math.radians(outer_deg))
     scale = 1.0 / max(0.001, cos_in - cos_out)
     return scale, -cos_out * scale
-_FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
 
 
 @dataclass(frozen=True)
@@ -77,41 +84,49 @@ def scene_materials(scene: Scene) -> list[Material]:
     return list(rows)
 
 
-def make_plan(scene: Scene) -> Plan:
+def light_flags(light: Light) -> int:
+    """Light.flags: the LIGHT_* bits of wgsl/structs.wgsl."""
     c = wgsl_constants()
-    r = scene.render
-    view = transforms.view_matrix(scene.camera)
-    proj = transforms.projection_matrix(scene.camera, r.width / r.height)
-    if scene.reversed_z:
-        proj = transforms.REVERSE_Z @ proj
+    return ((0 if light.directional else c["LIGHT_POSITIONAL"])
+            | (c["LIGHT_SPOT"] if light.is_spot else 0)
+            | (c["LIGHT_SMOOTH_CONE"] if light.smooth_cone else 0)
+            | (c["LIGHT_DISTRIBUTION"] if light.distribution is not None else 0))
 
+
+def _pack_light(row: np.ndarray, light: Light, eye: dict) -> None:
+    """One Light row, but for the colours (the scene derives the diffuse and specular ones)."""
+    row["position"] = eye["position"]
+    row["ambient"] = light.ambient
+    row["spot_direction"] = eye["spot_direction"]
+    row["spot_exponent"] = light.spot_exponent
+    row["spot_cos_cutoff"] = math.cos(math.radians(light.spot_cutoff))
+    row["attenuation"] = (
+        (light.range, 0.0, 0.0) if light.attenuation == "range_window" else
+        (light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation)
+    )
+    row["flags"] = light_flags(light)
+    if light.smooth_cone:
+        row["cone_scale"], row["cone_offset"] = cone_scale_offset(
+            light.spot_inner_angle, light.spot_outer_angle)
+    row["attenuation_form"] = ATTENUATION_FORMS.index(light.attenuation)
+
+
+def pack_lights(scene: Scene, view: np.ndarray) -> tuple[np.ndarray, int]:
+    """The Light array (one zero row when there are no lights) and the ATTENUATION_FORMS mask:
+    bit k for each form k a positional light uses."""
     lights = zeros("Light", max(len(scene.lights), 1))
     forms = 0
     for i, (light, eye) in enumerate(zip(scene.lights, eye_lights(scene, view), strict=True)):
-        row = lights[i]
-        row["position"] = eye["position"]
-        row["ambient"] = light.ambient
-        row["diffuse"] = scene.light_diffuse(i)
-        row["specular"] = scene.light_specular(i)
-        row["spot_direction"] = eye["spot_direction"]
-        row["spot_exponent"] = light.spot_exponent
-        row["spot_cos_cutoff"] = math.cos(math.radians(light.spot_cutoff))
-        row["attenuation"] = (
-            (light.range, 0.0, 0.0) if light.attenuation == "range_window" else
-            (light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation)
-        )
-        row["flags"] = (0 if light.directional else c["LIGHT_POSITIONAL"]) | (
-            c["LIGHT_SPOT"] if light.is_spot else 0
-        ) | (c["LIGHT_SMOOTH_CONE"] if light.smooth_cone else 0) | (
-            c["LIGHT_DISTRIBUTION"] if light.distribution is not None else 0)
-        if light.smooth_cone:
-            row["cone_scale"], row["cone_offset"] = cone_scale_offset(
-                light.spot_inner_angle, light.spot_outer_angle)
-        row["attenuation_form"] = c[_ATT_BIT[light.attenuation]]
+        _pack_light(lights[i], light, eye)
+        lights[i]["diffuse"] = scene.light_diffuse(i)
+        lights[i]["specular"] = scene.light_specular(i)
         if not light.directional:
-            forms |= 1 << c[_ATT_BIT[light.attenuation]]
+            forms |= 1 << ATTENUATION_FORMS.index(light.attenuation)
+    return lights, forms
 
-    mats = scene_materials(scene)
+
+def pack_materials(mats: list[Material]) -> np.ndarray:
+    """The Material array, row i for mats[i] (its spectra are row i of the tables too)."""
     if len(mats) > MAX_MATERIALS:  # file materials (assets.py) are added after validation
         raise SceneError(f"materials: {len(mats)} distinct materials, files' included "
                          f"(allowed up to {MAX_MATERIALS}, one of them the default)")
@@ -125,8 +140,13 @@ def make_plan(scene: Scene) -> Plan:
         mat_arr[i]["alpha"] = m.opacity
         mat_arr[i]["spectrum_row"] = i
         mat_arr[i]["alpha_cutoff"] = m.alpha_cutoff
-        mat_arr[i]["alpha_mode"] = c["ALPHA_" + m.alpha_mode.upper()]
+        mat_arr[i]["alpha_mode"] = ALPHA_MODES.index(m.alpha_mode)
+    return mat_arr
 
+
+def pack_frame(scene: Scene, proj: np.ndarray) -> np.ndarray:
+    """The Frame uniform: projection, viewport, weighted-OIT depth map, global ambient, fog."""
+    r = scene.render
     frame = zeros("Frame")
     frame["projection"] = proj.T
     frame["viewport"] = (r.width, r.height, 0, 0)
@@ -144,20 +164,30 @@ def make_plan(scene: Scene) -> Plan:
         else:
             frame["fog_range"] = (fog.end, fog.start, 0.0, 1.0)
         frame["fog_density"] = (fog.density, 0, 0, 0)
+    return frame
 
-    n = len(scene.lights)
+
+def _uses_specular(scene: Scene) -> bool:
+    """Some light has a specular colour and some used material reflects it."""
     used = [m for mesh in scene.meshes for m in (scene.material_of(mesh.material),
                                                   scene.material_of(mesh.back_material))]
-    any_spec_light = any(any(scene.light_specular(i)[:3]) for i in range(n))
+    any_spec_light = any(any(scene.light_specular(i)[:3]) for i in range(len(scene.lights)))
+    return any_spec_light and any(any(m.specular[:3]) or m.specular_spectrum is not None
+                                  for m in used)
+
+
+def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
+    """The override constants: the shader variant.  ``forms``: the ATTENUATION_FORMS mask."""
+    r = scene.render
+    lights = scene.lights
     constants = {
-        "N_LIGHTS": n,
-        "HAS_POSITIONAL": any(not light.directional for light in scene.lights),
-        "HAS_DIRECTIONAL": any(light.directional for light in scene.lights),
-        "HAS_SPOT": any(light.is_spot for light in scene.lights),
-        "HAS_SMOOTH_CONE": any(light.smooth_cone for light in scene.lights),
+        "N_LIGHTS": len(lights),
+        "HAS_POSITIONAL": any(not light.directional for light in lights),
+        "HAS_DIRECTIONAL": any(light.directional for light in lights),
+        "HAS_SPOT": any(light.is_spot for light in lights),
+        "HAS_SMOOTH_CONE": any(light.smooth_cone for light in lights),
         "ATTENUATION_FORMS": forms,
-        "USE_SPECULAR": any_spec_light and any(any(m.specular[:3]) or m.specular_spectrum
-                                               is not None for m in used),
+        "USE_SPECULAR": _uses_specular(scene),
         "SPECULAR_BLINN": r.specular == "blinn",
         "LOCAL_VIEWER": scene.local_viewer,
         "CLAMP_COLOR": scene.clamp_color,
@@ -169,12 +199,23 @@ def make_plan(scene: Scene) -> Plan:
     # spectral colour and intensity diagrams: set only where used (rgb variants keep their names)
     if r.spectral_bins:
         constants["SPECTRAL_BINS"] = r.spectral_bins
-    if any(light.distribution is not None for light in scene.lights):
+    if any(light.distribution is not None for light in lights):
         constants["HAS_DISTRIBUTION"] = True
     if not r.specialize:  # the ubershader: every switch on, the per-light data decides
         constants.update(HAS_POSITIONAL=True, HAS_DIRECTIONAL=True, HAS_SPOT=True,
-                         HAS_SMOOTH_CONE=True, ATTENUATION_FORMS=(1 << len(_ATT_BIT)) - 1,
+                         HAS_SMOOTH_CONE=True, ATTENUATION_FORMS=ALL_ATTENUATION_FORMS,
                          USE_SPECULAR=True)
-    constants = {k: float(v) for k, v in constants.items()}
-    return Plan(constants, frame, lights, mat_arr, {m: i for i, m in enumerate(mats)}, view, proj,
-                spectral.gpu_tables(scene, mats))
+    return {k: float(v) for k, v in constants.items()}
+
+
+def make_plan(scene: Scene) -> Plan:
+    r = scene.render
+    view = transforms.view_matrix(scene.camera)
+    proj = transforms.projection_matrix(scene.camera, r.width / r.height)
+    if scene.reversed_z:
+        proj = transforms.REVERSE_Z @ proj
+    lights, forms = pack_lights(scene, view)
+    mats = scene_materials(scene)
+    mat_arr = pack_materials(mats)
+    return Plan(shader_constants(scene, forms), pack_frame(scene, proj), lights, mat_arr,
+                {m: i for i, m in enumerate(mats)}, view, proj, spectral.gpu_tables(scene, mats))

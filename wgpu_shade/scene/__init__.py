@@ -4,6 +4,8 @@ the colour tables."""
 
 from . import transforms
 from .schema import (
+    ALPHA_MODES,
+    ATTENUATION_FORMS,
     MAX_LIGHTS,
     MAX_MATERIALS,
     PRIMITIVES,
@@ -23,7 +25,8 @@ from .schema import (
 )
 
 __all__ = [
-    "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES", "Camera", "Distribution", "Fog", "Light",
+    "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES", "Camera",
+    "Distribution", "Fog", "Light",
     "LightModel", "Material", "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum",
     "Transform", "format_errors", "transforms",
 ]

@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 from pydantic import (
@@ -219,6 +219,12 @@ class Distribution(_Model):
         return self
 
 
+# Material.alpha_mode, in the order of the WGSL constants ALPHA_<MODE> (plan/structs.py makes
+# them from ALPHA_MODES): the Literal is the one list, the tuple its values.
+AlphaMode = Literal["blend", "mask", "opaque"]
+ALPHA_MODES: tuple[str, ...] = get_args(AlphaMode)
+
+
 class Material(_Model):
     """glMaterial: colours are RGBA (RGB accepted).  The fragment's alpha is the diffuse alpha,
     overridden by ``alpha`` when given, or derived from Beer–Lambert absorption: a slab of
@@ -252,7 +258,7 @@ class Material(_Model):
     emission_spectrum: SpectrumField | None = None
     diffuse_texture: Annotated[str, Field(min_length=1)] | None = None
     alpha_texture: Annotated[str, Field(min_length=1)] | None = None
-    alpha_mode: Literal["blend", "mask", "opaque"] = "blend"
+    alpha_mode: AlphaMode = "blend"
     alpha_cutoff: Unit = 0.5
 
     @model_validator(mode="after")
@@ -271,6 +277,13 @@ class Material(_Model):
             st = self.absorption * self.thickness
             return -math.expm1(-st) if self.alpha_model == "exponential" else min(st, 1.0)
         return self.diffuse[3] if self.alpha is None else self.alpha
+
+
+# Light.attenuation, the distance laws of positional lights, in the order of the WGSL constants
+# ATT_<FORM> (plan/structs.py makes them and the all-forms mask from ATTENUATION_FORMS; the
+# shader has one function per form): the Literal is the one list, the tuple its values.
+AttenuationForm = Literal["gl", "clamped", "inverse_square", "range_window"]
+ATTENUATION_FORMS: tuple[str, ...] = get_args(AttenuationForm)
 
 
 class Light(_Model):
@@ -304,7 +317,7 @@ class Light(_Model):
     constant_attenuation: NonNeg = 1.0
     linear_attenuation: NonNeg = 0.0
     quadratic_attenuation: NonNeg = 0.0
-    attenuation: Literal["gl", "clamped", "inverse_square", "range_window"] = "gl"
+    attenuation: AttenuationForm = "gl"
     range: Annotated[Finite, Field(gt=0)] | None = None
     spot_inner_angle: Annotated[Finite, Field(ge=0, lt=90)] = 0.0
     spot_outer_angle: Annotated[Finite, Field(gt=0, le=90)] | None = None
