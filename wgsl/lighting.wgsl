@@ -30,6 +30,8 @@ override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient an
 override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N wavelength bins; 0: rgb
 override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
 
+// ---- the spectral tables -------------------------------------------------------------------
+
 // `tables` (bindings.wgsl), f32, in this order (wgpu_shade/assets/spectra.py fills it): the
 // per-bin weights to linear sRGB (3 a bin), the global ambient spectrum, the vertex-colour basis
 // (the sRGB primaries' reflectances), each light's ambient, diffuse and specular spectra, then
@@ -62,6 +64,8 @@ fn material_spectra_base() -> u32 {
 fn bin_weight(b: u32) -> vec3<real> {
     return vec3<real>(real(tables[3u * b]), real(tables[3u * b + 1u]), real(tables[3u * b + 2u]));
 }
+
+// ---- arithmetic ----------------------------------------------------------------------------
 
 // The arithmetic runs in `real`, the scene's render.precision: the renderer puts a prelude
 // before this file (wgsl/precision_f16.wgsl, _f32 or _f64) that defines `real`, REAL_TINY (a
@@ -106,17 +110,18 @@ fn uses_form(form: u32) -> bool {
     return (ATTENUATION_FORMS & (1u << form)) != 0u;
 }
 
-fn att_inverse_square(d: real) -> real {
+fn att_inverse_square(d: real) -> real {  // 1 / d^2
     return real(1.0) / max(d * d, REAL_TINY);
 }
 
-fn att_range_window(d: real, range: real) -> real {  // KHR_lights_punctual
+// KHR_lights_punctual's: clamp(1 - (d / range)^4, 0, 1) / d^2
+fn att_range_window(d: real, range: real) -> real {
     let q = d / range;
     let w = clamp(real(1.0) - (q * q) * (q * q), real(0.0), real(1.0));
     return w / max(d * d, REAL_TINY);
 }
 
-fn att_gl(k: vec3<real>, d: real) -> real {  // k: c1, c2, c3
+fn att_gl(k: vec3<real>, d: real) -> real {  // 1 / (c1 + c2 d + c3 d^2), k = (c1, c2, c3)
     return real(1.0) / max(k.x + (k.y + k.z * d) * d, REAL_TINY);
 }
 
@@ -135,7 +140,7 @@ fn attenuation(light: Light, d: real) -> real {
     }
     let a = att_gl(k, d);
     if (uses_form(ATT_CLAMPED)) {
-        if (form == ATT_CLAMPED) {
+        if (form == ATT_CLAMPED) {  // the lecture's min(1 / (c1 + c2 d + c3 d^2), 1)
             return min(a, real(1.0));
         }
     }
@@ -217,7 +222,7 @@ fn incident_light(i: u32, p: vec3<real>, on_surface: real) -> Incident {
     return inc;
 }
 
-// ---- the reflection model --------------------------------------------------------------------
+// ---- the reflection model -----------------------------------------------------------------
 
 // The surface's response to light from direction l, apart from any colour: diffuse max(N·L, 0)
 // and specular f·(N·H)^n or f·(R·V)^n (0 without USE_SPECULAR).
@@ -252,7 +257,7 @@ fn reflect_light(n: vec3<real>, l: vec3<real>, v: vec3<real>, shininess: real) -
     return Reflected(max(n_dot_l, real(0.0)), spec);
 }
 
-// ---- the sum over the lights -------------------------------------------------------------
+// ---- the sum over the lights --------------------------------------------------------------
 
 // The shade point: eye-space position, unit normal and view direction, the material's (or the
 // vertex colour's) reflectances, and the distance below which a light is on the surface.
