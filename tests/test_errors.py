@@ -3,6 +3,7 @@ never gives NaN pixels."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 from wgpu_shade import Scene, SceneError
 from wgpu_shade.gpu import NO_ADAPTER, NoAdapterError, request_adapter
 from wgpu_shade.reference import render_reference
+from wgpu_shade.scene import TRANSPARENCY_MODES, Transparency
 
 TRI = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "faces": [[0, 1, 2]]}
 
@@ -112,3 +114,36 @@ def test_degenerate_triangles_and_zero_normals_never_nan(renderer, shading):
     assert covered.sum() > 50
     assert np.abs(img.hdr - ref.hdr)[covered].max() < 2 / 255
     assert math.isfinite(float(img.hdr.sum()))
+
+
+@pytest.mark.parametrize("mode", ["glass", "peel:0", "peel:x", "peel", "exact:2", "peel:257",
+                                  "", "Exact"])
+def test_unknown_transparency_mode_is_a_scene_error(mode):
+    with pytest.raises(SceneError) as e:
+        Scene.parse({"render": {"transparency": mode}})
+    msg = str(e.value)
+    assert "render.transparency" in msg, msg
+    if ":" not in mode or not mode.startswith("peel"):  # names every mode
+        assert all(m in msg for m in TRANSPARENCY_MODES), msg
+
+
+@pytest.mark.parametrize("mode", ["none", "sorted", "weighted", "peel:1", "peel:8", "peel:256",
+                                  "exact"])
+def test_transparency_keeps_its_json_strings(mode):
+    scene = Scene.parse({"render": {"transparency": mode}})
+    t = scene.transparency
+    assert isinstance(t, Transparency) and t == mode
+    assert t.mode == mode.partition(":")[0]
+    assert t.layers == (int(mode.partition(":")[2]) if mode.startswith("peel") else 0)
+    dumped = scene.model_dump()["render"]["transparency"]
+    assert type(dumped) is str and dumped == mode
+    assert json.loads(scene.model_dump_json())["render"]["transparency"] == mode
+    assert Scene.parse(scene.model_dump_json()).transparency == mode
+    if mode.startswith("peel"):
+        assert scene.render.peel_layers == t.layers
+
+
+def test_default_transparency_is_typed():
+    assert Scene.parse({}).transparency.mode == "exact"
+    assert Scene.parse({"render": {"msaa": 4}}).transparency.mode == "sorted"
+    assert Scene.parse({"render": {"profile": "gl"}}).transparency.mode == "none"

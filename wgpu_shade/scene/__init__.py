@@ -7,6 +7,7 @@ from .schema import (
     MAX_LIGHTS,
     MAX_MATERIALS,
     PRIMITIVES,
+    TRANSPARENCY_MODES,
     Camera,
     Distribution,
     Fog,
@@ -19,11 +20,12 @@ from .schema import (
     SceneError,
     Spectrum,
     Transform,
+    Transparency,
     format_errors,
 )
 
 __all__ = [
     "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES", "Camera", "Distribution", "Fog", "Light",
     "LightModel", "Material", "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum",
-    "Transform", "format_errors", "transforms",
+    "TRANSPARENCY_MODES", "Transform", "Transparency", "format_errors", "transforms",
 ]

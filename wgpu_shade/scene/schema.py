@@ -522,6 +522,37 @@ def _color_mode(c: str) -> str:
     return c
 
 
+# The transparency modes, in one place: wgpu_shade/gpu/passes registers one pass under each name
+# (a test checks the two agree); the scene layer keeps the names so it imports nothing above it.
+TRANSPARENCY_MODES = ("none", "sorted", "weighted", "peel", "exact")
+MAX_PEEL_LAYERS = 256
+
+
+class Transparency(str):
+    """``render.transparency``: a mode of TRANSPARENCY_MODES, ``peel`` written ``peel:N`` with
+    its layer count N.  A ``str`` subclass, so the scene JSON (and ``model_dump``) keeps the
+    same strings and comparisons such as ``t == "exact"`` keep working."""
+
+    mode: str
+    layers: int  # peel:N's N, 0 for the other modes
+
+    def __new__(cls, value: str) -> Transparency:
+        mode, sep, n = value.partition(":")
+        if mode not in TRANSPARENCY_MODES or (mode == "peel") != bool(sep):
+            names = ", ".join("peel:N" if m == "peel" else m for m in TRANSPARENCY_MODES)
+            raise ValueError(f"unknown transparency mode: must be one of {names} "
+                             f"(N in 1..{MAX_PEEL_LAYERS})")
+        if sep and not (n.isdigit() and 1 <= int(n) <= MAX_PEEL_LAYERS):
+            raise ValueError(f"peel:N needs N in 1..{MAX_PEEL_LAYERS}")
+        t = super().__new__(cls, value)
+        t.mode, t.layers = mode, int(n) if sep else 0
+        return t
+
+    @classmethod
+    def parse(cls, value: str) -> Transparency:
+        return value if isinstance(value, cls) else cls(value)
+
+
 class RenderSettings(_Model):
     width: Annotated[int, Field(ge=1, le=16384)] = 512
     height: Annotated[int, Field(ge=1, le=16384)] = 512
@@ -547,7 +578,8 @@ class RenderSettings(_Model):
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
     reversed_z: bool | None = Field(
         None, description="depth 1 at near, 0 at far (default: on; gl profile: off)")
-    transparency: str | None = Field(
+    transparency: Annotated[str, AfterValidator(Transparency.parse),
+                            PlainSerializer(str, return_type=str)] | None = Field(
         None, description="none | sorted | weighted | peel:N | exact (default: exact; gl: none)")
     oit_weight: Literal["alpha", "eq7", "eq8", "eq9", "eq10"] = "eq7"
     oit_precision: Literal["f16", "f32"] = "f16"
@@ -559,11 +591,6 @@ class RenderSettings(_Model):
     @model_validator(mode="after")
     def _check(self) -> RenderSettings:
         t = self.transparency
-        if t is not None and t not in ("none", "sorted", "weighted", "exact"):
-            n = t.removeprefix("peel:")
-            if not (t.startswith("peel:") and n.isdigit() and 1 <= int(n) <= 256):
-                raise ValueError(f"transparency must be none, sorted, weighted, exact or "
-                                 f"peel:N with N in 1..256 (got {t!r})")
         if t not in (None, "none", "sorted") and self.msaa != 1:
             raise ValueError(f"transparency {t!r} needs msaa 1 (sorted works with msaa 4)")
         return self
@@ -575,7 +602,7 @@ class RenderSettings(_Model):
 
     @property
     def peel_layers(self) -> int:
-        return int(self.transparency.removeprefix("peel:"))
+        return self.transparency.layers
 
 
 class Scene(_Model):
@@ -643,11 +670,12 @@ class Scene(_Model):
         return (not self.is_gl) if rz is None else rz
 
     @property
-    def transparency(self) -> str:
+    def transparency(self) -> Transparency:
         t = self.render.transparency
         if t is not None:
             return t
-        return "none" if self.is_gl else ("exact" if self.render.msaa == 1 else "sorted")
+        return Transparency("none" if self.is_gl else
+                            ("exact" if self.render.msaa == 1 else "sorted"))
 
     @property
     def fog_mode(self) -> str:
