@@ -9,8 +9,8 @@ fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
-@group(0) @binding(0) var accum_tex: texture_2d<f32>;
-@group(0) @binding(1) var reveal_tex: texture_2d<f32>;
+// Group 0 (accum_tex, reveal_tex, list_heads, list_nodes, resolve) is declared by
+// wgpu_shade/gpu/bindings.py (COMPOSITE); each entry point below uses a part of it.
 
 // weighted: C = T_total-weighted average colour · (1 − revealage)
 @fragment
@@ -41,10 +41,6 @@ struct Resolve {
     _pad1: u32,
     _pad2: u32,
 }
-
-@group(0) @binding(2) var<storage, read> list_heads: array<u32>;
-@group(0) @binding(3) var<storage, read> list_nodes: array<u32>;  // layout: structs.wgsl
-@group(0) @binding(4) var<uniform> resolve: Resolve;
 
 fn node_depth(i: u32, words: u32) -> f32 {
     return bitcast<f32>(list_nodes[i * words]);

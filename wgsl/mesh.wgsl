@@ -59,8 +59,9 @@ fn pick(front: vec4<f32>, back: vec4<f32>, is_front: bool) -> vec4<f32> {
     return select(back, front, is_front);
 }
 
-// The fragment's colour (straight alpha) in each shading mode; the fs_* entry points of this
-// file and of oit_*.wgsl only decide where it goes.
+// The fragment's colour (straight alpha) in each shading mode.  The fs_<shading>[_<output>]
+// entry points only decide where it goes: wgpu_shade/gpu/shaders.py generates them, one per
+// pass output (FragmentOutput: here the opaque pass's, and each oit_*.wgsl's) and shading.
 fn shade_flat(f: FlatOut, is_front: bool) -> vec4<f32> {
     return apply_fog(textured_flat(f, pick(f.front, f.back, is_front), is_front), f.depth);
 }
@@ -80,19 +81,4 @@ fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
     }
     let lit = light_parts(f.eye_position, n, m, f.color);
     return apply_fog(textured_phong(f, lit, is_front), -f.eye_position.z);
-}
-
-@fragment
-fn fs_flat(f: FlatOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
-    return shade_flat(f, is_front);
-}
-
-@fragment
-fn fs_gouraud(f: SmoothOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
-    return shade_gouraud(f, is_front);
-}
-
-@fragment
-fn fs_phong(f: PhongOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
-    return shade_phong(f, is_front);
 }

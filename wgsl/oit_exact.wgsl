@@ -3,13 +3,12 @@
 // depth itself, before shading: with storage writes the depth attachment's test runs after the
 // shader, so a fragment behind an opaque surface would be shaded and stored before the test
 // discarded it.  A node past the pool's end is counted but not stored; the renderer grows the
-// pool and renders again.  fs_*_exact write half nodes, fs_*_exact_full full ones.
+// pool and renders again.  fs_<shading>_exact (generated:
+// gpu/passes/exact.py) write half nodes, fs_<shading>_exact_full full ones.
 // (Needs `enable primitive_index;`, which the renderer puts first when the device has it.)
 
-@group(2) @binding(0) var<storage, read_write> heads: array<atomic<u32>>;
-@group(2) @binding(1) var<storage, read_write> nodes: array<u32>;
-@group(2) @binding(2) var<storage, read_write> fragment_count: atomic<u32>;
-@group(2) @binding(3) var opaque_depth_exact: texture_depth_2d;
+// Bindings (group 2: heads, nodes, fragment_count, opaque_depth_exact) are declared by
+// wgpu_shade/gpu/bindings.py.
 
 const F16_MAX: f32 = 65504.0;
 
@@ -36,53 +35,5 @@ fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
             nodes[at + NODE_COLOR] = pack2x16float(h.rg);
             nodes[at + NODE_COLOR + 1u] = pack2x16float(h.ba);
         }
-    }
-}
-
-@fragment
-fn fs_flat_exact(f: FlatOut, @builtin(front_facing) is_front: bool,
-                 @builtin(primitive_index) prim: u32) {
-    if (in_front(f.clip)) {
-        collect(shade_flat(f, is_front), f.clip, prim, false);
-    }
-}
-
-@fragment
-fn fs_gouraud_exact(f: SmoothOut, @builtin(front_facing) is_front: bool,
-                    @builtin(primitive_index) prim: u32) {
-    if (in_front(f.clip)) {
-        collect(shade_gouraud(f, is_front), f.clip, prim, false);
-    }
-}
-
-@fragment
-fn fs_phong_exact(f: PhongOut, @builtin(front_facing) is_front: bool,
-                  @builtin(primitive_index) prim: u32) {
-    if (in_front(f.clip)) {
-        collect(shade_phong(f, is_front), f.clip, prim, false);
-    }
-}
-
-@fragment
-fn fs_flat_exact_full(f: FlatOut, @builtin(front_facing) is_front: bool,
-                      @builtin(primitive_index) prim: u32) {
-    if (in_front(f.clip)) {
-        collect(shade_flat(f, is_front), f.clip, prim, true);
-    }
-}
-
-@fragment
-fn fs_gouraud_exact_full(f: SmoothOut, @builtin(front_facing) is_front: bool,
-                         @builtin(primitive_index) prim: u32) {
-    if (in_front(f.clip)) {
-        collect(shade_gouraud(f, is_front), f.clip, prim, true);
-    }
-}
-
-@fragment
-fn fs_phong_exact_full(f: PhongOut, @builtin(front_facing) is_front: bool,
-                       @builtin(primitive_index) prim: u32) {
-    if (in_front(f.clip)) {
-        collect(shade_phong(f, is_front), f.clip, prim, true);
     }
 }

@@ -6,8 +6,7 @@
 // one: front-to-back "under").  Exact up to N layers; fragments at exactly the same depth are
 // one layer, blended in submission order.
 
-@group(2) @binding(0) var opaque_depth: texture_depth_2d;
-@group(2) @binding(1) var prev_depth: texture_depth_2d;
+// Bindings (group 2: opaque_depth, prev_depth) are declared by wgpu_shade/gpu/bindings.py.
 
 @fragment
 fn fs_peel_depth(@builtin(position) pos: vec4<f32>) {
@@ -22,19 +21,4 @@ fn fs_peel_depth(@builtin(position) pos: vec4<f32>) {
 
 fn premultiplied(c: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(c.rgb * c.a, c.a);
-}
-
-@fragment
-fn fs_flat_peel(f: FlatOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
-    return premultiplied(shade_flat(f, is_front));
-}
-
-@fragment
-fn fs_gouraud_peel(f: SmoothOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
-    return premultiplied(shade_gouraud(f, is_front));
-}
-
-@fragment
-fn fs_phong_peel(f: PhongOut, @builtin(front_facing) is_front: bool) -> @location(0) vec4<f32> {
-    return premultiplied(shade_phong(f, is_front));
 }

@@ -36,18 +36,3 @@ fn weighted(c: vec4<f32>, eye_depth: f32, window_depth: f32) -> WeightedOut {
     let w = oit_weight(c.a, eye_depth, window_depth);
     return WeightedOut(vec4<f32>(c.rgb * c.a, c.a) * w, c.a);
 }
-
-@fragment
-fn fs_flat_weighted(f: FlatOut, @builtin(front_facing) is_front: bool) -> WeightedOut {
-    return weighted(shade_flat(f, is_front), f.depth, f.clip.z);
-}
-
-@fragment
-fn fs_gouraud_weighted(f: SmoothOut, @builtin(front_facing) is_front: bool) -> WeightedOut {
-    return weighted(shade_gouraud(f, is_front), f.depth, f.clip.z);
-}
-
-@fragment
-fn fs_phong_weighted(f: PhongOut, @builtin(front_facing) is_front: bool) -> WeightedOut {
-    return weighted(shade_phong(f, is_front), -f.eye_position.z, f.clip.z);
-}

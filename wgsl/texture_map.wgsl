@@ -5,8 +5,7 @@
 // colour a texture scales (Lit.modulated), interpolated like the colour.
 const TEXTURED: bool = true;
 
-@group(3) @binding(0) var surface_map: texture_2d<f32>;
-@group(3) @binding(1) var surface_sampler: sampler;
+// group 3 (surface_map, surface_sampler): declared by wgpu_shade/gpu/bindings.py
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

@@ -5,51 +5,56 @@ from __future__ import annotations
 
 import wgpu
 
-from . import composite
+from ..bindings import WEIGHTED_COMPOSITE
+from ..frame import Frame
+from ..pipelines import PassVariant
+from ..shaders import FragmentOutput, ShaderPart
+from .base import TransparencyPass, register
 
 _T = wgpu.TextureUsage
+WEIGHTED = FragmentOutput("_weighted", "WeightedOut",
+                          "return weighted({color}, {eye_depth}, f.clip.z);")
 
 
-def _state(renderer, frame) -> dict:
-    f32 = (frame.scene.render.oit_precision == "f32"
-           and "float32-blendable" in renderer.features)
-    key = ("weighted", frame.target["key"], f32)
-    st = renderer.pass_state.get(key)
-    if st is None:
-        dev = renderer.device
-        size = (frame.target["width"], frame.target["height"], 1)
+@register
+class WeightedPass(TransparencyPass):
+    name = "weighted"
+    shader = ShaderPart(("oit_weighted",), outputs=(WEIGHTED,))
+
+    def _state(self, frame: Frame) -> dict:
+        f32 = (frame.scene.render.oit_precision == "f32"
+               and "float32-blendable" in self.renderer.features)
+        st = self.state(frame, f32)
+        if st is not None:
+            return st
+        dev = self.renderer.device
+        size = (frame.target.width, frame.target.height, 1)
         usage = _T.RENDER_ATTACHMENT | _T.TEXTURE_BINDING
         fa, fr = ("rgba32float", "r32float") if f32 else ("rgba16float", "r16float")
         accum = dev.create_texture(size=size, format=fa, usage=usage)
         reveal = dev.create_texture(size=size, format=fr, usage=usage)
-        tex = {"texture": {"sample_type": "unfilterable-float"},
-               "visibility": wgpu.ShaderStage.FRAGMENT}
-        layout = renderer.bind_layout("weighted", [{"binding": 0, **tex}, {"binding": 1, **tex}])
-        st = {"formats": (fa, fr), "accum": accum.create_view(), "reveal": reveal.create_view(),
-              "bind": dev.create_bind_group(layout=layout, entries=[
-                  {"binding": 0, "resource": accum.create_view()},
-                  {"binding": 1, "resource": reveal.create_view()}]),
-              "bytes": size[0] * size[1] * (16 + 4 if f32 else 8 + 2)}
-        renderer.pass_state[key] = st
-    return st
+        return self.keep(frame, {
+            "formats": (fa, fr), "accum": accum.create_view(), "reveal": reveal.create_view(),
+            "bind": self.renderer.layouts.bind_group(
+                WEIGHTED_COMPOSITE, accum_tex=accum.create_view(),
+                reveal_tex=reveal.create_view()),
+            "bytes": size[0] * size[1] * (16 + 4 if f32 else 8 + 2)}, f32)
 
-
-def encode(renderer, frame, enc) -> None:
-    st = _state(renderer, frame)
-    fa, fr = st["formats"]
-    targets = ((fa, "add"), (fr, "reveal"))
-    pass_ = enc.begin_render_pass(
-        color_attachments=[
-            {"view": st["accum"], "clear_value": (0, 0, 0, 0), "load_op": "clear",
-             "store_op": "store"},
-            {"view": st["reveal"], "clear_value": (1, 1, 1, 1), "load_op": "clear",
-             "store_op": "store"}],
-        depth_stencil_attachment={"view": frame.target["depth_view"], "depth_load_op": "load",
-                                  "depth_store_op": "store"},
-    )
-    depth = (frame.scene.render.depth_test, False)
-    renderer.draw_meshes(pass_, frame, frame.transparent, lambda _, gm: renderer.mesh_pipeline(
-        frame, gm, "weighted", targets, depth))
-    pass_.end()
-    composite(renderer, frame, enc, "fs_weighted", "weighted", st["bind"])
-    frame.info["oit_memory_bytes"] = st["bytes"]
+    def encode(self, frame: Frame, enc) -> None:
+        st = self._state(frame)
+        fa, fr = st["formats"]
+        pass_ = enc.begin_render_pass(
+            color_attachments=[
+                {"view": st["accum"], "clear_value": (0, 0, 0, 0), "load_op": "clear",
+                 "store_op": "store"},
+                {"view": st["reveal"], "clear_value": (1, 1, 1, 1), "load_op": "clear",
+                 "store_op": "store"}],
+            depth_stencil_attachment={"view": frame.target.depth_view, "depth_load_op": "load",
+                                      "depth_store_op": "store"},
+        )
+        pv = PassVariant(WEIGHTED.suffix, ((fa, "add"), (fr, "reveal")),
+                         (frame.scene.render.depth_test, False))
+        self.renderer.draw_meshes(pass_, frame, frame.transparent, pv)
+        pass_.end()
+        self.composite(frame, enc, "fs_weighted", WEIGHTED_COMPOSITE, st["bind"])
+        frame.info["oit_memory_bytes"] = st["bytes"]

@@ -1,0 +1,162 @@
+"""Every shader resource binding, declared once (as pygfx does): a :class:`Binding` writes its
+WGSL declaration and its bind group layout entry, a :class:`Group` the declarations of a bind
+group and its layout.  The shader sources hold no ``@group`` lines: the renderer puts
+:meth:`Group.wgsl` into the modules it builds (wgsl/ names the variables in its comments).
+Adding a binding changes one place: here."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import wgpu
+
+from ..plan.structs import struct_dtypes
+from .keys import descriptor_key
+
+FRAGMENT = wgpu.ShaderStage.FRAGMENT
+VERTEX_FRAGMENT = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
+
+_BUFFERS = {"uniform": "<uniform>", "storage": "<storage, read_write>",
+            "read-only-storage": "<storage, read>"}
+_TEXTURES = {"texture": "float", "depth": "depth", "unfilterable": "unfilterable-float"}
+
+
+@dataclass(frozen=True)
+class Binding:
+    """One resource: ``kind`` is a buffer type (uniform, storage, read-only-storage), a texture
+    sample type (texture, depth, unfilterable) or sampler."""
+
+    index: int
+    name: str
+    kind: str
+    wgsl_type: str
+    visibility: int = FRAGMENT
+    dynamic: bool = False  # a dynamic-offset uniform: at least one ``wgsl_type`` struct long
+
+    def declaration(self, group: int) -> str:
+        return (f"@group({group}) @binding({self.index}) var{_BUFFERS.get(self.kind, '')} "
+                f"{self.name}: {self.wgsl_type};")
+
+    def layout_entry(self) -> dict:
+        entry: dict = {"binding": self.index, "visibility": self.visibility}
+        if self.kind in _BUFFERS:
+            entry["buffer"] = {"type": self.kind}
+            if self.dynamic:
+                entry["buffer"].update(has_dynamic_offset=True,
+                                       min_binding_size=struct_dtypes()[self.wgsl_type].itemsize)
+        elif self.kind == "sampler":
+            entry["sampler"] = {"type": "filtering"}
+        else:
+            entry["texture"] = {"sample_type": _TEXTURES[self.kind], "view_dimension": "2d"}
+        return entry
+
+    def resource(self, value) -> object:
+        """A bind group entry's resource: a buffer is bound whole unless given as a dict."""
+        if self.kind in _BUFFERS and not isinstance(value, dict):
+            return {"buffer": value}
+        return value
+
+
+@dataclass(frozen=True, eq=False)  # compared and hashed by identity: cheap cache keys
+class Group:
+    """The bindings of bind group ``index`` (the layouts are made from them: see Layouts)."""
+
+    name: str
+    index: int
+    bindings: tuple[Binding, ...]
+
+    def wgsl(self) -> str:
+        return "\n".join(b.declaration(self.index) for b in self.bindings) + "\n"
+
+    def layout_entries(self) -> list[dict]:
+        return [b.layout_entry() for b in self.bindings]
+
+    def subset(self, name: str, *names: str) -> Group:
+        """The group as an entry point that uses only the bindings ``names`` sees it."""
+        return Group(name, self.index, tuple(b for b in self.bindings if b.name in names))
+
+    def entries(self, **resources) -> list[dict]:
+        """Bind group entries, resources given by binding name."""
+        if set(resources) != {b.name for b in self.bindings}:
+            raise TypeError(f"group {self.name}: resources {sorted(resources)} for bindings "
+                            f"{[b.name for b in self.bindings]}")
+        return [{"binding": b.index, "resource": b.resource(resources[b.name])}
+                for b in self.bindings]
+
+
+def declarations(groups: Iterable[Group]) -> str:
+    return "".join(g.wgsl() for g in groups)
+
+
+# -- the mesh passes' groups: 0 frame, 1 draw, 2 the transparency pass's own, 3 the texture ----
+FRAME = Group("frame", 0, (
+    Binding(0, "frame", "uniform", "Frame", VERTEX_FRAGMENT),
+    Binding(1, "lights", "uniform", "array<Light, MAX_LIGHTS>", VERTEX_FRAGMENT),
+    Binding(2, "materials", "uniform", "array<Material, MAX_MATERIALS>", VERTEX_FRAGMENT),
+    # spectra and intensity diagrams (layout: lighting.wgsl, filled by assets/spectra.py)
+    Binding(3, "tables", "read-only-storage", "array<f32>", VERTEX_FRAGMENT),
+))
+DRAW = Group("draw", 1, (Binding(0, "draw", "uniform", "Draw", VERTEX_FRAGMENT, dynamic=True),))
+PEEL = Group("peel", 2, (  # oit_peel.wgsl
+    Binding(0, "opaque_depth", "depth", "texture_depth_2d"),
+    Binding(1, "prev_depth", "depth", "texture_depth_2d"),
+))
+EXACT = Group("exact", 2, (  # oit_exact.wgsl: the per-pixel lists
+    Binding(0, "heads", "storage", "array<atomic<u32>>"),
+    Binding(1, "nodes", "storage", "array<u32>"),
+    Binding(2, "fragment_count", "storage", "atomic<u32>"),
+    Binding(3, "opaque_depth_exact", "depth", "texture_depth_2d"),
+))
+TEXTURE = Group("texture", 3, (  # texture_map.wgsl
+    Binding(0, "surface_map", "texture", "texture_2d<f32>"),
+    Binding(1, "surface_sampler", "sampler", "sampler"),
+))
+
+# -- the full-screen composites' group 0 (composite.wgsl); each entry point uses a part --------
+COMPOSITE = Group("composite", 0, (
+    Binding(0, "accum_tex", "unfilterable", "texture_2d<f32>"),
+    Binding(1, "reveal_tex", "unfilterable", "texture_2d<f32>"),
+    Binding(2, "list_heads", "read-only-storage", "array<u32>"),
+    Binding(3, "list_nodes", "read-only-storage", "array<u32>"),  # layout: structs.wgsl
+    Binding(4, "resolve", "uniform", "Resolve"),
+))
+WEIGHTED_COMPOSITE = COMPOSITE.subset("weighted", "accum_tex", "reveal_tex")  # fs_weighted
+PREMULTIPLIED_COMPOSITE = COMPOSITE.subset("premultiplied", "accum_tex")  # fs_premultiplied
+RESOLVE = COMPOSITE.subset("resolve", "list_heads", "list_nodes", "resolve")  # fs_exact[_full]
+
+EMPTY = Group("empty", -1, ())  # fills an index a pipeline layout skips (wgpu wants them all)
+
+
+class Layouts:
+    """Bind group and pipeline layouts, each made once per device, keyed by their entries."""
+
+    def __init__(self, device) -> None:
+        self.device = device
+        self._groups: dict = {}  # descriptor_key(entries) -> GPUBindGroupLayout
+        self._pipelines: dict = {}  # groups -> (GPUPipelineLayout, filled indices)
+        self.empty_group = device.create_bind_group(layout=self.group(EMPTY), entries=[])
+
+    def group(self, group: Group):
+        key = descriptor_key(group.layout_entries())
+        layout = self._groups.get(key)
+        if layout is None:
+            layout = self._groups[key] = self.device.create_bind_group_layout(
+                entries=group.layout_entries())
+        return layout
+
+    def pipeline(self, groups: tuple[Group, ...]) -> tuple[object, tuple[int, ...]]:
+        """The pipeline layout of ``groups`` (each at its index) and the indices between them
+        it filled with the empty group, which a draw must then bind."""
+        got = self._pipelines.get(groups)
+        if got is None:
+            at = {g.index: g for g in groups}
+            filled = tuple(i for i in range(max(at, default=-1) + 1) if i not in at)
+            layout = self.device.create_pipeline_layout(bind_group_layouts=[
+                self.group(at.get(i, EMPTY)) for i in range(max(at, default=-1) + 1)])
+            got = self._pipelines[groups] = (layout, filled)
+        return got
+
+    def bind_group(self, group: Group, **resources):
+        return self.device.create_bind_group(layout=self.group(group),
+                                             entries=group.entries(**resources))

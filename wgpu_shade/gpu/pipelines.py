@@ -1,0 +1,128 @@
+"""The pipeline cache.  A pipeline is built from its inputs only (frame, mesh and pass
+variants: frozen, hashed once they are made, a frame or a mesh at a time), so those inputs are
+a complete cheap key for the draws; behind it, pipelines are shared by a key derived from the
+whole descriptor (keys.py), so two inputs that give the same descriptor compile once."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from . import bindings
+from .blends import BLENDS
+from .frame import FrameVariant, MeshVariant
+from .keys import descriptor_key
+
+# depth tests turned around for reversed-Z, so ``less`` still means "nearer passes"
+_REVERSED_TEST = {"less": "greater", "less-equal": "greater-equal", "greater": "less",
+                  "greater-equal": "less-equal"}
+
+
+@dataclass(frozen=True)
+class PassVariant:
+    """What a pass asks of its mesh pipelines: the entry point's suffix (or a whole
+    ``fragment`` entry), colour ``targets`` ((format, blend name) pairs; None: the frame's
+    target, replaced), ``depth`` (compare, write; None: the scene's) and its bind group 2."""
+
+    suffix: str = ""
+    targets: tuple | None = None
+    depth: tuple | None = None
+    group: bindings.Group | None = None
+    fragment: str | None = None
+
+
+class Pipeline(NamedTuple):
+    gpu: object  # GPURenderPipeline
+    filled: tuple[int, ...]  # bind group indices the layout filled with the empty group
+
+
+def vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> list[dict]:
+    """The vertex buffers of a mesh (meshes.py uploads them in this order)."""
+    def at(loc: int, fmt: str = "float32x3", stride: int = 12, step: str = "vertex"):
+        return {"array_stride": stride, "step_mode": step,
+                "attributes": [{"format": fmt, "offset": 0, "shader_location": loc}]}
+
+    # without vertex colours a one-element instance-rate buffer feeds location 2
+    layouts = [at(0), at(1), at(2, "float32x4", 16, "vertex" if vertex_colors else "instance")]
+    if flat:
+        layouts.append(at(3))
+    if textured:  # texture coordinates (untextured shaders have no such input)
+        layouts.append(at(4, "float32x2", 8))
+    return layouts
+
+
+def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
+                    layout) -> dict:
+    """The render pipeline descriptor of a mesh draw: everything it holds comes from the three
+    variants (and the module and layout they pick)."""
+    targets = pv.targets if pv.targets is not None else ((fv.fmt, "replace"),)
+    test, write = pv.depth if pv.depth is not None else (fv.depth_test, fv.depth_write)
+    if fv.reversed_z:
+        test = _REVERSED_TEST.get(test, test)
+    consts = dict(fv.constants)
+    consts["VERTEX_COLORS"] = float(mv.vertex_colors)
+    consts["TWO_SIDE"] = float(mv.two_side)
+    return {
+        "layout": layout,
+        "vertex": {"module": module, "entry_point": f"vs_{fv.shading}", "constants": consts,
+                   "buffers": vertex_layouts(fv.shading == "flat", mv.vertex_colors,
+                                             mv.textured)},
+        "primitive": {"topology": "triangle-list", "front_face": fv.front_face,
+                      "cull_mode": mv.cull},
+        "depth_stencil": {"format": "depth32float", "depth_write_enabled": write,
+                          "depth_compare": test},
+        "multisample": {"count": fv.samples},
+        "fragment": {"module": module, "entry_point": pv.fragment or f"fs_{fv.shading}{pv.suffix}",
+                     "constants": consts,
+                     "targets": [{"format": f, "blend": BLENDS[b]} for f, b in targets]},
+    }
+
+
+def mesh_groups(mv: MeshVariant, pv: PassVariant) -> tuple[bindings.Group, ...]:
+    return ((bindings.FRAME, bindings.DRAW) + ((pv.group,) if pv.group else ())
+            + ((bindings.TEXTURE,) if mv.textured else ()))
+
+
+class PipelineCache:
+    def __init__(self, device) -> None:
+        self.device = device
+        self._by_inputs: dict = {}  # the builder's inputs -> Pipeline
+        self._by_descriptor: dict = {}  # descriptor_key(descriptor) -> Pipeline
+        self.compiled = 0
+
+    def get(self, inputs: Hashable, build: Callable[[], tuple[dict, tuple[int, ...]]]):
+        """The pipeline for ``inputs``; on a miss ``build()`` gives (descriptor, filled)."""
+        pipe = self._by_inputs.get(inputs)
+        if pipe is None:
+            desc, filled = build()
+            key = descriptor_key(desc)
+            pipe = self._by_descriptor.get(key)
+            if pipe is None:
+                pipe = Pipeline(self.device.create_render_pipeline(**desc), filled)
+                self._by_descriptor[key] = pipe
+                self.compiled += 1
+            self._by_inputs[inputs] = pipe
+        return pipe
+
+
+@dataclass(frozen=True)
+class CompositeVariant:
+    """A full-screen pass of composite.wgsl: entry point, target format and blend, its group."""
+
+    entry: str
+    fmt: str
+    blend: str
+    group: bindings.Group
+    reversed_z: bool
+
+
+def composite_descriptor(cv: CompositeVariant, module, layout) -> dict:
+    return {
+        "layout": layout,
+        "vertex": {"module": module, "entry_point": "vs_fullscreen"},
+        "primitive": {"topology": "triangle-list"},
+        "fragment": {"module": module, "entry_point": cv.entry,
+                     "constants": {"REVERSED_Z": float(cv.reversed_z)},
+                     "targets": [{"format": cv.fmt, "blend": BLENDS[cv.blend]}]},
+    }
