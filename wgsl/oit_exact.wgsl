@@ -3,8 +3,8 @@
 // depth itself, before shading: with storage writes the depth attachment's test runs after the
 // shader, so a fragment behind an opaque surface would be shaded and stored before the test
 // discarded it.  A node past the pool's end is counted but not stored; the renderer grows the
-// pool and renders again.  fs_<shading>_exact (generated:
-// gpu/passes/exact.py) write half nodes, fs_<shading>_exact_full full ones.
+// pool and renders again.  fs_<shading>_exact write half nodes, fs_<shading>_exact_full full
+// ones (generated: wgpu_shade/gpu/passes/exact.py).
 // (Needs `enable primitive_index;`, which the renderer puts first when the device has it.)
 
 // Bindings (group 2: heads, nodes, fragment_count, opaque_depth_exact) are declared by

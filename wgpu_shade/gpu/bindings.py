@@ -134,7 +134,7 @@ class Layouts:
     def __init__(self, device) -> None:
         self.device = device
         self._groups: dict = {}  # descriptor_key(entries) -> GPUBindGroupLayout
-        self._pipelines: dict = {}  # groups -> (GPUPipelineLayout, filled indices)
+        self._pipelines: dict = {}  # descriptor_key(group layouts) -> GPUPipelineLayout
         self.empty_group = device.create_bind_group(layout=self.group(EMPTY), entries=[])
 
     def group(self, group: Group):
@@ -148,14 +148,15 @@ class Layouts:
     def pipeline(self, groups: tuple[Group, ...]) -> tuple[object, tuple[int, ...]]:
         """The pipeline layout of ``groups`` (each at its index) and the indices between them
         it filled with the empty group, which a draw must then bind."""
-        got = self._pipelines.get(groups)
-        if got is None:
-            at = {g.index: g for g in groups}
-            filled = tuple(i for i in range(max(at, default=-1) + 1) if i not in at)
-            layout = self.device.create_pipeline_layout(bind_group_layouts=[
-                self.group(at.get(i, EMPTY)) for i in range(max(at, default=-1) + 1)])
-            got = self._pipelines[groups] = (layout, filled)
-        return got
+        at = {g.index: g for g in groups}
+        n = max(at, default=-1) + 1
+        group_layouts = [self.group(at.get(i, EMPTY)) for i in range(n)]
+        key = descriptor_key(group_layouts)  # the layouts, themselves keyed by their entries
+        layout = self._pipelines.get(key)
+        if layout is None:
+            layout = self._pipelines[key] = self.device.create_pipeline_layout(
+                bind_group_layouts=group_layouts)
+        return layout, tuple(i for i in range(n) if i not in at)
 
     def bind_group(self, group: Group, **resources):
         return self.device.create_bind_group(layout=self.group(group),
