@@ -9,6 +9,7 @@ from .schema import (
     MAX_LIGHTS,
     MAX_MATERIALS,
     PRIMITIVES,
+    TRANSPARENCY_MODES,
     Camera,
     Distribution,
     Fog,
@@ -21,12 +22,13 @@ from .schema import (
     SceneError,
     Spectrum,
     Transform,
+    Transparency,
     format_errors,
 )
 
 __all__ = [
-    "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES", "Camera",
-    "Distribution", "Fog", "Light",
-    "LightModel", "Material", "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum",
-    "Transform", "format_errors", "paths", "transforms",
+    "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES",
+    "TRANSPARENCY_MODES", "Camera", "Distribution", "Fog", "Light", "LightModel", "Material",
+    "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum", "Transform", "Transparency",
+    "format_errors", "paths", "transforms",
 ]
