@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .gpu import NoAdapterError, Renderer
+from .gpu import ForkedDeviceError, NoAdapterError, Renderer
 from .image import Image
 from .reference import render_reference
 from .scene import Scene, SceneError
@@ -23,5 +23,5 @@ def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     return _default.render(scene)
 
 
-__all__ = ["Image", "NoAdapterError", "Renderer", "Scene", "SceneError", "render",
-           "render_reference"]
+__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "Renderer", "Scene", "SceneError",
+           "render", "render_reference"]

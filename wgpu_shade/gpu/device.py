@@ -1,9 +1,19 @@
-"""The wgpu device: adapter choice, the lavapipe check and the one clear error when there is no
-Vulkan adapter at all."""
+"""The wgpu device: adapter choice, the lavapipe check, the one clear error when there is no
+Vulkan adapter at all, and the one when a forked child would hang on its parent's device.
+
+Fork: wgpu-native's instance and lavapipe's driver threads (its queue thread, llvmpipe's
+rasteriser pool) live in the process that made the first device; ``fork`` copies the memory but
+not the threads, so in the child any submit waits forever, on an inherited Renderer and on a new
+one alike (the wgpu instance is process-global).  A process that has made a device therefore
+marks its forked children (``os.register_at_fork``), and there :func:`request_adapter` and
+``Renderer.render`` raise :class:`ForkedDeviceError` at once.  Forking before any device exists
+is fine, and so is the ``spawn`` start method."""
 
 from __future__ import annotations
 
+import ctypes
 import os
+import weakref
 
 NO_ADAPTER = (
     "lavapipe not found, install mesa-vulkan-drivers "
@@ -12,8 +22,47 @@ NO_ADAPTER = (
 )
 
 
+FORKED = (
+    "this process was forked from one that had already made a wgpu device (a wgpu-shade "
+    "Renderer), and wgpu's device threads do not survive fork: rendering here would hang. "
+    "Use the spawn start method (multiprocessing.get_context('spawn'), or "
+    "multiprocessing.set_start_method('spawn')), or create the Renderer only after forking, "
+    "in each child, with none made in the parent before it forks"
+)
+
+
 class NoAdapterError(RuntimeError):
     """No adapter that wgpu-shade can render with."""
+
+
+class ForkedDeviceError(NoAdapterError):
+    """This process is a fork of one that had a wgpu device: no device can work here."""
+
+
+_devices: weakref.WeakSet = weakref.WeakSet()  # the live devices this process made
+_made_device = False  # this process (or one it was forked from) has made a device
+_forked_after_device = False  # ... and this process is a fork of it
+
+
+def _after_fork_in_child() -> None:
+    global _forked_after_device
+    if not _made_device:
+        return
+    _forked_after_device = True
+    # Keep the inherited devices for good: their release (wgpuDeviceRelease -> vkDestroyDevice)
+    # waits on the parent's driver threads, which would hang or crash this child's exit.
+    for dev in list(_devices):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(dev))
+    _devices.clear()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def check_not_forked() -> None:
+    """Raise ForkedDeviceError in a forked child of a process that had made a device."""
+    if _forked_after_device:
+        raise ForkedDeviceError(FORKED)
 
 
 def is_lavapipe(info: dict) -> bool:
@@ -26,6 +75,7 @@ def request_adapter(kind: str = "auto"):
     The environment variable WGPU_SHADE_ADAPTER overrides ``auto``."""
     import wgpu
 
+    check_not_forked()  # before wgpu: the inherited instance would hang at the first submit
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")  # silences a harmless Mesa warning
     if kind == "auto":
         kind = os.environ.get("WGPU_SHADE_ADAPTER", "auto")
@@ -55,4 +105,9 @@ def request_device(adapter, want: tuple[str, ...] = ()):
         "max-buffer-size": adapter.limits["max-buffer-size"],
         "max-storage-buffer-binding-size": adapter.limits["max-storage-buffer-binding-size"],
     }
-    return adapter.request_device_sync(required_features=features, required_limits=limits)
+    global _made_device
+    check_not_forked()
+    _made_device = True  # set first: a fork from another thread while this runs is marked too
+    dev = adapter.request_device_sync(required_features=features, required_limits=limits)
+    _devices.add(dev)
+    return dev

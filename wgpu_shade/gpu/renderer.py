@@ -1,10 +1,15 @@
 """The GPU renderer: keeps the device, specialised pipelines, geometry buffers and render targets
 across frames; each frame writes a few uniforms, records the opaque pass (and the transparency
-passes of wgpu_shade/passes/) and reads the image back."""
+passes of wgpu_shade/passes/) and reads the image back.
+
+Threads: one Renderer may be shared; ``render`` holds a lock for the whole frame (its uniforms,
+targets, caches and readback buffers are one set), so frames from several threads run one after
+another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device."""
 
 from __future__ import annotations
 
 import hashlib
+import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
@@ -118,9 +123,11 @@ def _vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> 
 
 
 class Renderer:
-    """Renders Scenes (or dicts / JSON) to Images; reuse one for many frames."""
+    """Renders Scenes (or dicts / JSON) to Images; reuse one for many frames.  Thread-safe by a
+    lock: concurrent ``render`` calls are serialised, one frame at a time."""
 
     def __init__(self, adapter: str = "auto", max_cached_meshes: int = 64):
+        self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
         self.adapter = gpu.request_adapter(adapter)
         self.device = gpu.request_device(self.adapter, OPTIONAL_FEATURES)
         self.features = set(self.device.features)
@@ -453,6 +460,13 @@ class Renderer:
         return "rgba32float"
 
     def render(self, scene: Scene | dict | str | Path) -> Image:
+        """The scene's image; threads calling this wait for each other (one frame at a time).
+        In a forked child of a process that had a device it raises ForkedDeviceError."""
+        gpu.check_not_forked()  # before the lock: fork may have copied it held
+        with self._lock:
+            return self._render(scene)
+
+    def _render(self, scene: Scene | dict | str | Path) -> Image:
         t0 = time.perf_counter()
         # files' materials (OBJ + MTL: one mesh a material) and lights (glTF)
         scene = expand_file_materials(add_file_lights(Scene.parse(scene)))
