@@ -1,13 +1,16 @@
 """The wgpu device: adapter choice, the lavapipe check, the one clear error when there is no
 Vulkan adapter at all, and the one when a forked child would hang on its parent's device.
 
-Fork: wgpu-native's instance and lavapipe's driver threads (its queue thread, llvmpipe's
-rasteriser pool) live in the process that made the first device; ``fork`` copies the memory but
-not the threads, so in the child any submit waits forever, on an inherited Renderer and on a new
-one alike (the wgpu instance is process-global).  A process that has made a device therefore
-marks its forked children (``os.register_at_fork``), and there :func:`request_adapter` and
-``Renderer.render`` raise :class:`ForkedDeviceError` at once.  Forking before any device exists
-is fine, and so is the ``spawn`` start method."""
+Fork: ``fork`` copies memory but not threads, and a wgpu device leans on threads of the process
+that made it (lavapipe's queue thread, llvmpipe's pools, wgpu-py's poller).  In a child of a
+process that has made a device any submit waits forever: with an inherited Renderer, and with a
+new one too, since wgpu-py keeps one wgpu-native instance a process and the child's new device
+comes from the parent's instance.  So a process that has made a device marks its forked children
+(``os.register_at_fork``), and there :func:`request_adapter` and ``Renderer.render`` raise
+:class:`ForkedDeviceError` before touching wgpu.  Forking before any device exists works, and so
+does the ``spawn`` start method.  The child never releases the inherited devices (that hangs in
+vkDestroyDevice); Mesa's own C exit handler may still crash such a child at interpreter exit
+(multiprocessing's workers leave by ``os._exit`` and skip it)."""
 
 from __future__ import annotations
 
