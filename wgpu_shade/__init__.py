@@ -5,11 +5,18 @@ through wgpu-py, measured against an exact float64 reference renderer.
 The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -> ``gpu`` (or
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
-from .api import Image, NoAdapterError, Renderer, render, render_reference
+from .api import (
+    ForkedDeviceError,
+    Image,
+    NoAdapterError,
+    Renderer,
+    render,
+    render_reference,
+)
 from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSettings, Scene, SceneError
 
 __all__ = [
-    "Camera", "Fog", "Image", "Light", "LightModel", "Material", "Mesh", "NoAdapterError",
+    "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh", "NoAdapterError",
     "RenderSettings", "Renderer", "Scene", "SceneError", "render", "render_reference",
 ]
 __version__ = "0.1.0"

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .assets import geometry
-from .gpu import NoAdapterError, Renderer
+from .gpu import ForkedDeviceError, NoAdapterError, Renderer
 from .image import Image
 from .reference import render_reference
 from .scene import Mesh, Scene, SceneError
@@ -41,5 +41,5 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
-__all__ = ["Image", "NoAdapterError", "Renderer", "Scene", "SceneError", "render",
-           "render_reference", "triangle_count"]
+__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "Renderer", "Scene", "SceneError",
+           "render", "render_reference", "triangle_count"]

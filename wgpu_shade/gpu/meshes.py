@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
-from pathlib import Path
 
 import numpy as np
 import wgpu
 
 from ..assets import geometry, textures
 from ..scene import Mesh, Scene
+from ..scene.paths import resolve
 from . import bindings
 from .frame import GpuMesh
 
@@ -27,9 +27,7 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
                                        "size", "normal_mode"})
         return repr(sorted(src.items()))
     if mesh.file is not None:
-        p = Path(mesh.file)
-        if not p.is_absolute() and scene.base_dir:
-            p = Path(scene.base_dir) / p
+        p = resolve(mesh.file, scene.base_dir, "meshes.file")
         st = p.stat() if p.is_file() else None
         return repr((str(p), st and st.st_mtime_ns, st and st.st_size, mesh.normal_mode))
     h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
