@@ -1,0 +1,75 @@
+"""Drawing a mesh: its geometry and texture loaded, moved to eye space, lit at the corners
+where shading is not per fragment, then its faces clipped, culled and rasterised in draw order
+(transparent ones kept for exact compositing once every opaque triangle is in)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ..assets import geometry, textures
+from ..assets import spectra as spectral
+from ..assets.geometry import MeshData
+from ..scene import Mesh, Scene
+from .frame import EyeMesh, Frame
+from .raster import clip_polygon, to_window
+from .shading import corner_lighting, mask_keep, masked
+
+
+def is_transparent(scene: Scene, mesh: Mesh, md: MeshData, index: int) -> bool:
+    """Whether the mesh is composited: some opacity (material, texture, vertex) below 1."""
+    if scene.transparency == "none":
+        return False
+    vertex_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
+    return min(textures.mesh_opacity(scene, mesh, index), vertex_alpha) < 1
+
+
+def eye_mesh(frame: Frame, mesh: Mesh, md: MeshData) -> EyeMesh:
+    """The mesh's vertices and normals in eye space, with its materials and corner lighting."""
+    scene = frame.scene
+    mv = frame.view @ mesh.transform.to_matrix()
+    nm = np.linalg.inv(mv[:3, :3]).T
+    pe = md.positions @ mv[:3, :3].T + mv[:3, 3]
+    ne = md.normals @ nm.T
+    em = EyeMesh(pe, ne, md.colors, md.faces, scene.material_of(mesh.material),
+                 scene.material_of(mesh.back_material or mesh.material), None)
+    em.lit = corner_lighting(scene, frame.lights, em, mesh)
+    return em
+
+
+def _rasterise(frame: Frame, mi: int, mesh: Mesh, md: MeshData, em: EyeMesh,
+               transparent: bool) -> None:
+    """Clip, cull and record every face of the mesh; rasterise the opaque pieces now."""
+    r = frame.scene.render
+    keep = functools.partial(mask_keep, frame) if masked(frame, mi) else None
+    cull = frame.scene.mesh_cull(mesh)
+    clip = np.c_[em.pe, np.ones(len(em.pe))] @ frame.proj.T
+    for fi, f in enumerate(em.faces):
+        attrs = np.c_[clip[f], np.eye(3)]  # carry corner weights through clipping
+        for piece in clip_polygon(attrs):
+            win, inv_w, signed_area = to_window(piece, r.width, r.height)
+            front = (signed_area > 0) == (r.front_face == "ccw")
+            if (cull == "back" and not front) or (cull == "front" and front):
+                continue
+            tid = frame.add_triangle(mi, fi, front, win, inv_w,
+                                     None if md.uv is None else md.uv[f], piece[:, 4:7])
+            if transparent:
+                frame.pending.append((tid, win, inv_w))
+            else:
+                frame.raster.triangle(win, inv_w, tid, keep)
+
+
+def draw_mesh(frame: Frame, mi: int, mesh: Mesh) -> None:
+    """Draw mesh ``mi`` of the frame's scene."""
+    scene = frame.scene
+    mapped = textures.mesh_material(scene, mesh, f"meshes.{mi}")
+    md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}", uv=mapped is not None)
+    spectral.check_rgb_only(scene.render, f"meshes.{mi}", mapped is not None)
+    transparent = is_transparent(scene, mesh, md, mi)
+    if mapped is not None:
+        frame.textures[mi] = textures.load(mapped, scene.base_dir,
+                                           textures.material_path(mesh, mi))
+    em = eye_mesh(frame, mesh, md)
+    frame.meshes[mi] = em
+    _rasterise(frame, mi, mesh, md, em, transparent)
