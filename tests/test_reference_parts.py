@@ -97,7 +97,8 @@ def test_reflect_returns_diffuse_and_specular_apart():
         np.testing.assert_allclose(diffuse[0], 0.8 * np.array([0.5, 0.25, 1]))
         np.testing.assert_array_equal(diffuse[1], 0.0)
         np.testing.assert_array_equal(specular[1], 0.0)  # N·L <= 0: no highlight
-        h_or_r = lighting.unit(l_dir[0] + v[0])[2] if blinn else 2 * 0.8 * 1.0 - 0.8  # R·V, R = 2(N·L)N − L
+        # N·H (Blinn), or R·V with R = 2(N·L)N − L (Phong)
+        h_or_r = lighting.unit(l_dir[0] + v[0])[2] if blinn else 2 * 0.8 * 1.0 - 0.8
         np.testing.assert_allclose(specular[0], 0.5 * h_or_r**8)
 
 
