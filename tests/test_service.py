@@ -32,7 +32,8 @@ from PIL import Image as PILImage
 
 from wgpu_shade import Renderer, Scene
 from wgpu_shade.assets import geometry
-from wgpu_shade.service import ServiceConfig, create_app, to_16bit
+from wgpu_shade.encode import to_16bit
+from wgpu_shade.service import ServiceConfig, create_app
 
 from .conftest import ADAPTER
 
@@ -574,7 +575,7 @@ def test_health_ready_metrics_openapi(client):
 
 
 def test_triangle_counts_match_geometry():
-    from wgpu_shade.service import _triangles
+    from wgpu_shade.api import triangle_count as _triangles
 
     for prim in ("sphere", "plane", "cube", "torus"):
         for sub in (None, 0, 1, 3):
@@ -708,3 +709,10 @@ def test_memory_after_1000_renders(tmp_path):
         with httpx.Client(base_url=url) as c:
             assert metrics(c)["wgpu_shade_renders_total"] == 1000
     assert after_1000 - after_100 < 50, (after_100, after_1000)
+
+
+def test_lists_of_the_wrong_type_are_422_not_500(client):
+    for body in ({"meshes": 3}, {"lights": 3}, {"meshes": "abc"}, {"lights": {"a": 1}}):
+        r = client.post("/render", json=body)
+        assert r.status_code == 422, (body, r.text)
+        assert r.json()["error"] == "invalid_scene" and r.json()["detail"]

@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 from pydantic import (
@@ -37,11 +37,12 @@ from pydantic import (
     model_validator,
 )
 
+from ..colorimetry import MAX_BINS as MAX_SPECTRAL_BINS
 from . import transforms
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MAX_MATERIALS = 256
-MIN_BINS, MAX_BINS = 4, 81  # render.color = spectral:N
+MIN_BINS, MAX_BINS = 4, MAX_SPECTRAL_BINS  # render.color = spectral:N (N = 405: 1 nm bins)
 
 
 class SceneError(ValueError):
@@ -219,6 +220,12 @@ class Distribution(_Model):
         return self
 
 
+# Material.alpha_mode, in the order of the WGSL constants ALPHA_<MODE> (plan/structs.py makes
+# them from ALPHA_MODES): the Literal is the one list, the tuple its values.
+AlphaMode = Literal["blend", "mask", "opaque"]
+ALPHA_MODES: tuple[str, ...] = get_args(AlphaMode)
+
+
 class Material(_Model):
     """glMaterial: colours are RGBA (RGB accepted).  The fragment's alpha is the diffuse alpha,
     overridden by ``alpha`` when given, or derived from Beer–Lambert absorption: a slab of
@@ -252,7 +259,7 @@ class Material(_Model):
     emission_spectrum: SpectrumField | None = None
     diffuse_texture: Annotated[str, Field(min_length=1)] | None = None
     alpha_texture: Annotated[str, Field(min_length=1)] | None = None
-    alpha_mode: Literal["blend", "mask", "opaque"] = "blend"
+    alpha_mode: AlphaMode = "blend"
     alpha_cutoff: Unit = 0.5
 
     @model_validator(mode="after")
@@ -271,6 +278,13 @@ class Material(_Model):
             st = self.absorption * self.thickness
             return -math.expm1(-st) if self.alpha_model == "exponential" else min(st, 1.0)
         return self.diffuse[3] if self.alpha is None else self.alpha
+
+
+# Light.attenuation, the distance laws of positional lights, in the order of the WGSL constants
+# ATT_<FORM> (plan/structs.py makes them and the all-forms mask from ATTENUATION_FORMS; the
+# shader has one function per form): the Literal is the one list, the tuple its values.
+AttenuationForm = Literal["gl", "clamped", "inverse_square", "range_window"]
+ATTENUATION_FORMS: tuple[str, ...] = get_args(AttenuationForm)
 
 
 class Light(_Model):
@@ -304,7 +318,7 @@ class Light(_Model):
     constant_attenuation: NonNeg = 1.0
     linear_attenuation: NonNeg = 0.0
     quadratic_attenuation: NonNeg = 0.0
-    attenuation: Literal["gl", "clamped", "inverse_square", "range_window"] = "gl"
+    attenuation: AttenuationForm = "gl"
     range: Annotated[Finite, Field(gt=0)] | None = None
     spot_inner_angle: Annotated[Finite, Field(ge=0, lt=90)] = 0.0
     spot_outer_angle: Annotated[Finite, Field(gt=0, le=90)] | None = None
@@ -522,6 +536,37 @@ def _color_mode(c: str) -> str:
     return c
 
 
+# The transparency modes, in one place: wgpu_shade/gpu/passes registers one pass under each name
+# (a test checks the two agree); the scene layer keeps the names so it imports nothing above it.
+TRANSPARENCY_MODES = ("none", "sorted", "weighted", "peel", "exact")
+MAX_PEEL_LAYERS = 256
+
+
+class Transparency(str):
+    """``render.transparency``: a mode of TRANSPARENCY_MODES, ``peel`` written ``peel:N`` with
+    its layer count N.  A ``str`` subclass, so the scene JSON (and ``model_dump``) keeps the
+    same strings and comparisons such as ``t == "exact"`` keep working."""
+
+    mode: str
+    layers: int  # peel:N's N, 0 for the other modes
+
+    def __new__(cls, value: str) -> Transparency:
+        mode, sep, n = value.partition(":")
+        if mode not in TRANSPARENCY_MODES or (mode == "peel") != bool(sep):
+            names = ", ".join("peel:N" if m == "peel" else m for m in TRANSPARENCY_MODES)
+            raise ValueError(f"unknown transparency mode: must be one of {names} "
+                             f"(N in 1..{MAX_PEEL_LAYERS})")
+        if sep and not (n.isdigit() and 1 <= int(n) <= MAX_PEEL_LAYERS):
+            raise ValueError(f"peel:N needs N in 1..{MAX_PEEL_LAYERS}")
+        t = super().__new__(cls, value)
+        t.mode, t.layers = mode, int(n) if sep else 0
+        return t
+
+    @classmethod
+    def parse(cls, value: str) -> Transparency:
+        return value if isinstance(value, cls) else cls(value)
+
+
 class RenderSettings(_Model):
     width: Annotated[int, Field(ge=1, le=16384)] = 512
     height: Annotated[int, Field(ge=1, le=16384)] = 512
@@ -547,23 +592,20 @@ class RenderSettings(_Model):
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
     reversed_z: bool | None = Field(
         None, description="depth 1 at near, 0 at far (default: on; gl profile: off)")
-    transparency: str | None = Field(
+    transparency: Annotated[str, AfterValidator(Transparency.parse),
+                            PlainSerializer(str, return_type=str)] | None = Field(
         None, description="none | sorted | weighted | peel:N | exact (default: exact; gl: none)")
     oit_weight: Literal["alpha", "eq7", "eq8", "eq9", "eq10"] = "eq7"
     oit_precision: Literal["f16", "f32"] = "f16"
     oit_max_fragments: Annotated[int, Field(ge=1)] = 1 << 24
     color: Annotated[str, AfterValidator(_color_mode)] = Field(
-        "rgb", description="rgb | spectral:N (N wavelength bins, 4..81): lighting per "
-        "wavelength, integrated with the CIE 1931 observer")
+        "rgb", description=f"rgb | spectral:N (N wavelength bins over 377.5–782.5 nm, "
+        f"{MIN_BINS}..{MAX_BINS}; {MAX_BINS}: 1 nm): lighting per wavelength, integrated with the "
+        "CIE 1931 observer")
 
     @model_validator(mode="after")
     def _check(self) -> RenderSettings:
         t = self.transparency
-        if t is not None and t not in ("none", "sorted", "weighted", "exact"):
-            n = t.removeprefix("peel:")
-            if not (t.startswith("peel:") and n.isdigit() and 1 <= int(n) <= 256):
-                raise ValueError(f"transparency must be none, sorted, weighted, exact or "
-                                 f"peel:N with N in 1..256 (got {t!r})")
         if t not in (None, "none", "sorted") and self.msaa != 1:
             raise ValueError(f"transparency {t!r} needs msaa 1 (sorted works with msaa 4)")
         return self
@@ -575,7 +617,7 @@ class RenderSettings(_Model):
 
     @property
     def peel_layers(self) -> int:
-        return int(self.transparency.removeprefix("peel:"))
+        return self.transparency.layers
 
 
 class Scene(_Model):
@@ -643,11 +685,12 @@ class Scene(_Model):
         return (not self.is_gl) if rz is None else rz
 
     @property
-    def transparency(self) -> str:
+    def transparency(self) -> Transparency:
         t = self.render.transparency
         if t is not None:
             return t
-        return "none" if self.is_gl else ("exact" if self.render.msaa == 1 else "sorted")
+        return Transparency("none" if self.is_gl else
+                            ("exact" if self.render.msaa == 1 else "sorted"))
 
     @property
     def fog_mode(self) -> str:
