@@ -16,7 +16,8 @@ from .api import (
 from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSettings, Scene, SceneError
 
 __all__ = [
-    "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh", "NoAdapterError",
-    "RenderSettings", "Renderer", "Scene", "SceneError", "render", "render_reference",
+    "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
+    "NoAdapterError", "RenderSettings", "Renderer", "Scene", "SceneError", "render",
+    "render_reference",
 ]
 __version__ = "0.1.0"
