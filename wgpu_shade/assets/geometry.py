@@ -131,7 +131,7 @@ def _primitive(mesh: Mesh, want_uv: bool = False):
 
 def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
     if not path.is_file():
-        raise SceneError(f"mesh file not found: {path}")
+        raise SceneError(f"mesh file not found: {path.name}")
     # no force="mesh": concatenating a Scene that way drops the file's vertex normals
     found = meshfiles.parts(meshfiles.load(path))
     if not found:
@@ -171,7 +171,12 @@ def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
             tex = np.asarray(mesh.uvs, np.float64)
     else:
         p = resolve(mesh.file, base_dir, f"{where}.file")
-        pos, nrm, faces, colors, tex, welded = _load_file(p, uv, mesh.normal_mode)
+        if not p.is_file():
+            raise SceneError(f"{where}.file: mesh file not found: {mesh.file!r}")
+        try:
+            pos, nrm, faces, colors, tex, welded = _load_file(p, uv, mesh.normal_mode)
+        except SceneError as e:  # the file's own fault: named by the field and the file
+            raise SceneError(f"{where}.file: {e}") from None
         where = f"{where} ({p.name})"
     if uv and tex is None:
         raise SceneError(f"{where}: the material has a texture but the mesh has no texture "

@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..scene import SceneError
-from ..scene.paths import resolve
+from ..scene.paths import resolve, scrub
 
 # Trimesh.metadata key set on every part loaded here: did the file give its vertex normals?
 FILE_NORMALS = "wgpu_shade.file_normals"
@@ -29,12 +30,18 @@ FILE_NORMALS = "wgpu_shade.file_normals"
 _BARE = {"obj", "stl", "ply", "off", "msh", "xaml"}
 
 
-def preprocess_obj(text: str) -> str:
-    """Normalise whitespace and resolve negative (relative) indices in f / l / p lines."""
-    counts = {"v": 0, "vt": 0, "vn": 0}
+def preprocess_obj(text: str, name: str = "the OBJ file") -> str:
+    """Normalise whitespace and resolve negative (relative) indices in f / l / p lines.  An
+    index that is 0, or out of range once resolved, is a SceneError naming ``name`` and the
+    line (OBJ counts from 1; a positive index may name a vertex given further down)."""
+    rows = [raw.split() for raw in text.splitlines()]  # any whitespace: tabs, runs of spaces
+    totals = dict.fromkeys(_KINDS, 0)
+    for parts in rows:
+        if parts and parts[0] in totals:
+            totals[parts[0]] += 1
+    counts = dict.fromkeys(_KINDS, 0)
     out = []
-    for raw in text.splitlines():
-        parts = raw.split()  # any whitespace: tabs, runs of spaces
+    for line, parts in enumerate(rows, 1):
         if not parts:
             out.append("")
             continue
@@ -42,24 +49,44 @@ def preprocess_obj(text: str) -> str:
         if key in counts:
             counts[key] += 1
         elif key in ("f", "l", "p"):
-            parts = [key, *_absolute_refs(parts[1:], counts)]
+            parts = [key, *_absolute_refs(parts[1:], counts, totals, f"{name} line {line}")]
         out.append(" ".join(parts))
     return "\n".join(out) + "\n"
 
 
-def _absolute_refs(refs: list[str], counts: dict[str, int]) -> list[str]:
+_KINDS = ("v", "vt", "vn")
+_WHAT = {"v": "vertex", "vt": "texture coordinate", "vn": "normal"}
+
+
+def _absolute_refs(refs: list[str], counts: dict[str, int], totals: dict[str, int],
+                   where: str) -> list[str]:
     """A face line's ``v/vt/vn`` references with negative indices made positive (counts: the
-    v, vt and vn lines so far); a trailing ``# comment`` dropped."""
+    v, vt and vn lines so far; totals: in the whole file), each checked to be in range; a
+    trailing ``# comment`` dropped."""
     out = []
     for ref in refs:
         if ref.startswith("#"):
             break
         idx = ref.split("/")
-        for k, kind in enumerate(("v", "vt", "vn")):
-            if k < len(idx) and idx[k].lstrip("-").isdigit() and int(idx[k]) < 0:
-                idx[k] = str(counts[kind] + 1 + int(idx[k]))
+        for k, kind in enumerate(_KINDS[:len(idx)]):
+            if not idx[k].lstrip("-").isdigit():
+                continue  # "1//3" (no texture coordinate), or text trimesh reports
+            i = int(idx[k])
+            if i < 0:
+                i += counts[kind] + 1
+            if not 1 <= i <= totals[kind]:
+                raise SceneError(f"{where}: {_WHAT[kind]} index {idx[k]} is out of range "
+                                 f"({_allowed(counts[kind], totals[kind], kind)})")
+            idx[k] = str(i)
         out.append("/".join(idx))
     return out
+
+
+def _allowed(before: int, total: int, kind: str) -> str:
+    if total == 0:
+        return f"the file has no {kind} lines"
+    rel = f" or -1..-{before} counting back from this line" if before else ""
+    return f"OBJ indices start at 1: allowed 1..{total}{rel}"
 
 
 def obj_resolver(path: Path):
@@ -80,7 +107,7 @@ def obj_resolver(path: Path):
 
 def load_obj(path: Path):
     """trimesh's load of the pre-processed OBJ text (MTL files still found next to it)."""
-    text = preprocess_obj(path.read_text(errors="replace"))
+    text = preprocess_obj(path.read_text(errors="replace"), path.name)
     return _load(io.StringIO(text), "obj", obj_resolver(path))
 
 
@@ -99,8 +126,26 @@ def load(path: Path):
         resolver = trimesh.resolvers.FilePathResolver(os.path.abspath(path))
         with open(path, "rb") as f:
             return _load(f, file_type, resolver)
+    except SceneError:
+        raise
     except Exception as e:  # trimesh raises many kinds
-        raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
+        raise SceneError(f"cannot load mesh file {path.name}: {public_reason(e, path)}") \
+            from None
+
+
+_ESCAPES = re.compile(r"'(.*)' escapes resolver root '.*", re.S)
+
+
+def public_reason(e: BaseException, path: Path) -> str:
+    """What went wrong in loading ``path``, as a user may read it: never a server path (the
+    file's folder is cut from the text) nor a missing Python module's name."""
+    if isinstance(e, ImportError):  # e.g. trimesh's text decoding wanting charset_normalizer
+        return (f"not a readable {path.suffix.lstrip('.').upper() or 'mesh'} file (reading it "
+                "needs an optional package this installation lacks)")
+    text = str(e)
+    if m := _ESCAPES.match(text):  # trimesh's resolver: a reference outside the folder
+        return f"it refers to {m.group(1)!r}, which leaves the mesh file's folder"
+    return scrub(text, path.parent)
 
 
 def _load(file_obj, file_type: str, resolver):

@@ -31,7 +31,7 @@ import warnings
 from pathlib import Path
 
 from ..scene import Material, Mesh, Scene, SceneError
-from ..scene.paths import resolve
+from ..scene.paths import resolve, scrub
 from . import meshfiles
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
@@ -201,6 +201,19 @@ def _cached_parts(path: Path):
     return parts
 
 
+def _file_parts_of(name: str, base_dir: str | None, where: str):
+    """_cached_parts of the file ``name``; whatever goes wrong in reading it is a SceneError
+    naming ``where`` (the mesh's field) and the file, never a server path."""
+    p = resolve(name, base_dir, where)
+    try:
+        return _cached_parts(p)
+    except SceneError as e:
+        raise SceneError(f"{where}: {scrub(str(e), base_dir)}") from None
+    except Exception as e:  # a malformed file that the loaders let through
+        raise SceneError(f"{where}: cannot read mesh file {p.name}: "
+                         f"{meshfiles.public_reason(e, p)}") from None
+
+
 def expand_file_materials(scene: Scene) -> Scene:
     """``scene`` with every OBJ ``file`` mesh that has MTL materials split into one inline mesh
     per material, and every glTF / GLB file mesh into one inline mesh per primitive (see the
@@ -210,7 +223,7 @@ def expand_file_materials(scene: Scene) -> Scene:
     for i, mesh in enumerate(scene.meshes):
         parts = None
         if mesh.file is not None and Path(mesh.file).suffix.lower() in (".obj", *GLTF_SUFFIXES):
-            parts = _cached_parts(resolve(mesh.file, scene.base_dir, f"meshes.{i}.file"))
+            parts = _file_parts_of(mesh.file, scene.base_dir, f"meshes.{i}.file")
         if not parts:
             meshes.append(mesh)
             continue

@@ -46,6 +46,8 @@ def parse_ies(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise PhotometryError(f"non-numeric photometric data: {e}") from None
     if len(nums) < 13:
         raise PhotometryError("photometric data too short")
+    if not np.isfinite(nums).all():
+        raise PhotometryError("photometric data must be finite numbers (no nan or inf)")
     multiplier, n_v, n_h = nums[2], int(nums[3]), int(nums[4])
     # lamps, lumens, multiplier, n_v, n_h, type, units, w, l, h; ballast, future, watts
     data = nums[13:]

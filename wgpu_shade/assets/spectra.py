@@ -153,13 +153,14 @@ def distribution_table(scene: Scene, i: int) -> np.ndarray | None:
         return None
     if d.ies is None:
         return photometry.resample(d.angles_deg, d.intensity)
-    p = resolve(d.ies, scene.base_dir, f"lights.{i}.distribution.ies")
+    where = f"lights.{i}.distribution.ies"
+    p = resolve(d.ies, scene.base_dir, where)
     try:
         return photometry.ies_table(p)
-    except OSError as e:
-        raise SceneError(f"lights.{i}.distribution.ies: cannot read {p}: {e.strerror}") from None
-    except photometry.PhotometryError as e:
-        raise SceneError(f"lights.{i}.distribution.ies: {p}: {e}") from None
+    except OSError as e:  # named as the scene gives it, never by its server path
+        raise SceneError(f"{where}: cannot read {d.ies!r}: {e.strerror}") from None
+    except (ValueError, OverflowError) as e:  # PhotometryError, or nan / inf counts
+        raise SceneError(f"{where}: {d.ies!r}: {e}") from None
 
 
 def gpu_tables(scene: Scene, materials: list[Material]) -> np.ndarray:

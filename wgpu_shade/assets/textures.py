@@ -29,7 +29,7 @@ import numpy as np
 
 from ..image import srgb_encode
 from ..scene import Material, Mesh, Scene, SceneError
-from ..scene.paths import resolve
+from ..scene.paths import resolve, scrub, shown
 from .gltf import embedded_image
 
 _CACHE: dict = {}
@@ -101,7 +101,7 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
     name, index = _split(ref)
     p = resolve(name, base_dir, where)
     if not p.is_file():
-        raise SceneError(f"{where}: texture file not found: {ref}")
+        raise SceneError(f"{where}: texture file not found: {shown(ref, base_dir)}")
     if index:
         return embedded_image(p, index, where)
     try:
@@ -111,7 +111,8 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
     except SceneError:
         raise
     except Exception as e:  # PIL raises many kinds
-        raise SceneError(f"{where}: cannot read texture {ref}: {e}") from None
+        raise SceneError(f"{where}: cannot read texture {shown(ref, base_dir)}: "
+                         f"{scrub(str(e), base_dir)}") from None
     return img
 
 

@@ -4,6 +4,7 @@ folder; the service's uploads stay in their upload folder)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .schema import SceneError
@@ -28,3 +29,30 @@ def resolve(name: str | Path, base_dir: str | Path | None, where: str, *,
     if full == root or not full.is_relative_to(root):
         raise SceneError(f"{where} {str(name)!r} leaves {sandbox}")
     return full
+
+
+def _forms(folder: str | Path) -> list[str]:
+    """``folder`` as given, absolute and resolved: the ways a path under it can be spelt."""
+    forms = {str(folder), os.path.abspath(folder)}
+    try:
+        forms.add(str(Path(folder).resolve()))
+    except (OSError, RuntimeError):
+        pass
+    return sorted((f for f in forms if f not in ("", ".", os.sep)), key=len, reverse=True)
+
+
+def shown(name: str | Path, base_dir: str | Path | None) -> str:
+    """How an error names a file: relative to the scene's folder when it lies inside it (the
+    service's upload folder is never shown), else as given."""
+    text = str(name)
+    return scrub(text, base_dir) if base_dir else text
+
+
+def scrub(text: str, folder: str | Path | None) -> str:
+    """``text`` (an error message) with ``folder`` cut from every path in it, so that a file
+    inside it is named relative to it."""
+    if not folder:
+        return text
+    for form in _forms(folder):
+        text = text.replace(form + os.sep, "").replace(form, ".")
+    return text
