@@ -152,7 +152,7 @@ def _inside(root, target) -> bool:
     return False
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None,
+@settings(max_examples=100, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=mutated_gltf())
 def test_mutated_khr_gltf_library_raises_only_scene_errors(renderer, data):
@@ -165,7 +165,7 @@ def test_mutated_khr_gltf_library_raises_only_scene_errors(renderer, data):
             assert "meshes.0" in str(e) and tmp not in str(e), str(e)
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None,
+@settings(max_examples=100, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=mutated_gltf())
 def test_mutated_khr_gltf_service_no_5xx_no_device_reset(client, data):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from . import assets
 from .assets import geometry
 from .gpu import NoAdapterError, Renderer
 from .image import Image
@@ -25,6 +26,15 @@ def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     return _default.render(scene)
 
 
+def prepare(scene: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
+    """The scene as both renderers take it: its glTF files' lights added, its mesh files'
+    materials expanded (one inline mesh a material or glTF primitive), spectra reduced to RGB
+    for ``color = rgb``.  A malformed file is a SceneError naming the field and the file.
+    (The renderers do this themselves; front ends call it to check limits that count what the
+    files hold.)"""
+    return assets.prepare(scene, None if base_dir is None else str(base_dir))
+
+
 def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = "mesh") -> int:
     """How many triangles ``mesh`` renders with: inline faces counted, sphere, plane and cube
     from their subdivisions, tori and mesh files built (relative to ``base_dir``).  Raises
@@ -41,5 +51,5 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
-__all__ = ["Image", "NoAdapterError", "Renderer", "Scene", "SceneError", "render",
+__all__ = ["Image", "NoAdapterError", "Renderer", "Scene", "SceneError", "prepare", "render",
            "render_reference", "triangle_count"]

@@ -142,6 +142,8 @@ def public_reason(e: BaseException, path: Path) -> str:
     if isinstance(e, ImportError):  # e.g. trimesh's text decoding wanting charset_normalizer
         return (f"not a readable {path.suffix.lstrip('.').upper() or 'mesh'} file (reading it "
                 "needs an optional package this installation lacks)")
+    if isinstance(e, KeyError) and e.args:
+        return f"malformed file: a field it needs is missing ({e.args[0]!r})"
     text = str(e)
     if m := _ESCAPES.match(text):  # trimesh's resolver: a reference outside the folder
         return f"it refers to {m.group(1)!r}, which leaves the mesh file's folder"

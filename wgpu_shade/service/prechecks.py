@@ -7,14 +7,16 @@ from __future__ import annotations
 import base64
 import binascii
 import json
+import logging
 import re
 from collections.abc import Collection
 from typing import Any
 
 import numpy as np
 
-from ..api import triangle_count
+from ..api import prepare, triangle_count
 from ..scene import MAX_MATERIALS, Scene, SceneError
+from ..scene.paths import scrub
 from .config import ServiceConfig
 from .errors import ApiError, check_limit, invalid, json_number, over_limit, short
 
@@ -28,6 +30,7 @@ ARRAYS = {"vertices": ("f", (3,), "<f4"), "normals": ("f", (3,), "<f4"), "uvs": 
            "colors": ("f", (3, 4), "<f4"), "faces": ("i", (3,), "<u4")}
 _BIG_LISTS = {"lights": "max_lights", "meshes": "max_meshes"}
 _MAX_ITEMS = 64  # any other list or object (the schema needs 4×4 at most)
+log = logging.getLogger("wgpu_shade.service")
 
 
 def plain_name(name: object) -> bool:
@@ -216,21 +219,43 @@ def precheck(data: Any, fmt: str, cfg: ServiceConfig, uploads: Collection[str] =
 
 
 def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Scene:
-    """The schema's validation of a prechecked body, and the limits that need it (pixels with
-    defaults, triangles of primitives and files).  Raises ApiError."""
+    """The schema's validation of a prechecked body, and the limits that need it, counted on
+    the scene as it renders: after its files' lights and materials are expanded (lights with a
+    glTF's KHR_lights_punctual ones, meshes with a file's parts; pixels with defaults,
+    triangles of primitives and files).  Any error that preparing the scene and its files
+    raises is a 422 naming the field, with file names as uploaded (``base_dir``, the upload
+    folder, is never shown).  Raises ApiError; returns the parsed scene (the renderer
+    prepares it again, from the same caches)."""
     try:
         scene = Scene.parse(data, base_dir=base_dir)
+        prepared = prepare(scene)
     except RecursionError:
         raise invalid("scene nested too deeply") from None
     except SceneError as e:
-        raise invalid(short(str(e))) from None
-    r = scene.render
+        raise _invalid(e, base_dir) from None
+    except Exception as e:  # not the device's: a file the checks missed is still the user's
+        log.warning("scene preparation failed", exc_info=True)
+        raise invalid(f"the scene or one of its files is malformed ({type(e).__name__}: "
+                      f"{_public(e, base_dir)})") from None
+    r = prepared.render
     check_limit(cfg, "max_pixels", r.width * r.height, "render.width * render.height")
+    check_limit(cfg, "max_lights", len(prepared.lights),
+                "len(lights) with the lights of the glTF files")
+    check_limit(cfg, "max_meshes", len(prepared.meshes),
+                "len(meshes) with each mesh file's parts (one a material or glTF primitive)")
     tris = 0
-    for i, m in enumerate(scene.meshes):
+    for i, m in enumerate(prepared.meshes):
         try:
             tris += triangle_count(m, base_dir, f"meshes.{i}")
         except SceneError as e:
-            raise invalid(short(str(e))) from None
+            raise _invalid(e, base_dir) from None
         check_limit(cfg, "max_triangles", tris, "triangles")
     return scene
+
+
+def _public(e: BaseException, base_dir: str | None) -> str:
+    return short(scrub(str(e), base_dir))
+
+
+def _invalid(e: SceneError, base_dir: str | None) -> ApiError:
+    return invalid(_public(e, base_dir))
