@@ -215,10 +215,12 @@ def file_lights(path: Path, transform: np.ndarray | None = None) -> list[Light]:
     out = []
     for lt in lights:
         update: dict = {"position": tuple((m @ np.asarray(lt.position)).tolist())}
+        where = "the mesh's transform"
         if lt.directional:
-            update["position"] = (*_unit(m[:3, :3] @ np.asarray(lt.position[:3])), 0.0)
+            update["position"] = (*_unit(m[:3, :3] @ np.asarray(lt.position[:3]), where), 0.0)
         if lt.is_spot:
-            update["spot_direction"] = tuple(_unit(m[:3, :3] @ np.asarray(lt.spot_direction)))
+            update["spot_direction"] = tuple(_unit(m[:3, :3] @ np.asarray(lt.spot_direction),
+                                                   where))
         out.append(lt.model_copy(update=update))
     return out
 

@@ -1,6 +1,12 @@
 """The cheap checks of a request body, before it is queued (sizes, numbers, file names, inline
 and base64 mesh arrays), and the schema's validation with the limits that need it, which runs on
-the device thread.  No scene names a path on disk: meshes, textures and IES files name uploads."""
+the device thread.  No scene names a path on disk: meshes, textures and IES files name uploads.
+
+The limits count the scene as it renders: :func:`validate` expands its files first (a glTF's
+KHR_lights_punctual lights join ``lights`` for ``max_lights``; a mesh file's materials or glTF
+primitives become meshes for ``max_meshes``).  Whatever preparing the scene and its files raises
+is the user's error, a 422 naming the field and the file as uploaded (never the upload folder
+nor a Python module); only the device failing is a 5xx."""
 
 from __future__ import annotations
 
