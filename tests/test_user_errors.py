@@ -348,3 +348,53 @@ def test_obj_index_0_is_a_422(client):
     assert r.status_code == 422, r.text
     detail = r.json()["detail"]
     assert "meshes.0" in detail and "zero.obj line 7" in detail and "index 0" in detail, detail
+
+
+# -- item 5, textures: an embedded image that does not decode --------------------------------
+
+def _textured_gltf(broken: bool) -> bytes:
+    """A box with an embedded 16×16 PNG as baseColorTexture; ``broken``: the PNG's second half
+    zeroed (its header still reads)."""
+    import base64
+
+    import trimesh
+    from PIL import Image
+
+    box = trimesh.creation.box()
+    rng = np.random.default_rng(1)
+    image = Image.fromarray(rng.integers(0, 255, (16, 16, 3), dtype=np.uint8))
+    box.visual = trimesh.visual.TextureVisuals(
+        uv=rng.random((len(box.vertices), 2)),
+        material=trimesh.visual.material.PBRMaterial(baseColorTexture=image))
+    doc = json.loads(trimesh.exchange.gltf.export_gltf(trimesh.Scene(box),
+                                                       embed_buffers=True)["model.gltf"])
+    if broken:
+        view = doc["bufferViews"][doc["images"][0]["bufferView"]]
+        buf = doc["buffers"][view["buffer"]]
+        data = bytearray(base64.b64decode(buf["uri"].split(",", 1)[1]))
+        start, n = view.get("byteOffset", 0), view["byteLength"]
+        data[start + n // 2:start + n] = bytes(n - n // 2)
+        buf["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
+    return json.dumps(doc).encode()
+
+
+def test_broken_embedded_texture_is_a_scene_error(tmp_path, renderer):
+    (tmp_path / "ok.gltf").write_bytes(_textured_gltf(False))
+    (tmp_path / "broken.gltf").write_bytes(_textured_gltf(True))
+    renderer.render(Scene.parse({**SMALL, "meshes": [{"file": "ok.gltf"}]}, base_dir=tmp_path))
+    with pytest.raises(SceneError, match=r"diffuse_texture.*broken\.gltf") as e:
+        renderer.render(Scene.parse({**SMALL, "meshes": [{"file": "broken.gltf"}]},
+                                    base_dir=tmp_path))
+    assert str(tmp_path) not in str(e.value)
+
+
+def test_broken_embedded_texture_is_a_422_without_a_device_reset(client):
+    before = _resets(client)
+    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "broken.gltf"}]},
+                                            {"broken.gltf": _textured_gltf(True)}))
+    assert r.status_code == 422, r.text
+    assert "broken.gltf" in r.json()["detail"] and not LEAKS.search(r.json()["detail"])
+    assert _resets(client) == before
+    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "ok.gltf"}]},
+                                            {"ok.gltf": _textured_gltf(False)}))
+    assert r.status_code == 200, r.text

@@ -102,10 +102,8 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
     p = resolve(name, base_dir, where)
     if not p.is_file():
         raise SceneError(f"{where}: texture file not found: {shown(ref, base_dir)}")
-    if index:
-        return embedded_image(p, index, where)
-    try:
-        img = PILImage.open(p)
+    try:  # an embedded image too: trimesh hands it over undecoded
+        img = embedded_image(p, index, where) if index else PILImage.open(p)
         _check_size(img, where)  # from the header, before decoding (no decompression bombs)
         img.load()
     except SceneError:
