@@ -5,6 +5,7 @@ folder; the service's uploads stay in their upload folder)."""
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 from .schema import SceneError
@@ -42,10 +43,11 @@ def _forms(folder: str | Path) -> list[str]:
 
 
 def shown(name: str | Path, base_dir: str | Path | None) -> str:
-    """How an error names a file: relative to the scene's folder when it lies inside it (the
-    service's upload folder is never shown), else as given."""
+    """How an error names a file: a relative name as given; an absolute one (an MTL's texture,
+    a glTF's embedded image) relative to the scene's folder when it lies inside it, so that the
+    service's upload folder is never shown."""
     text = str(name)
-    return scrub(text, base_dir) if base_dir else text
+    return scrub(text, base_dir) if base_dir and Path(text).is_absolute() else text
 
 
 def scrub(text: str, folder: str | Path | None) -> str:
@@ -54,5 +56,7 @@ def scrub(text: str, folder: str | Path | None) -> str:
     if not folder:
         return text
     for form in _forms(folder):
-        text = text.replace(form + os.sep, "").replace(form, ".")
+        f = re.escape(form)
+        text = re.sub(rf"(?<![\w.~/-]){f}{re.escape(os.sep)}+", "", text)
+        text = re.sub(rf"(?<![\w.~/-]){f}(?![\w.~/-])", ".", text)
     return text
