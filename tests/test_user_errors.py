@@ -398,3 +398,15 @@ def test_broken_embedded_texture_is_a_422_without_a_device_reset(client):
     r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "ok.gltf"}]},
                                             {"ok.gltf": _textured_gltf(False)}))
     assert r.status_code == 200, r.text
+
+
+def test_scrub_cuts_whole_folder_paths_only():
+    from wgpu_shade.scene.paths import scrub, shown
+
+    up = "/tmp/wgpu-shade-ab12"
+    assert scrub(f"cannot identify image file '{up}/x.png'", up) == \
+        "cannot identify image file 'x.png'"
+    assert scrub(f"/var{up}/a and {up}/b and {up} and {up}cd", up) == \
+        f"/var{up}/a and b and . and {up}cd"
+    assert shown(f"{up}/t.gltf#geometry_0", up) == "t.gltf#geometry_0"
+    assert shown("scenes/tex.png", "scenes") == "scenes/tex.png"  # relative: as given
