@@ -29,7 +29,7 @@ import numpy as np
 
 from ..image import srgb_encode
 from ..scene import Material, Mesh, Scene, SceneError
-from ..scene.paths import resolve
+from ..scene.paths import resolve, scrub, shown
 from .gltf import embedded_image
 
 _CACHE: dict = {}
@@ -101,17 +101,16 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
     name, index = _split(ref)
     p = resolve(name, base_dir, where)
     if not p.is_file():
-        raise SceneError(f"{where}: texture file not found: {ref}")
-    if index:
-        return embedded_image(p, index, where)
-    try:
-        img = PILImage.open(p)
+        raise SceneError(f"{where}: texture file not found: {shown(ref, base_dir)}")
+    try:  # an embedded image too: trimesh hands it over undecoded
+        img = embedded_image(p, index, where) if index else PILImage.open(p)
         _check_size(img, where)  # from the header, before decoding (no decompression bombs)
         img.load()
     except SceneError:
         raise
     except Exception as e:  # PIL raises many kinds
-        raise SceneError(f"{where}: cannot read texture {ref}: {e}") from None
+        raise SceneError(f"{where}: cannot read texture {shown(ref, base_dir)}: "
+                         f"{scrub(str(e), base_dir)}") from None
     return img
 
 
