@@ -1,12 +1,14 @@
 """The ASGI app: a device worker, its metrics and the routes, started and stopped with the
-app's lifespan."""
+app's lifespan, behind the bearer-token check when the app has a token (``auth``)."""
 
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from .auth import TOKEN_ENV
 from .config import ServiceConfig
 
 if TYPE_CHECKING:
@@ -29,21 +31,32 @@ def _check_trimesh() -> None:
                            "refers to (MTL, textures, glTF buffers) inside the upload directory")
 
 
+_FROM_ENV = object()
+
+
 def create_app(config: ServiceConfig | None = None,
-               renderer_factory: Callable[[], Renderer] | None = None) -> FastAPI:
+               renderer_factory: Callable[[], Renderer] | None = None,
+               token: str | None = _FROM_ENV) -> FastAPI:  # type: ignore[assignment]
     """The service as an ASGI app; ``uvicorn --factory wgpu_shade.service:create_app`` makes one
     per worker process from the environment.  ``renderer_factory`` is called on the device
-    thread (tests pass one that fails on purpose)."""
+    thread (tests pass one that fails on purpose).  With a ``token`` (by default
+    ``WGPU_SHADE_TOKEN``; empty: none) every path but the probes needs ``Authorization: Bearer
+    <token>``.  The app does not know the address it is served on: ``wgpu-shade serve`` decides
+    the token from it (:func:`.auth.required_token`)."""
     from fastapi import FastAPI
     from starlette.concurrency import run_in_threadpool
 
     from .. import __version__
+    from .auth import BearerAuth
     from .metrics import Metrics
     from .routes import State, add_routes
     from .worker import RenderWorker
 
     _check_trimesh()
     cfg = config or ServiceConfig.from_env()
+    if token is _FROM_ENV:
+        token = os.environ.get(TOKEN_ENV)
+    token = token or None
     metrics = Metrics()
     worker = RenderWorker(renderer_factory or _default_factory, cfg.queue_size, metrics)
 
@@ -60,5 +73,12 @@ def create_app(config: ServiceConfig | None = None,
                   description="Offscreen WGSL rendering of wgpu-shade scenes.")
     app.state.service = State(cfg, worker, metrics)
     app.state.worker, app.state.metrics, app.state.config = worker, metrics, cfg
+    app.state.token = token
     add_routes(app)
+    if token is not None:
+        def refused(path: str) -> None:
+            if path == "/render":
+                metrics.failed("unauthorized")
+
+        app.add_middleware(BearerAuth, token=token, on_refused=refused)
     return app

@@ -25,7 +25,7 @@ class ApiError(Exception):
 
 # every ``error`` an ApiError carries (the failures metric has one series each)
 FAILURE_KINDS = ("invalid_request", "invalid_scene", "limit_exceeded", "overloaded", "timeout",
-                 "cancelled", "render_failed", "unavailable", "internal_error")
+                 "cancelled", "render_failed", "unavailable", "internal_error", "unauthorized")
 
 
 def invalid(detail: str) -> ApiError:

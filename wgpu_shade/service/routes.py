@@ -1,24 +1,30 @@
-"""The HTTP routes: /render, /healthz, /readyz, /metrics, and the OpenAPI document (the Scene
-schema, and the base64 mesh fields the service adds).  Each route reads the app's
-:class:`State`.  (No ``from __future__ import annotations``: FastAPI reads the route functions'
-annotations.)"""
+"""The HTTP routes: /render, /healthz, /readyz, /metrics, every error reply as ``{"error",
+"detail"}`` (FastAPI's and Starlette's own too), and the OpenAPI document: what the service
+takes, which is the Scene schema less what a JSON body cannot name (``base_dir``, files), with
+the base64 mesh fields and the configured limits.  Each route reads the app's :class:`State`.
+(No ``from __future__ import annotations``: FastAPI reads the route functions' annotations.)"""
 
 import asyncio
 import contextlib
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from http import HTTPStatus
 from typing import Annotated, Any, Literal, get_args
 
 from fastapi import FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse, PlainTextResponse, Response
 from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
+from starlette.requests import ClientDisconnect
 
 from ..api import Image
 from ..encode import FORMATS, encode
 from ..scene import Scene, SceneError
+from .auth import OPEN_PATHS
 from .config import ServiceConfig
 from .errors import ApiError, invalid, short
 from .intake import prepare, read_body, read_multipart
@@ -118,6 +124,9 @@ async def render(request: Request,
     except ApiError as e:
         s.metrics.failed(e.error)
         raise
+    except ClientDisconnect:  # gone during the upload: nobody to answer, nothing went wrong
+        s.metrics.failed("cancelled")
+        raise ApiError(499, "cancelled", "the client went away during the upload") from None
     except Exception as e:  # a bug: still a JSON reply, and counted
         log.exception("internal error")
         s.metrics.failed("internal_error")
@@ -131,13 +140,26 @@ async def render(request: Request,
         "X-Image-Size": f"{img.width}x{img.height}"})
 
 
-ERRORS = {s: {"description": d, "content": {"application/json": {}}} for s, d in (
+ERROR_REF = {"$ref": "#/components/schemas/Error"}
+ERROR_SCHEMA = {
+    "type": "object", "required": ["error", "detail"], "title": "Error",
+    "description": "Every error reply.  With a limit exceeded: its name, maximum and the value.",
+    "properties": {
+        "error": {"type": "string", "description": "the kind: invalid_request, invalid_scene, "
+                  "limit_exceeded, overloaded, timeout, render_failed, unavailable, "
+                  "unauthorized, internal_error, or the HTTP status (not_found, ...)"},
+        "detail": {"type": "string", "description": "what was wrong, naming the field"},
+        "limit": {"type": "string", "description": "the limit exceeded (a ServiceConfig field)"},
+        "max": {"type": "number"}, "value": {"type": ["number", "string"]}}}
+ERRORS = {s: {"description": d, "content": {"application/json": {"schema": ERROR_REF}}}
+          for s, d in (
     (400, "malformed body"), (413, "body or uploads over a limit"),
     (422, "invalid scene, or over a limit"), (500, "the device failed (it is recreated)"),
     (503, "queue full (Retry-After) or no device"), (504, "render_timeout_s passed"))}
 MULTIPART = {"type": "object", "required": ["scene"], "properties": {
-    "scene": {"type": "string", "description": "the scene JSON; meshes name uploads by "
-                                               "{\"file\": \"name.obj\"}"},
+    "scene": {"type": "string", "description": "the scene JSON: the JSON body's Scene, where "
+              "meshes[].file, a material's diffuse_texture / alpha_texture and "
+              "lights[].distribution.ies may also name uploaded files, by their plain names"},
     "files": {"type": "array", "items": {"type": "string", "format": "binary"},
               "description": "mesh files (OBJ + MTL, GLB, PLY, STL) and textures "
                              "(PNG, JPEG), any field name"}}}
@@ -175,25 +197,116 @@ async def api_error(request: Request, e: ApiError) -> JSONResponse:
     return JSONResponse(e.body(), e.status, e.headers)
 
 
+async def invalid_parameters(request: Request, e: RequestValidationError) -> JSONResponse:
+    """FastAPI's own 422 (a query value: ``?format=jpeg``) as ``{"error", "detail"}``."""
+    parts = []
+    for err in e.errors():
+        where, *names = [str(x) for x in err.get("loc", ())] or ["request"]
+        value = short(repr(err.get("input")), 200)
+        parts.append(f"{where} parameter {'.'.join(names)} = {value}: {err.get('msg')}")
+    if request.url.path == "/render":
+        _state(request).metrics.failed("invalid_request")
+    return JSONResponse({"error": "invalid_request", "detail": "; ".join(parts)}, 422)
+
+
+async def http_error(request: Request, e: HTTPException) -> JSONResponse:
+    """Starlette's own errors (404, 405) as ``{"error", "detail"}``."""
+    try:
+        kind = HTTPStatus(e.status_code).phrase.lower().replace(" ", "_").replace("-", "_")
+    except ValueError:
+        kind = "http_error"
+    return JSONResponse({"error": kind, "detail": str(e.detail)}, e.status_code, e.headers)
+
+
+def _number_bounds(node: Any, bound: float) -> None:
+    """Every number in the document within ±``bound`` (max_abs_number), in place."""
+    if isinstance(node, dict):
+        if node.get("type") in ("number", "integer"):
+            node["maximum"] = min(node.get("maximum", bound), bound)
+            node["minimum"] = max(node.get("minimum", -bound), -bound)
+        for v in node.values():
+            _number_bounds(v, bound)
+    elif isinstance(node, list):
+        for v in node:
+            _number_bounds(v, bound)
+
+
+def service_schemas(cfg: ServiceConfig) -> dict[str, Any]:
+    """The Scene schema as the service takes it in a JSON body, and the schemas it refers to:
+    no ``base_dir`` and no files (a JSON body uploads none: ``meshes[].file``, textures and IES
+    files are for multipart bodies), base64 mesh arrays, and the limits a schema can state
+    (lights, meshes, mesh rows, image sides, every number); the rest is in /render's
+    description."""
+    scene = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
+    defs = scene.pop("$defs", {})
+    props = scene["properties"]
+    del props["base_dir"]
+    props["lights"]["maxItems"] = min(props["lights"].get("maxItems", cfg.max_lights),
+                                      cfg.max_lights)
+    props["meshes"]["maxItems"] = cfg.max_meshes
+    mesh = defs["Mesh"]["properties"]
+    mesh.pop("file", None)
+    mesh.update({f"{k}_b64": {"type": "string", "format": "byte",
+                              "description": f"{k}: base64 of little-endian {dtype[1:]} rows, "
+                                             f"{widths[-1]} a row"}
+                 for k, (_, widths, dtype) in ARRAYS.items()})
+    no_file = {"type": "null", "default": None}
+    for key in ("diffuse_texture", "alpha_texture"):
+        defs["Material"]["properties"][key] = dict(no_file)
+    defs["Distribution"]["properties"]["ies"] = dict(no_file)
+    for side in ("width", "height"):
+        field = defs["RenderSettings"]["properties"][side]
+        field["maximum"] = min(field.get("maximum", cfg.max_pixels), cfg.max_pixels)
+    _number_bounds(defs, cfg.max_abs_number)
+    _number_bounds(scene, cfg.max_abs_number)
+    return {**defs, "Scene": scene, "Error": ERROR_SCHEMA}
+
+
+def _limits_doc(cfg: ServiceConfig) -> str:
+    limits = "; ".join(f"{f.name} = {getattr(cfg, f.name)}" for f in fields(cfg))
+    return ("Render a scene: a JSON body (the Scene schema) or multipart/form-data with the "
+            "scene and the files it names.  The service's limits (413 or 422 naming the "
+            f"limit; render.width * render.height <= max_pixels): {limits}.")
+
+
+def _secure(schema: dict[str, Any]) -> None:
+    """Every path but the probes needs the bearer token (the app has one)."""
+    schema["components"]["securitySchemes"] = {"bearer": {"type": "http", "scheme": "bearer"}}
+    for path, ops in schema["paths"].items():
+        if path in OPEN_PATHS:
+            continue
+        for op in ops.values():
+            op["security"] = [{"bearer": []}]
+            op["responses"]["401"] = {"description": "no bearer token, or the wrong one",
+                                      "content": {"application/json": {"schema": ERROR_REF}}}
+
+
 def openapi(app: FastAPI) -> dict[str, Any]:
-    """FastAPI's document, with the Scene schema as the JSON body and the base64 mesh fields."""
+    """FastAPI's document, with what the service takes as the JSON body (:func:`service_schemas`),
+    its limits in /render's description, and the bearer token where the app has one."""
     if app.openapi_schema is None:
+        cfg = _state_of(app).config
         schema = get_openapi(title=app.title, version=app.version,
                              description=app.description, routes=app.routes)
-        scene = Scene.model_json_schema(ref_template="#/components/schemas/{model}")
-        defs = scene.pop("$defs", {})
-        defs["Mesh"]["properties"].update({
-            f"{k}_b64": {"type": "string", "format": "byte",
-                         "description": f"{k}: base64 of little-endian {dtype[1:]} rows, "
-                                        f"{widths[-1]} a row"}
-            for k, (_, widths, dtype) in ARRAYS.items()})
-        schema.setdefault("components", {}).setdefault("schemas", {}).update(defs, Scene=scene)
+        schemas = schema.setdefault("components", {}).setdefault("schemas", {})
+        for unused in ("HTTPValidationError", "ValidationError"):  # replied as Error
+            schemas.pop(unused, None)
+        schemas.update(service_schemas(cfg))
+        schema["paths"]["/render"]["post"]["description"] = _limits_doc(cfg)
+        if getattr(app.state, "token", None):
+            _secure(schema)
         app.openapi_schema = schema
     return app.openapi_schema
 
 
+def _state_of(app: FastAPI) -> State:
+    return app.state.service
+
+
 def add_routes(app: FastAPI) -> None:
     app.add_exception_handler(ApiError, api_error)
+    app.add_exception_handler(RequestValidationError, invalid_parameters)
+    app.add_exception_handler(HTTPException, http_error)
     app.add_api_route("/render", render, methods=["POST"], response_class=Response, **RENDER_DOC)
     app.add_api_route("/healthz", healthz, methods=["GET"])
     app.add_api_route("/readyz", readyz, methods=["GET"],

@@ -1,15 +1,27 @@
 """``wgpu-shade serve``: its arguments, and uvicorn with one app (one worker) or one app per
-worker process, whose metrics then meet in a shared directory (see :mod:`.metrics`)."""
+worker process, whose metrics then meet in a shared directory (see :mod:`.metrics`).  The bound
+address decides who may render (:mod:`.auth`): loopback is open, any other address needs a
+token (``--token``, ``WGPU_SHADE_TOKEN``, or one made and printed here) unless ``--no-auth``."""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import shutil
+import sys
 import tempfile
+from collections.abc import Callable
 from dataclasses import fields, replace
+from typing import TYPE_CHECKING, Any
 
+from .auth import TOKEN_ENV, is_loopback, required_token
 from .config import ENV_PREFIX, MULTIPROC_ENV, ServiceConfig
+
+if TYPE_CHECKING:
+    from ..api import Renderer
+
+log = logging.getLogger("wgpu_shade.service")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -20,48 +32,79 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log-level", default="info")
     p.add_argument("--no-access-log", dest="access_log", action="store_false",
                    help="do not log each request")
+    auth = p.add_mutually_exclusive_group()
+    auth.add_argument("--token", help=f"require 'Authorization: Bearer TOKEN' on every path but "
+                      f"/healthz and /readyz, on any address (env {TOKEN_ENV}, which keeps it "
+                      "out of the process list); without one a non-loopback --host gets a "
+                      "random token, printed at start")
+    auth.add_argument("--no-auth", action="store_true",
+                      help=f"serve without a token on any address (ignores {TOKEN_ENV})")
     for f in fields(ServiceConfig):
         p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), metavar="N",
                        help=f"default {f.default} (env {ENV_PREFIX}{f.name.upper()})")
 
 
-def _serve_workers(workers: int, config: ServiceConfig, kw: dict) -> None:
+def _serve_workers(workers: int, config: ServiceConfig, kw: dict, token: str | None) -> None:
     """Each worker process builds its app (and device) from the environment; their metrics go
     to a fresh directory, made before the workers start and removed when they have ended."""
     import uvicorn
 
     metrics_dir = tempfile.mkdtemp(prefix="wgpu-shade-metrics-")
-    saved = os.environ.get(MULTIPROC_ENV)
+    saved = {k: os.environ.get(k) for k in (MULTIPROC_ENV, TOKEN_ENV)}
     os.environ.update(config.to_env())
     os.environ[MULTIPROC_ENV] = metrics_dir
+    os.environ[TOKEN_ENV] = token or ""  # each worker's create_app reads it
     try:
         uvicorn.run("wgpu_shade.service:create_app", factory=True, workers=workers, **kw)
     finally:
         shutil.rmtree(metrics_dir, ignore_errors=True)
-        if saved is None:
-            os.environ.pop(MULTIPROC_ENV, None)
-        else:
-            os.environ[MULTIPROC_ENV] = saved
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _run(app: Any, kw: dict) -> None:
+    import uvicorn
+
+    uvicorn.run(app, **kw)
+
+
+def _announce(host: str, given: str | None, token: str | None) -> None:
+    if token is not None and token != given:
+        print(f"wgpu-shade serve: {host} is not a loopback address, so every request but "
+              f"/healthz and /readyz needs the header\n    Authorization: Bearer {token}\n"
+              f"(choose the token with --token or {TOKEN_ENV}; --no-auth serves without one)",
+              file=sys.stderr, flush=True)
+    elif token is None and not is_loopback(host):
+        log.warning("serving on %s without a token (--no-auth): anyone who can reach the "
+                    "port can render", host)
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1,
           config: ServiceConfig | None = None, log_level: str = "info",
-          access_log: bool = True) -> None:
-    import uvicorn
-
+          access_log: bool = True, token: str | None = None, no_auth: bool = False,
+          renderer_factory: Callable[[], Renderer] | None = None) -> None:
+    """Serves until interrupted.  ``token``: required on any address; without one a
+    non-loopback ``host`` gets a random token (printed), unless ``no_auth``."""
     from .app import create_app
 
     config = config or ServiceConfig.from_env()
+    required = required_token(host, token, no_auth)
+    _announce(host, token, required)
     kw = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
     if workers == 1:
-        uvicorn.run(create_app(config), **kw)
+        _run(create_app(config, renderer_factory, token=required), kw)
     else:
-        _serve_workers(workers, config, kw)
+        _serve_workers(workers, config, kw, required)
 
 
 def main(args: argparse.Namespace) -> int:
     given = {f.name: getattr(args, f.name) for f in fields(ServiceConfig)
              if getattr(args, f.name) is not None}
     config = replace(ServiceConfig.from_env(), **given)
-    serve(args.host, args.port, args.workers, config, args.log_level, args.access_log)
+    token = None if args.no_auth else args.token or os.environ.get(TOKEN_ENV) or None
+    serve(args.host, args.port, args.workers, config, args.log_level, args.access_log,
+          token=token, no_auth=args.no_auth)
     return 0
