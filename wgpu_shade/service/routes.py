@@ -222,8 +222,9 @@ def _number_bounds(node: Any, bound: float) -> None:
     """Every number in the document within ±``bound`` (max_abs_number), in place."""
     if isinstance(node, dict):
         if node.get("type") in ("number", "integer"):
-            node["maximum"] = min(node.get("maximum", bound), bound)
-            node["minimum"] = max(node.get("minimum", -bound), -bound)
+            b = bound if node["type"] == "number" else math.floor(bound)
+            node["maximum"] = min(node.get("maximum", b), b)
+            node["minimum"] = max(node.get("minimum", -b), -b)
         for v in node.values():
             _number_bounds(v, bound)
     elif isinstance(node, list):
@@ -250,6 +251,7 @@ def service_schemas(cfg: ServiceConfig) -> dict[str, Any]:
                               "description": f"{k}: base64 of little-endian {dtype[1:]} rows, "
                                              f"{widths[-1]} a row"}
                  for k, (_, widths, dtype) in ARRAYS.items()})
+    defs["Mesh"]["allOf"] = [{"not": {"required": [k, f"{k}_b64"]}} for k in ARRAYS]  # one of
     no_file = {"type": "null", "default": None}
     for key in ("diffuse_texture", "alpha_texture"):
         defs["Material"]["properties"][key] = dict(no_file)
