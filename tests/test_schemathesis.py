@@ -33,7 +33,7 @@ from wgpu_shade import Scene
 
 from .test_http import cli_server
 
-VALID_CASES, SCHEMA_CASES = 240, 60  # 300 cases; on lavapipe about a minute
+VALID_CASES, SCHEMA_CASES, AUTH_CASES = 240, 60, 20  # 320 cases: under a minute
 LIMITS = ("--max-pixels", str(48 * 48), "--max-lights", "8", "--max-meshes", "4",
           "--max-triangles", "20000", "--max-vertices", "20000", "--render-timeout-s", "20",
           "--queue-size", "4")
@@ -185,3 +185,29 @@ def test_generated_json_bodies_conform(served, mode):
     assert sum(statuses.values()) == SCHEMA_CASES // 2, statuses
     assert all(s < 500 for s in statuses), statuses
     assert time.monotonic() - t0 < 60, statuses
+
+
+def test_with_a_token_every_check_sees_the_401s(tmp_path):
+    """A server with a token: its document names the bearer scheme, and schemathesis's auth
+    checks (the reply without the token, or with a wrong one, must be a 401) run on each case."""
+    token = "schemathesis-token-0123456789"
+    auth = {"Authorization": f"Bearer {token}"}
+    with cli_server(tmp_path, *LIMITS, "--token", token) as srv:
+        doc = httpx.get(srv.url + "/openapi.json", headers=auth, timeout=30).json()
+        del doc["paths"]["/render"]["post"]["requestBody"]["content"]["multipart/form-data"]
+        op = schemathesis.openapi.from_dict(doc)["/render"]["POST"]
+        statuses: Counter[int] = Counter()
+
+        @settings(max_examples=AUTH_CASES, deadline=None, database=None, derandomize=True,
+                  suppress_health_check=list(HealthCheck))
+        @given(scene=scenes())
+        def check(scene):
+            case = op.Case(body=scene, media_type="application/json")
+            r = case.call_and_validate(base_url=srv.url, headers=auth,
+                                       additional_checks=[error_and_detail])
+            statuses[r.status_code] += 1
+
+        check()
+        assert statuses == {200: AUTH_CASES}, statuses
+        r = httpx.post(srv.url + "/render", json={}, timeout=30)
+        assert r.status_code == 401

@@ -4,7 +4,8 @@ One device per process: a single worker thread owns the :class:`~wgpu_shade.Rend
 jobs from a bounded queue (``worker``).  Request handlers (``routes``) read the body (bounded),
 run the cheap checks (sizes, numbers, file names, mesh arrays; ``intake`` and ``prechecks``) on
 the thread pool, queue the job (503 + Retry-After when the queue is full), wait for it (504 past
-the time limit; a client that goes away has its queued job dropped) and encode the result with
+the time limit; a client that goes away has its queued job dropped, one that goes away during
+its upload is counted ``cancelled`` too) and encode the result with
 :mod:`wgpu_shade.encode`; the device thread validates each scene against the schema just before
 rendering it.  A wgpu error or device loss fails that one request with 500 and the worker makes
 a new Renderer.  Every limit is a :class:`ServiceConfig` field (``config``), set by
@@ -12,7 +13,12 @@ a new Renderer.  Every limit is a :class:`ServiceConfig` field (``config``), set
 on disk: uploaded mesh files go into a private temporary directory that becomes the scene's
 ``base_dir`` and is removed afterwards.  ``/metrics`` is ``prometheus_client``'s (``metrics``);
 with ``--workers N`` every worker process writes to one shared directory, so any worker's
-scrape reports all of them.  Error replies are ``{"error": kind, "detail": ...}`` (``errors``).
+scrape reports all of them.  Error replies are ``{"error": kind, "detail": ...}`` (``errors``),
+FastAPI's and Starlette's own (a bad query value, 404, 405) included; ``/openapi.json`` states
+what the service takes (``routes.service_schemas``: no ``base_dir``, no file names in a JSON
+body, the configured limits).  Bound to a non-loopback address, ``serve`` requires a bearer
+token on every path but ``/healthz`` and ``/readyz`` (``auth``: ``--token``,
+``WGPU_SHADE_TOKEN``, or a random one it prints; ``--no-auth`` to serve openly).
 
 FastAPI, uvicorn and prometheus_client are imported only when an app is made (``app``), so the
 rest of the package (and ``wgpu-shade render``) does not need them.  The front end uses only

@@ -163,8 +163,16 @@ MULTIPART = {"type": "object", "required": ["scene"], "properties": {
     "files": {"type": "array", "items": {"type": "string", "format": "binary"},
               "description": "mesh files (OBJ + MTL, GLB, PLY, STL) and textures "
                              "(PNG, JPEG), any field name"}}}
+_HEADER = lambda d: {"description": d, "schema": {"type": "string"}}  # noqa: E731
+ERRORS[503]["headers"] = {"Retry-After": _HEADER("seconds to wait (queue full, no device)")}
 RENDER_DOC = {
-    "responses": {200: {"description": "the image", "content": dict.fromkeys(MEDIA.values(), {})},
+    "responses": {200: {"description": "the image", "content": dict.fromkeys(MEDIA.values(), {}),
+                        "headers": {
+                            "X-Render-Time-Ms": _HEADER("device time of the render"),
+                            "X-Queue-Time-Ms": _HEADER("time waiting for the device"),
+                            "X-Shader-Variant": _HEADER("the shader variant (Image.info)"),
+                            "X-Triangles": _HEADER("triangles drawn"),
+                            "X-Image-Size": _HEADER("WIDTHxHEIGHT")}},
                   **ERRORS},
     "openapi_extra": {"requestBody": {"required": True, "content": {
         "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}},
