@@ -116,7 +116,8 @@ def test_disconnect_during_upload_is_cancelled_without_traceback(tmp_path):
 # -- item 8: the OpenAPI document and error replies -----------------------------------------------
 
 def test_openapi_describes_what_the_service_takes(tmp_path):
-    with cli_server(tmp_path, "--max-lights", "5") as srv, srv.client() as c:
+    with cli_server(tmp_path, "--max-lights", "5", "--max-triangles", "1000") as srv, \
+            srv.client() as c:
         spec = c.get("/openapi.json").json()
         schemas = spec["components"]["schemas"]
         scene = schemas["Scene"]
@@ -132,6 +133,10 @@ def test_openapi_describes_what_the_service_takes(tmp_path):
             assert schemas["Material"]["properties"][key] == {"type": "null", "default": None}
         # the configured limits, as the document states them
         assert scene["properties"]["lights"]["maxItems"] == 5
+        faces = schemas["Mesh"]["properties"]["faces"]["anyOf"][0]
+        assert faces["type"] == "array" and faces["maxItems"] == 1000
+        camera_fovy = schemas["Camera"]["properties"]["fovy"]
+        assert camera_fovy["maximum"] <= 1e9 and camera_fovy["minimum"] >= -1e9  # max_abs_number
         r = c.post("/render", json={**SMALL, "lights": SMALL["lights"] * 6})
         assert r.status_code == 422 and r.json()["limit"] == "max_lights"
         op = spec["paths"]["/render"]["post"]

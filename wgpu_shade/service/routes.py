@@ -50,7 +50,11 @@ class State:
 
 
 def _state(request: Request) -> State:
-    return request.app.state.service
+    return _state_of(request.app)
+
+
+def _state_of(app: FastAPI) -> State:
+    return app.state.service
 
 
 # -- /render ----------------------------------------------------------------------------------
@@ -260,6 +264,11 @@ def service_schemas(cfg: ServiceConfig) -> dict[str, Any]:
                                              f"{widths[-1]} a row"}
                  for k, (_, widths, dtype) in ARRAYS.items()})
     defs["Mesh"]["allOf"] = [{"not": {"required": [k, f"{k}_b64"]}} for k in ARRAYS]  # one of
+    for k in ARRAYS:  # rows of one mesh (all meshes together: the same limits, in the text)
+        cap = cfg.max_triangles if k == "faces" else cfg.max_vertices
+        for alt in mesh[k].get("anyOf", [mesh[k]]):
+            if alt.get("type") == "array":
+                alt["maxItems"] = min(alt.get("maxItems", cap), cap)
     no_file = {"type": "null", "default": None}
     for key in ("diffuse_texture", "alpha_texture"):
         defs["Material"]["properties"][key] = dict(no_file)
@@ -307,10 +316,6 @@ def openapi(app: FastAPI) -> dict[str, Any]:
             _secure(schema)
         app.openapi_schema = schema
     return app.openapi_schema
-
-
-def _state_of(app: FastAPI) -> State:
-    return app.state.service
 
 
 def add_routes(app: FastAPI) -> None:
