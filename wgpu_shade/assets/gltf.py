@@ -37,28 +37,38 @@ import numpy as np
 
 from ..scene import Material, Mesh, SceneError
 from . import meshfiles
+from .cache import MiB, LruCache, array_bytes, register
+from .images import check_size, reopened
 
 GLTF_SUFFIXES = (".glb", ".gltf")
-_CACHE: dict = {}
-_CACHE_MAX = 8
+
+
+def _loaded_bytes(entry) -> int:
+    """A loaded file's size: its geometry's arrays and the file's bytes (its images stay
+    encoded, as read)."""
+    loaded, file_bytes = entry
+    geometry = getattr(loaded, "geometry", {}).values()
+    return file_bytes + array_bytes(*[(g.vertices, g.faces, getattr(g.visual, "uv", None))
+                                      for g in geometry])
+
+
+# trimesh's Scenes of glTF files, by path and stamp (their images opened, never decoded here)
+CACHE = register(LruCache("mesh_files", 256 * MiB, 8, _loaded_bytes))
 
 
 def _load(path: Path):
     """trimesh's Scene of the file, cached by path and stamp."""
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    hit = _CACHE.get(key)
-    if hit is not None:
-        return hit
-    loaded = meshfiles.load(path)
-    if len(_CACHE) >= _CACHE_MAX:
-        _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = loaded
-    return loaded
+    hit = CACHE.get(key)
+    if hit is None:
+        hit = CACHE.put(key, (meshfiles.load(path), st.st_size))
+    return hit[0]
 
 
 def embedded_image(path: Path, geometry: str, where: str):
-    """The base colour texture (PIL image) of geometry ``geometry`` in glTF file ``path``."""
+    """The base colour texture (PIL image, opened, not decoded: decode a
+    :func:`~.images.reopened` copy) of geometry ``geometry`` in glTF file ``path``."""
     g = _load(path).geometry.get(geometry)
     image = getattr(getattr(getattr(g, "visual", None), "material", None), "baseColorTexture",
                     None)
@@ -67,12 +77,32 @@ def embedded_image(path: Path, geometry: str, where: str):
     return image
 
 
-def _channel_mean(image, channel: int) -> float:
-    return float(np.asarray(image.convert("RGB"), np.float64)[..., channel].mean() / 255.0)
+def _channel_means(image, where: str) -> tuple[float, float]:
+    """The mean green and blue of an image, in [0, 1], from its histogram: the image is
+    decoded (a fresh copy, its size checked first) but never converted to floats.  The sum of
+    the counts is exact, so this is the mean of the float64 channel to the last bit."""
+    check_size(image, where)
+    img = reopened(image)
+    try:
+        img.load()
+        if img.mode not in ("RGB", "RGBA"):
+            img = img.convert("RGB")
+        hist = img.histogram()
+    except Exception as e:  # PIL raises many kinds
+        raise SceneError(f"{where}: cannot read texture: {e}") from None
+    n = img.size[0] * img.size[1]
+    del img
+
+    def mean(c: int) -> float:
+        total = sum(i * k for i, k in enumerate(hist[256 * c:256 * (c + 1)]))
+        return float(total) / n / 255.0
+
+    return mean(1), mean(2)
 
 
-def phong_material(mat, texture: str | None) -> Material:
-    """The Phong Material for a trimesh PBRMaterial (the mapping in the module docstring)."""
+def phong_material(mat, texture: str | None, where: str = "material") -> Material:
+    """The Phong Material for a trimesh PBRMaterial (the mapping in the module docstring);
+    ``where`` names it in errors."""
     def factor(v, default):
         return default if v is None else float(v)
 
@@ -82,8 +112,9 @@ def phong_material(mat, texture: str | None) -> Material:
     metallic, rough = factor(mat.metallicFactor, 1.0), factor(mat.roughnessFactor, 1.0)
     mr = getattr(mat, "metallicRoughnessTexture", None)
     if mr is not None:
-        metallic *= _channel_mean(mr, 2)
-        rough *= _channel_mean(mr, 1)
+        g, b = _channel_means(mr, f"{where}.metallicRoughnessTexture")
+        metallic *= b
+        rough *= g
     metallic, rough = min(max(metallic, 0.0), 1.0), min(max(rough, 0.0), 1.0)
     kd = base[:3] * (1 - metallic)
     ks = 0.04 * (1 - metallic) + base[:3] * metallic
@@ -117,7 +148,8 @@ def _primitive(path: Path, part: meshfiles.Part) -> tuple[str, Material, Mesh]:
     if getattr(mat, "baseColorTexture", None) is not None and uv is not None:
         texture = f"{Path(path).resolve()}#{part.name}"  # absolute: joined once
     if hasattr(mat, "baseColorFactor"):
-        material = phong_material(mat, texture)
+        name = getattr(mat, "name", None) or part.name
+        material = phong_material(mat, texture, f"{Path(path).name}: material {name!r}")
         double = bool(mat.doubleSided)
     else:  # no material: glTF's default, white, metallic 1, roughness 1, single-sided
         material, double = phong_material(_Default(), None), False

@@ -33,6 +33,7 @@ from pathlib import Path
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve
 from . import meshfiles
+from .cache import MiB, LruCache, array_bytes, register
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
 from .normals import weld
@@ -40,8 +41,9 @@ from .normals import weld
 _TEXTURES_BESIDE = ("the OBJ file's folder (textures must sit beside it, for the service among "
                     "the uploaded files)")
 
-_CACHE: dict = {}
-_CACHE_MAX = 64
+# a file's expansion, by path and stamp (with its MTL files' stamps): bytes of its meshes' arrays
+CACHE = register(LruCache("file_expansions", 256 * MiB, 64,
+                          lambda entry: array_bytes([m.__dict__ for _, _, m in entry[2] or ()])))
 
 
 # -- OBJ / MTL text ---------------------------------------------------------------------------
@@ -181,7 +183,7 @@ def _cached_parts(path: Path):
         key = (str(path.resolve()), *_stat(path))
     except OSError:
         return None  # geometry.build reports the missing file
-    hit = _CACHE.get(key)
+    hit = CACHE.get(key)
     if hit is not None:
         libs, stats, parts = hit
         try:
@@ -195,9 +197,7 @@ def _cached_parts(path: Path):
         libs = _mtl_files(path)
         parts = _file_parts(path)
     stats = [_stat(p) if p.is_file() else None for p in libs]
-    if len(_CACHE) >= _CACHE_MAX:
-        _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = (libs, stats, parts)
+    CACHE.put(key, (libs, stats, parts))
     return parts
 
 

@@ -30,11 +30,14 @@ import numpy as np
 from ..image import srgb_encode
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve
+from .cache import MiB, LruCache, register
 from .gltf import embedded_image
+from .images import MAX_TEXTURE_SIDE, TexelBudgetError, check_size, reopened, texel_budget
 
-_CACHE: dict = {}
-_CACHE_MAX = 32
-MAX_TEXTURE_SIDE = 8192
+__all__ = ["CACHE", "MAX_TEXTURE_SIDE", "Texture", "TexelBudgetError", "check_size", "load",
+           "lod", "mip_chain", "sample", "srgb_decode", "texel_budget"]
+# decoded textures (their 8-bit mip chains), by file stamps: bytes of the levels, then entries
+CACHE = register(LruCache("textures", 256 * MiB, 32, lambda t: t.nbytes))
 
 
 def srgb_decode(c: np.ndarray) -> np.ndarray:
@@ -56,26 +59,78 @@ class Texture:
         return [_decoded(lv) for lv in self.levels]
 
     @property
+    def nbytes(self) -> int:
+        return sum(lv.nbytes for lv in self.levels)
+
+    @property
     def size(self) -> tuple[int, int]:
         h, w = self.levels[0].shape[:2]
         return w, h
 
 
-def mip_chain(rgba8: np.ndarray) -> list[np.ndarray]:
-    """8-bit levels down to 1×1 from an 8-bit (h, w, 4) image (see the module docstring)."""
-    lin = rgba8.astype(np.float64) / 255.0
-    lin[..., :3] = srgb_decode(lin[..., :3])
-    levels = [rgba8]
-    while lin.shape[0] > 1 or lin.shape[1] > 1:
-        if lin.shape[0] % 2 and lin.shape[0] > 1:
-            lin = np.concatenate([lin, lin[-1:]], 0)
-        if lin.shape[1] % 2 and lin.shape[1] > 1:
-            lin = np.concatenate([lin, lin[:, -1:]], 1)
-        h, w = max(lin.shape[0] // 2, 1), max(lin.shape[1] // 2, 1)
-        lin = lin.reshape(h, lin.shape[0] // h, w, lin.shape[1] // w, 4).mean((1, 3))
-        enc = lin.copy()
-        enc[..., :3] = srgb_encode(enc[..., :3])
-        levels.append(np.floor(enc * 255.0 + 0.5).astype(np.uint8))
+def _level_shapes(h: int, w: int) -> list[tuple[int, int]]:
+    out = [(h, w)]
+    while h > 1 or w > 1:  # an odd side > 1 is padded (last row / column repeated), halved
+        h, w = (h + 1) // 2 if h > 1 else 1, (w + 1) // 2 if w > 1 else 1
+        out.append((h, w))
+    return out
+
+
+def _encode8(lin: np.ndarray) -> np.ndarray:
+    enc = lin.copy()
+    enc[..., :3] = srgb_encode(enc[..., :3])
+    return np.floor(enc * 255.0 + 0.5).astype(np.uint8)
+
+
+def _halve(rows: np.ndarray, in_h: int, in_w: int) -> np.ndarray:
+    """2×2 box filter of an even band of rows of a level (in_h × in_w; in_h = 1: rows kept)."""
+    if in_w % 2 and in_w > 1:
+        rows = np.concatenate([rows, rows[:, -1:]], 1)
+    h = max(rows.shape[0] // 2, 1) if in_h > 1 else rows.shape[0]
+    w = max(rows.shape[1] // 2, 1)
+    return rows.reshape(h, rows.shape[0] // h, w, rows.shape[1] // w, 4).mean((1, 3))
+
+
+MIP_BAND_TEXELS = 1 << 20  # level-0 texels a band of the mip chain reads at once
+
+
+def mip_chain(rgba8: np.ndarray, band_texels: int = MIP_BAND_TEXELS) -> list[np.ndarray]:
+    """8-bit levels down to 1×1 from an 8-bit (h, w, 4) image (see the module docstring).
+
+    The float64 linear values are never held for a whole level: level 0 is decoded a band of
+    rows at a time (about ``band_texels`` texels) and each level's rows flow to the next as
+    they are made, each level keeping at most one row back for its next pair, so the memory
+    beyond the 8-bit levels is a few bands, whatever the image's size.  The arithmetic is the
+    whole-image chain's, element for element (the same sums in the same order), so the levels
+    are the same bytes."""
+    shapes = _level_shapes(*rgba8.shape[:2])
+    levels = [rgba8] + [np.empty((h, w, 4), np.uint8) for h, w in shapes[1:]]
+    held: list[np.ndarray | None] = [None] * len(shapes)
+    done = [0] * len(shapes)  # rows of each level made so far
+
+    def arrive(k: int, rows: np.ndarray) -> None:  # linear rows of level k, in order
+        if k:
+            levels[k][done[k]:done[k] + len(rows)] = _encode8(rows)
+        done[k] += len(rows)
+        if k + 1 == len(shapes):
+            return
+        in_h, in_w = shapes[k]
+        if held[k] is not None:
+            rows, held[k] = np.concatenate([held[k], rows], 0), None
+        if in_h > 1 and len(rows) % 2:
+            if done[k] == in_h:  # the level's last row, odd: repeated
+                rows = np.concatenate([rows, rows[-1:]], 0)
+            else:
+                held[k], rows = rows[-1:], rows[:-1]
+        if len(rows):
+            arrive(k + 1, _halve(rows, in_h, in_w))
+
+    w0 = rgba8.shape[1]
+    band = max(2, 2 * (band_texels // (2 * w0)))
+    for y in range(0, rgba8.shape[0], band):
+        lin = rgba8[y:y + band].astype(np.float64) / 255.0
+        lin[..., :3] = srgb_decode(lin[..., :3])
+        arrive(0, lin)
     return levels
 
 
@@ -95,7 +150,8 @@ def _split(ref: str) -> tuple[str, str]:
 
 
 def _pil_of(ref: str, base_dir: str | None, where: str):
-    """The PIL image a texture reference names (a file, or an image inside a glTF file)."""
+    """The PIL image a texture reference names (a file, or an image inside a glTF file),
+    opened, its size checked from the header; not decoded yet."""
     from PIL import Image as PILImage
 
     name, index = _split(ref)
@@ -103,15 +159,13 @@ def _pil_of(ref: str, base_dir: str | None, where: str):
     if not p.is_file():
         raise SceneError(f"{where}: texture file not found: {ref}")
     if index:
-        return embedded_image(p, index, where)
-    try:
-        img = PILImage.open(p)
-        _check_size(img, where)  # from the header, before decoding (no decompression bombs)
-        img.load()
-    except SceneError:
-        raise
-    except Exception as e:  # PIL raises many kinds
-        raise SceneError(f"{where}: cannot read texture {ref}: {e}") from None
+        img = reopened(embedded_image(p, index, where))
+    else:
+        try:
+            img = PILImage.open(p)
+        except Exception as e:  # PIL raises many kinds
+            raise SceneError(f"{where}: cannot read texture {ref}: {e}") from None
+    check_size(img, where)  # from the header, before decoding (no decompression bombs)
     return img
 
 
@@ -126,51 +180,74 @@ def _stamp(ref: str | None, base_dir: str | None):
     return (str(p.resolve()), ref, st.st_mtime_ns, st.st_size)
 
 
-def _check_size(img, where: str) -> None:
+DECODE_BAND_BYTES = 4 << 20  # rows of the image converted to RGBA at once
+
+
+def decode_rgba(img, where: str, name: str = "") -> np.ndarray:
+    """(h, w, 4) uint8 RGBA of an opened image, bottom row first, converted a band of rows at a
+    time (the decoded image in its own mode, and this array, are all it holds)."""
+    try:
+        img.load()
+    except Exception as e:  # PIL raises many kinds
+        raise SceneError(f"{where}: cannot read texture {name}: {e}") from None
     w, h = img.size
-    if not (1 <= w <= MAX_TEXTURE_SIDE and 1 <= h <= MAX_TEXTURE_SIDE):
-        raise SceneError(f"{where}: texture is {w}x{h} (allowed 1..{MAX_TEXTURE_SIDE} a side)")
+    out = np.empty((h, w, 4), np.uint8)
+    step = max(1, DECODE_BAND_BYTES // (4 * w))
+    for y in range(0, h, step):
+        y1 = min(y + step, h)
+        band = img.crop((0, y, w, y1))
+        band = np.asarray(band if band.mode == "RGBA" else band.convert("RGBA"), np.uint8)
+        out[h - y1:h - y] = band[::-1]
+    return out
 
 
-def _rgba(img, where: str) -> np.ndarray:
-    _check_size(img, where)
-    return np.asarray(img.convert("RGBA"), np.uint8)
+def _alpha_band(material: Material, base_dir: str | None, where: str, size: tuple[int, int]
+                | None) -> np.ndarray:
+    """The alpha texture's factor, (h, w) uint16, bottom row first, at ``size`` (w, h; None:
+    its own)."""
+    from PIL import Image as PILImage
+
+    img = _pil_of(material.alpha_texture, base_dir, where)
+    try:
+        img.load()
+    except Exception as e:  # PIL raises many kinds
+        raise SceneError(f"{where}: cannot read texture {material.alpha_texture}: {e}") from None
+    band = img.getchannel("A") if "A" in img.getbands() else img.convert("RGB").getchannel(0)
+    del img
+    if size is not None and band.size != size:
+        band = band.resize(size, PILImage.Resampling.BILINEAR)
+    return np.asarray(band, np.uint16)[::-1]
+
+
+def _digest(rgba: np.ndarray) -> str:
+    digest = hashlib.blake2b(memoryview(rgba).cast("B"), digest_size=12)
+    digest.update(repr(rgba.shape).encode())
+    return digest.hexdigest()
 
 
 def load(material: Material, base_dir: str | None, where: str = "material") -> Texture:
     """The material's texture (a 1×1 white one when it names none), cached by file stamps."""
     key = (_stamp(material.diffuse_texture, base_dir), _stamp(material.alpha_texture, base_dir))
-    hit = _CACHE.get(key)
+    hit = CACHE.get(key)
     if hit is not None:
         return hit
     if material.diffuse_texture is not None:
-        rgba = _rgba(_pil_of(material.diffuse_texture, base_dir, f"{where}.diffuse_texture"),
-                     f"{where}.diffuse_texture").copy()
+        where_d = f"{where}.diffuse_texture"
+        rgba = decode_rgba(_pil_of(material.diffuse_texture, base_dir, where_d), where_d,
+                           material.diffuse_texture)
     else:
         rgba = np.full((1, 1, 4), 255, np.uint8)
     if material.alpha_texture is not None:
-        from PIL import Image as PILImage
-
-        img = _pil_of(material.alpha_texture, base_dir, f"{where}.alpha_texture")
-        _rgba(img, f"{where}.alpha_texture")
-        band = img.getchannel("A") if "A" in img.getbands() else img.convert("RGB").getchannel(0)
+        size = None if material.diffuse_texture is None else (rgba.shape[1], rgba.shape[0])
+        a = _alpha_band(material, base_dir, f"{where}.alpha_texture", size)
         if material.diffuse_texture is None:
-            rgba = np.full((band.size[1], band.size[0], 4), 255, np.uint8)
-        h, w = rgba.shape[:2]
-        if band.size != (w, h):
-            band = band.resize((w, h), PILImage.Resampling.BILINEAR)
-        a = np.asarray(band, np.uint16)
+            rgba = np.full((*a.shape, 4), 255, np.uint8)
         rgba[..., 3] = (rgba[..., 3].astype(np.uint16) * a + 127) // 255
-    rgba = np.ascontiguousarray(rgba[::-1])  # bottom row first: v = 0 at the bottom
-    digest = hashlib.blake2b(rgba.tobytes(), digest_size=12)
-    digest.update(repr(rgba.shape).encode())
-    tex = next((t for t in _CACHE.values() if t.key == digest.hexdigest()), None)
+    digest = _digest(rgba)
+    tex = next((t for t in CACHE.values() if t.key == digest), None)
     if tex is None:  # same pixels under another name (glTF files repeat their images)
-        tex = Texture(digest.hexdigest(), mip_chain(rgba))
-    if len(_CACHE) >= _CACHE_MAX:
-        _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = tex
-    return tex
+        tex = Texture(digest, mip_chain(rgba))
+    return CACHE.put(key, tex)
 
 
 # -- which meshes need it ----------------------------------------------------------------------

@@ -1,15 +1,16 @@
 """Geometry and textures on the device: each mesh's vertex (and index) buffers and each
-texture's bind group, uploaded once and kept by content (least recently used go first)."""
+texture's bind group, uploaded once and kept by content within a byte and an entry budget
+(least recently used go first; see wgpu_shade.assets.cache.LruCache)."""
 
 from __future__ import annotations
 
 import hashlib
-from collections import OrderedDict
 
 import numpy as np
 import wgpu
 
 from ..assets import geometry, textures
+from ..assets.cache import LruCache
 from ..scene import Mesh, Scene
 from ..scene.paths import resolve
 from . import bindings
@@ -39,26 +40,28 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
 
 
 class MeshCache:
-    def __init__(self, device, max_meshes: int) -> None:
+    """Meshes' buffers by content: at most ``max_bytes`` of buffers and ``max_meshes``
+    meshes (None: no such budget)."""
+
+    def __init__(self, device, max_meshes: int | None, max_bytes: int | None = None) -> None:
         self.device = device
-        self.max_meshes = max_meshes
-        self._meshes: OrderedDict = OrderedDict()
         # without vertex colours location 2 reads this one white (instance-rate) vertex
         self.white = device.create_buffer_with_data(data=np.ones(4, np.float32).tobytes(),
                                                     usage=_U.VERTEX)
+        self.cache = LruCache("gpu_meshes", max_bytes, max_meshes, self._bytes)
+
+    def _bytes(self, gm: GpuMesh) -> int:
+        bufs = [b for b in gm.buffers if b is not self.white] + [gm.index]
+        return sum(b.size for b in bufs if b is not None)
 
     def get(self, mesh: Mesh, index: int, scene: Scene, flat: bool,
             textured: bool = False) -> GpuMesh:
         key = (_mesh_key(mesh, scene), flat, scene.is_gl and flat, textured)
-        gm = self._meshes.get(key)
+        gm = self.cache.get(key)
         if gm is not None:
-            self._meshes.move_to_end(key)
             return gm
         md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
-        gm = self._meshes[key] = self._upload(md, flat, scene.is_gl)
-        if len(self._meshes) > self.max_meshes:
-            self._meshes.popitem(last=False)
-        return gm
+        return self.cache.put(key, self._upload(md, flat, scene.is_gl))
 
     def _upload(self, md: geometry.MeshData, flat: bool, gl: bool) -> GpuMesh:
         dev = self.device
@@ -88,21 +91,23 @@ class MeshCache:
 
 
 class TextureCache:
-    def __init__(self, device, layouts: bindings.Layouts, max_textures: int) -> None:
+    """Textures' bind groups by content (Texture.key): at most ``max_bytes`` of mip levels on
+    the device and ``max_textures`` textures (None: no such budget)."""
+
+    def __init__(self, device, layouts: bindings.Layouts, max_textures: int | None,
+                 max_bytes: int | None = None) -> None:
         self.device = device
         self.layouts = layouts
-        self.max_textures = max_textures
-        self._groups: OrderedDict = OrderedDict()  # Texture.key -> bind group
+        self.cache = LruCache("gpu_textures", max_bytes, max_textures, lambda e: e[1])
         self._sampler = device.create_sampler(
             address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
             min_filter="linear", mipmap_filter="linear")
 
     def group(self, tex: textures.Texture):
         """The bind group of a texture (its mip chain uploaded once, shared by content)."""
-        group = self._groups.get(tex.key)
-        if group is not None:
-            self._groups.move_to_end(tex.key)
-            return group
+        hit = self.cache.get(tex.key)
+        if hit is not None:
+            return hit[0]
         w, h = tex.size
         gt = self.device.create_texture(size=(w, h, 1), format="rgba8unorm-srgb",
                                         mip_level_count=len(tex.levels),
@@ -110,10 +115,9 @@ class TextureCache:
         for k, level in enumerate(tex.levels):
             lh, lw = level.shape[:2]
             self.device.queue.write_texture(
-                {"texture": gt, "mip_level": k, "origin": (0, 0, 0)}, level.tobytes(),
+                {"texture": gt, "mip_level": k, "origin": (0, 0, 0)}, memoryview(level),
                 {"offset": 0, "bytes_per_row": 4 * lw, "rows_per_image": lh}, (lw, lh, 1))
-        group = self._groups[tex.key] = self.layouts.bind_group(
+        group = self.layouts.bind_group(
             bindings.TEXTURE, surface_map=gt.create_view(), surface_sampler=self._sampler)
-        if len(self._groups) > self.max_textures:
-            self._groups.popitem(last=False)
+        self.cache.put(tex.key, (group, tex.nbytes))
         return group

@@ -9,6 +9,7 @@ from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from ..assets.cache import LruCache
 from . import bindings
 from .blends import BLENDS
 from .frame import FrameVariant, MeshVariant
@@ -85,10 +86,13 @@ def mesh_groups(mv: MeshVariant, pv: PassVariant) -> tuple[bindings.Group, ...]:
 
 
 class PipelineCache:
-    def __init__(self, device) -> None:
+    """At most ``max_entries`` pipelines (None: no budget), least recently used go first."""
+
+    def __init__(self, device, max_entries: int | None = 256) -> None:
         self.device = device
-        self._by_inputs: dict = {}  # the builder's inputs -> Pipeline
-        self._by_descriptor: dict = {}  # descriptor_key(descriptor) -> Pipeline
+        # the builder's inputs -> Pipeline, and descriptor_key(descriptor) -> Pipeline
+        self._by_inputs = LruCache("pipeline_inputs", None, max_entries)
+        self.cache = self._by_descriptor = LruCache("pipelines", None, max_entries)
         self.compiled = 0
 
     def get(self, inputs: Hashable, build: Callable[[], tuple[dict, tuple[int, ...]]]):
@@ -100,9 +104,9 @@ class PipelineCache:
             pipe = self._by_descriptor.get(key)
             if pipe is None:
                 pipe = Pipeline(self.device.create_render_pipeline(**desc), filled)
-                self._by_descriptor[key] = pipe
+                self._by_descriptor.put(key, pipe)
                 self.compiled += 1
-            self._by_inputs[inputs] = pipe
+            self._by_inputs.put(inputs, pipe)
         return pipe
 
 

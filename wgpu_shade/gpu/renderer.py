@@ -2,6 +2,11 @@
 across frames; each frame writes a few uniforms, records the opaque pass (and the transparency
 passes of passes/) and reads the image back.  ``render`` reads as the frame's steps.
 
+Caches (meshes' buffers, textures, pipelines here; decoded textures, loaded files and file
+expansions in wgpu_shade.assets, process-wide) have byte and entry budgets, least recently used
+going first: the constructor's arguments, and assets.cache.configure; ``cache_stats`` reports
+them.
+
 Threads: one Renderer may be shared; ``render`` holds a lock for the whole frame (its uniforms,
 targets, caches and readback buffers are one set), so frames from several threads run one after
 another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device."""
@@ -15,7 +20,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from .. import assets
+from ..assets import cache as asset_caches
 from ..assets import spectra, textures
+from ..assets.cache import MiB
 from ..image import Image
 from ..plan import Plan, make_plan
 from ..scene import Scene, SceneError, transforms
@@ -45,7 +52,19 @@ class Renderer:
     """Renders Scenes (or dicts / JSON) to Images; reuse one for many frames.  Thread-safe by a
     lock: concurrent ``render`` calls are serialised, one frame at a time."""
 
-    def __init__(self, adapter: str = "auto", max_cached_meshes: int = 64):
+    def __init__(self, adapter: str = "auto", max_cached_meshes: int | None = 64, *,
+                 mesh_cache_bytes: int | None = 256 * MiB,
+                 max_cached_textures: int | None = 64,
+                 texture_cache_bytes: int | None = 256 * MiB,
+                 max_pipelines: int | None = 256,
+                 max_texels: int | None = None):
+        """``max_cached_meshes`` / ``mesh_cache_bytes``: meshes kept on the device and the
+        bytes of their buffers; ``max_cached_textures`` / ``texture_cache_bytes``: textures on
+        the device and the bytes of their mip levels; ``max_pipelines``: compiled pipelines
+        (None: no such budget).  ``max_texels``: texels the images one render decodes may hold
+        (from their headers, before decoding; None: no budget; the side limit is
+        textures.MAX_TEXTURE_SIDE either way)."""
+        self.max_texels = max_texels
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
         self.adapter = gpu.request_adapter(adapter)
         self.device = gpu.request_device(self.adapter, OPTIONAL_FEATURES)
@@ -54,10 +73,11 @@ class Renderer:
         self.limits = self.adapter.limits
         self.layouts = bindings.Layouts(self.device)
         self.uniforms = Uniforms(self.device, self.layouts)
-        self.meshes = MeshCache(self.device, max_cached_meshes)
-        self.textures = TextureCache(self.device, self.layouts, max_cached_meshes)
+        self.meshes = MeshCache(self.device, max_cached_meshes, mesh_cache_bytes)
+        self.textures = TextureCache(self.device, self.layouts, max_cached_textures,
+                                     texture_cache_bytes)
         self.targets = Targets(self.device)
-        self.pipelines = PipelineCache(self.device)
+        self.pipelines = PipelineCache(self.device, max_pipelines)
         self.passes: dict[str, TransparencyPass] = {name: cls(self)
                                                     for name, cls in PASSES.items()}
         self._modules: dict = {}
@@ -68,12 +88,18 @@ class Renderer:
     def pipelines_compiled(self) -> int:
         return self.pipelines.compiled
 
+    def cache_stats(self) -> dict[str, dict[str, int | None]]:
+        """{cache: {"bytes", "entries", "max_bytes", "max_entries", "evictions"}}: this
+        Renderer's device caches and the process's asset caches."""
+        own = (self.meshes.cache, self.textures.cache, self.pipelines.cache)
+        return {**asset_caches.stats(), **{c.name: asset_caches.describe(c) for c in own}}
+
     # -- a frame ----------------------------------------------------------------------------
     def render(self, scene: Scene | dict | str | Path) -> Image:
         """The scene's image; threads calling this wait for each other (one frame at a time).
         In a forked child of a process that had a device it raises ForkedDeviceError."""
         gpu.check_not_forked()  # before the lock: fork may have copied it held
-        with self._lock:
+        with self._lock, textures.texel_budget(self.max_texels):
             return self._render(scene)
 
     def _render(self, scene: Scene | dict | str | Path) -> Image:

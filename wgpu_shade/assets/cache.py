@@ -1,0 +1,125 @@
+"""Bounded caches: least recently used entries go first once a cache is over its byte or entry
+budget (the newest entry always stays, so one item bigger than the budget is still kept until
+the next one comes).  The module-level caches of the assets (decoded textures, loaded mesh
+files, file expansions) are registered here by name: :func:`configure` sets their budgets for
+the whole process, :func:`stats` reports their sizes (the service's /metrics)."""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from typing import Any
+
+import numpy as np
+
+MiB = 1 << 20
+
+
+class LruCache:
+    """``max_bytes`` (None: no byte budget) and ``max_entries`` (None: no entry budget) bound
+    it; ``sizeof(value)`` is an entry's size in bytes.  Thread-safe."""
+
+    def __init__(self, name: str, max_bytes: int | None, max_entries: int | None,
+                 sizeof: Callable[[Any], int] = lambda v: 0) -> None:
+        self.name, self.sizeof = name, sizeof
+        self.max_bytes, self.max_entries = max_bytes, max_entries
+        self._items: OrderedDict = OrderedDict()  # key -> (value, bytes), least recent first
+        self._lock = threading.Lock()
+        self.nbytes = 0
+        self.evictions = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def get(self, key: Hashable, default: Any = None) -> Any:
+        with self._lock:
+            hit = self._items.get(key)
+            if hit is None:
+                return default
+            self._items.move_to_end(key)
+            return hit[0]
+
+    def put(self, key: Hashable, value: Any) -> Any:
+        size = int(self.sizeof(value))
+        with self._lock:
+            old = self._items.pop(key, None)
+            if old is not None:
+                self.nbytes -= old[1]
+            self._items[key] = (value, size)
+            self.nbytes += size
+            self._evict()
+        return value
+
+    def values(self) -> list:
+        with self._lock:
+            return [v for v, _ in self._items.values()]
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+            self.nbytes = 0
+
+    def set_limits(self, max_bytes: int | None = None, max_entries: int | None = None) -> None:
+        with self._lock:
+            self.max_bytes, self.max_entries = max_bytes, max_entries
+            self._evict()
+
+    def _over(self) -> bool:
+        return ((self.max_bytes is not None and self.nbytes > self.max_bytes)
+                or (self.max_entries is not None and len(self._items) > self.max_entries))
+
+    def _evict(self) -> None:
+        while len(self._items) > 1 and self._over():
+            _, (_, size) = self._items.popitem(last=False)
+            self.nbytes -= size
+            self.evictions += 1
+
+
+def array_bytes(*objs: Any) -> int:
+    """Bytes of the numpy arrays in ``objs`` (nested lists, tuples, dicts and objects with
+    ``__dict__``, as far as numpy arrays go; each array counted once)."""
+    seen: set[int] = set()
+    total, stack = 0, list(objs)
+    while stack:
+        o = stack.pop()
+        if id(o) in seen:
+            continue
+        seen.add(id(o))
+        if isinstance(o, np.ndarray):
+            total += o.nbytes
+        elif isinstance(o, (list, tuple)):
+            stack.extend(o)
+        elif isinstance(o, dict):
+            stack.extend(o.values())
+        elif hasattr(o, "__dict__") and not isinstance(o, type):
+            stack.extend(vars(o).values())
+    return total
+
+
+REGISTRY: dict[str, LruCache] = {}
+
+
+def register(cache: LruCache) -> LruCache:
+    REGISTRY[cache.name] = cache
+    return cache
+
+
+def configure(**budgets: tuple[int | None, int | None]) -> None:
+    """Budgets of the process's asset caches by name: ``configure(textures=(bytes, entries))``;
+    names: those of :data:`REGISTRY` (textures, mesh_files, file_expansions)."""
+    for name, (max_bytes, max_entries) in budgets.items():
+        if name not in REGISTRY:
+            raise ValueError(f"no cache {name!r} (allowed: {', '.join(sorted(REGISTRY))})")
+        REGISTRY[name].set_limits(max_bytes, max_entries)
+
+
+def stats() -> dict[str, dict[str, int | None]]:
+    """{name: {"bytes", "entries", "max_bytes", "max_entries", "evictions"}} of the asset
+    caches."""
+    return {c.name: describe(c) for c in REGISTRY.values()}
+
+
+def describe(c: LruCache) -> dict[str, int | None]:
+    return {"bytes": c.nbytes, "entries": len(c), "max_bytes": c.max_bytes,
+            "max_entries": c.max_entries, "evictions": c.evictions}

@@ -1,0 +1,70 @@
+"""Images before they are decoded: the side limit and the texel budget of a render, both
+checked from an image's header (PIL opens lazily), so a decompression bomb is refused before
+its pixels exist.  textures.py (diffuse and alpha textures) and gltf.py (metallic-roughness
+textures) decode nothing without :func:`check_size`."""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import io
+
+from ..scene import SceneError
+
+MAX_TEXTURE_SIDE = 8192
+
+
+def check_size(img, where: str) -> None:
+    """A side limit from the image's header (``img`` opened, not decoded), and the texel
+    budget of the render (see :func:`texel_budget`)."""
+    w, h = img.size
+    if not (1 <= w <= MAX_TEXTURE_SIDE and 1 <= h <= MAX_TEXTURE_SIDE):
+        raise SceneError(f"{where}: texture is {w}x{h} (allowed 1..{MAX_TEXTURE_SIDE} a side)")
+    charge_texels(w * h, where)
+
+
+class TexelBudgetError(SceneError):
+    """The images a render decodes hold more texels than its ``max_texels``."""
+
+    def __init__(self, where: str, texels: int, total: int, limit: int) -> None:
+        super().__init__(f"{where}: decoding this texture ({texels} texels) would make the "
+                         f"render's decoded texels {total}, over max_texels ({limit}; "
+                         f"allowed 1..{limit} texels a render)")
+        self.limit_name, self.value, self.limit = "max_texels", total, limit
+
+
+_BUDGET: contextvars.ContextVar[list | None] = contextvars.ContextVar("texel_budget",
+                                                                      default=None)
+
+
+@contextlib.contextmanager
+def texel_budget(max_texels: int | None):
+    """Within it, the images decoded (diffuse, alpha and metallic-roughness textures) may hold
+    ``max_texels`` texels in all (None: no budget); the check is made from each image's header,
+    before it is decoded, and raises :class:`TexelBudgetError`."""
+    token = _BUDGET.set(None if max_texels is None else [int(max_texels), 0])
+    try:
+        yield
+    finally:
+        _BUDGET.reset(token)
+
+
+def charge_texels(n: int, where: str) -> None:
+    budget = _BUDGET.get()
+    if budget is None:
+        return
+    if budget[1] + n > budget[0]:
+        raise TexelBudgetError(where, n, budget[1] + n, budget[0])
+    budget[1] += n
+
+
+def reopened(img):
+    """A fresh, undecoded copy of an opened image whose bytes are in memory (trimesh's images
+    of a glTF file): decoding it leaves the cached file's image undecoded, so the pixels go
+    when the texture is made."""
+    from PIL import Image as PILImage
+
+    fp = getattr(img, "fp", None)
+    if hasattr(fp, "getvalue"):  # the encoded bytes, not the pixels: a cheap copy
+        return PILImage.open(io.BytesIO(fp.getvalue()))
+    return img
