@@ -37,7 +37,7 @@ import numpy as np
 
 from ..scene import Material, Mesh, SceneError
 from . import meshfiles
-from .cache import MiB, LruCache, array_bytes, register
+from .cache import LruCache, MiB, array_bytes, register
 from .images import check_size, reopened
 
 GLTF_SUFFIXES = (".glb", ".gltf")

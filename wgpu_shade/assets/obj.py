@@ -33,7 +33,7 @@ from pathlib import Path
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve
 from . import meshfiles
-from .cache import MiB, LruCache, array_bytes, register
+from .cache import LruCache, MiB, array_bytes, register
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
 from .normals import weld

@@ -30,7 +30,7 @@ import numpy as np
 from ..image import srgb_encode
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve
-from .cache import MiB, LruCache, register
+from .cache import LruCache, MiB, register
 from .gltf import embedded_image
 from .images import MAX_TEXTURE_SIDE, TexelBudgetError, check_size, reopened, texel_budget
 
