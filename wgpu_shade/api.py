@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .assets import geometry
+from .assets import cache, geometry
 from .gpu import ForkedDeviceError, NoAdapterError, Renderer
 from .image import Image
 from .reference import render_reference
@@ -41,5 +41,13 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
+def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
+    """(bytes, entries) budgets of the process's asset caches, by name: ``textures`` (decoded
+    textures' mip levels), ``mesh_files`` (loaded glTF files), ``file_expansions`` (mesh files
+    split by material); None: no such budget.  A Renderer's own device caches take theirs as
+    its arguments; ``Renderer.cache_stats()`` reports them all."""
+    cache.configure(**budgets)
+
+
 __all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "Renderer", "Scene", "SceneError",
-           "render", "render_reference", "triangle_count"]
+           "configure_caches", "render", "render_reference", "triangle_count"]

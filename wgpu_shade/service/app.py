@@ -15,10 +15,14 @@ if TYPE_CHECKING:
     from ..api import Renderer
 
 
-def _default_factory() -> Renderer:
-    from ..api import Renderer
+def _default_factory(cfg: ServiceConfig) -> Callable[[], Renderer]:
+    def make() -> Renderer:
+        from ..api import Renderer, configure_caches
 
-    return Renderer()
+        configure_caches(**cfg.asset_caches())
+        return Renderer(**cfg.renderer_args())
+
+    return make
 
 
 def _check_trimesh() -> None:
@@ -45,7 +49,8 @@ def create_app(config: ServiceConfig | None = None,
     _check_trimesh()
     cfg = config or ServiceConfig.from_env()
     metrics = Metrics()
-    worker = RenderWorker(renderer_factory or _default_factory, cfg.queue_size, metrics)
+    worker = RenderWorker(renderer_factory or _default_factory(cfg), cfg.queue_size, metrics)
+    metrics.watch_caches(lambda: worker.renderer)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):

@@ -28,6 +28,13 @@ class ServiceConfig:
     max_upload_files: int = 8
     max_upload_bytes: int = 16 << 20  # all uploaded files together
     max_abs_number: float = 1e9  # any number in the scene
+    max_texels: int = 4096 * 4096  # texels of the images a render decodes (from their headers)
+    # caches, least recently used first out (bytes; and entries for the pipelines)
+    texture_cache_bytes: int = 128 << 20  # decoded textures' 8-bit mip levels
+    gpu_texture_cache_bytes: int = 128 << 20  # the same levels on the device
+    mesh_cache_bytes: int = 128 << 20  # meshes' vertex and index buffers on the device
+    file_cache_bytes: int = 128 << 20  # loaded glTF files, and mesh files split by material
+    max_pipelines: int = 256  # compiled render pipelines
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -47,6 +54,17 @@ class ServiceConfig:
                     raise ValueError(f"{ENV_PREFIX}{f.name.upper()}={raw!r} is not "
                                      f"a valid {type(f.default).__name__}") from None
         return cls(**kw)
+
+    def renderer_args(self) -> dict[str, int]:
+        """The Renderer's arguments for these limits."""
+        return {"max_texels": self.max_texels, "texture_cache_bytes": self.gpu_texture_cache_bytes,
+                "mesh_cache_bytes": self.mesh_cache_bytes, "max_pipelines": self.max_pipelines}
+
+    def asset_caches(self) -> dict[str, tuple[int | None, int | None]]:
+        """The budgets of the process's asset caches (api.configure_caches)."""
+        return {"textures": (self.texture_cache_bytes, 32),
+                "mesh_files": (self.file_cache_bytes, 8),
+                "file_expansions": (self.file_cache_bytes, 64)}
 
     def to_env(self) -> dict[str, str]:
         return {ENV_PREFIX + f.name.upper(): str(getattr(self, f.name)) for f in fields(self)}

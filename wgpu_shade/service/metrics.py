@@ -11,6 +11,8 @@ the live workers').  A worker's live gauges are dropped when it exits (:meth:`Me
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from typing import Any
 
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, generate_latest
 from prometheus_client import multiprocess as mp
@@ -58,6 +60,30 @@ class Metrics:
                                  buckets=BUCKETS, registry=own)
         self.render = Histogram(f"{P}_render_seconds", "Device time of successful renders.",
                                 buckets=BUCKETS, registry=own)
+        self.cache_bytes = Gauge(f"{P}_cache_bytes", "Bytes held by each cache (summed over "
+                                 "worker processes).", ["cache"], registry=own,
+                                 multiprocess_mode="livesum")
+        self.cache_entries = Gauge(f"{P}_cache_entries", "Entries of each cache (summed over "
+                                   "worker processes).", ["cache"], registry=own,
+                                   multiprocess_mode="livesum")
+        self.cache_budget = Gauge(f"{P}_cache_budget_bytes", "Byte budget of each cache (a "
+                                  "worker process's; 0: entries only).", ["cache"],
+                                  registry=own, multiprocess_mode="livemax")
+        self._renderer: Callable[[], Any] = lambda: None
+
+    # -- the caches' sizes, refreshed on each request and scrape
+    def watch_caches(self, renderer: Callable[[], Any]) -> None:
+        """``renderer()``: the Renderer (or None) whose ``cache_stats()`` the gauges show."""
+        self._renderer = renderer
+        self.refresh_caches()
+
+    def refresh_caches(self) -> None:
+        r = self._renderer()
+        stats = getattr(r, "cache_stats", None)
+        for name, s in (stats() if stats else {}).items():
+            self.cache_bytes.labels(cache=name).set(s["bytes"])
+            self.cache_entries.labels(cache=name).set(s["entries"])
+            self.cache_budget.labels(cache=name).set(s["max_bytes"] or 0)
 
     # -- the worker's state, as it changes
     def set_queue_depth(self, n: int) -> None:
@@ -77,12 +103,15 @@ class Metrics:
         self.renders.inc()
         self.latency.observe(request_s)
         self.render.observe(render_s)
+        self.refresh_caches()
 
     def failed(self, kind: str) -> None:
         self.failures.labels(kind=kind).inc()
+        self.refresh_caches()
 
     def text(self) -> bytes:
         """The Prometheus text format (0.0.4), of every worker process when shared."""
+        self.refresh_caches()
         return generate_latest(self.registry)
 
     def close(self) -> None:

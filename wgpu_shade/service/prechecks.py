@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import base64
 import binascii
+import io
 import json
 import re
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import numpy as np
@@ -125,9 +126,22 @@ def _list(data: dict, key: str) -> list:
     return value if isinstance(value, list) else []
 
 
-def _check_textures(data: dict, uploads: Collection[str]) -> None:
-    """A material's texture fields name uploaded image files, never server paths."""
-    found = []
+def _texels(data: bytes) -> int:
+    """Texels of an uploaded image from its header (nothing decoded; 0 if PIL cannot read the
+    header: the renderer reports that)."""
+    from PIL import Image as PILImage
+
+    try:
+        with PILImage.open(io.BytesIO(data)) as img:
+            return img.size[0] * img.size[1]
+    except Exception:  # PIL raises many kinds, DecompressionBombError among them
+        return 0
+
+
+def _check_textures(data: dict, uploads: Collection[str], cfg: ServiceConfig) -> None:
+    """A material's texture fields name uploaded image files, never server paths; the images
+    they name hold at most max_texels texels together (read from their headers)."""
+    found, named = [], set()
     if isinstance(data.get("materials"), dict):
         found += [(f"materials.{k}", m) for k, m in data["materials"].items()]
     for i, m in enumerate(_list(data, "meshes")):
@@ -145,6 +159,10 @@ def _check_textures(data: dict, uploads: Collection[str]) -> None:
             if not name.lower().endswith(IMAGE_SUFFIXES):
                 raise invalid(f"{path}.{key}: {name!r} is not an image file "
                                f"({', '.join(IMAGE_SUFFIXES)})")
+            named.add(name)
+    if isinstance(uploads, Mapping):
+        total = sum(_texels(uploads[name]) for name in sorted(named))
+        check_limit(cfg, "max_texels", total, "texels of the scene's textures")
 
 
 def _check_distributions(data: dict, uploads: Collection[str]) -> None:
@@ -202,7 +220,7 @@ def precheck(data: Any, fmt: str, cfg: ServiceConfig, uploads: Collection[str] =
                 n_vert, n_face = n_vert + v, n_face + f
                 check_limit(cfg, "max_vertices", n_vert, "inline vertices")
                 check_limit(cfg, "max_triangles", n_face, "inline triangles")
-    _check_textures(data, uploads)
+    _check_textures(data, uploads, cfg)
     _check_distributions(data, uploads)
     _check_tree(data, cfg)
     render = data.get("render", {})
