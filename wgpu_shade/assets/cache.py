@@ -1,6 +1,6 @@
 """Bounded caches: least recently used entries go first once a cache is over its byte or entry
-budget (the newest entry always stays, so one item bigger than the budget is still kept until
-the next one comes).  The module-level caches of the assets (decoded textures, loaded mesh
+budget, so a cache never holds more than its budget (an item bigger than the whole budget is
+not kept at all: a render that uses it twice keeps it for itself, see images.render_scope).  The module-level caches of the assets (decoded textures, loaded mesh
 files, file expansions) are registered here by name: :func:`configure` sets their budgets for
 the whole process, :func:`stats` reports their sizes (the service's /metrics)."""
 
@@ -70,7 +70,7 @@ class LruCache:
                 or (self.max_entries is not None and len(self._items) > self.max_entries))
 
     def _evict(self) -> None:
-        while len(self._items) > 1 and self._over():
+        while self._items and self._over():
             _, (_, size) = self._items.popitem(last=False)
             self.nbytes -= size
             self.evictions += 1

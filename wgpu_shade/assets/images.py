@@ -33,29 +33,42 @@ class TexelBudgetError(SceneError):
         self.limit_name, self.value, self.limit = "max_texels", total, limit
 
 
-_BUDGET: contextvars.ContextVar[list | None] = contextvars.ContextVar("texel_budget",
+class _Scope:
+    def __init__(self, max_texels: int | None) -> None:
+        self.max_texels, self.used = max_texels, 0
+        self.memo: dict = {}  # what this render has made (textures.load), whatever the caches
+
+
+_SCOPE: contextvars.ContextVar[_Scope | None] = contextvars.ContextVar("render_scope",
                                                                       default=None)
 
 
 @contextlib.contextmanager
 def texel_budget(max_texels: int | None):
-    """Within it, the images decoded (diffuse, alpha and metallic-roughness textures) may hold
-    ``max_texels`` texels in all (None: no budget); the check is made from each image's header,
-    before it is decoded, and raises :class:`TexelBudgetError`."""
-    token = _BUDGET.set(None if max_texels is None else [int(max_texels), 0])
+    """One render's scope: within it, the images decoded (diffuse, alpha and metallic-roughness
+    textures) may hold ``max_texels`` texels in all (None: no budget; the check is made from each
+    image's header, before it is decoded, and raises :class:`TexelBudgetError`), and a texture
+    is decoded once however often the render asks for it (:func:`render_memo`)."""
+    token = _SCOPE.set(_Scope(None if max_texels is None else int(max_texels)))
     try:
         yield
     finally:
-        _BUDGET.reset(token)
+        _SCOPE.reset(token)
+
+
+def render_memo() -> dict | None:
+    """The current render's own memo of textures (None outside :func:`texel_budget`)."""
+    scope = _SCOPE.get()
+    return None if scope is None else scope.memo
 
 
 def charge_texels(n: int, where: str) -> None:
-    budget = _BUDGET.get()
-    if budget is None:
+    scope = _SCOPE.get()
+    if scope is None or scope.max_texels is None:
         return
-    if budget[1] + n > budget[0]:
-        raise TexelBudgetError(where, n, budget[1] + n, budget[0])
-    budget[1] += n
+    if scope.used + n > scope.max_texels:
+        raise TexelBudgetError(where, n, scope.used + n, scope.max_texels)
+    scope.used += n
 
 
 def reopened(img):

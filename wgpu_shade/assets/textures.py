@@ -32,7 +32,14 @@ from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve
 from .cache import LruCache, MiB, register
 from .gltf import embedded_image
-from .images import MAX_TEXTURE_SIDE, TexelBudgetError, check_size, reopened, texel_budget
+from .images import (
+    MAX_TEXTURE_SIDE,
+    TexelBudgetError,
+    check_size,
+    render_memo,
+    reopened,
+    texel_budget,
+)
 
 __all__ = ["CACHE", "MAX_TEXTURE_SIDE", "Texture", "TexelBudgetError", "check_size", "load",
            "lod", "mip_chain", "sample", "srgb_decode", "texel_budget"]
@@ -226,10 +233,16 @@ def _digest(rgba: np.ndarray) -> str:
 
 
 def load(material: Material, base_dir: str | None, where: str = "material") -> Texture:
-    """The material's texture (a 1×1 white one when it names none), cached by file stamps."""
+    """The material's texture (a 1×1 white one when it names none), cached by file stamps (and
+    within a render, whatever the cache keeps, in the render's memo)."""
     key = (_stamp(material.diffuse_texture, base_dir), _stamp(material.alpha_texture, base_dir))
-    hit = CACHE.get(key)
+    memo = render_memo()
+    hit = memo.get(key) if memo is not None else None
+    if hit is None:
+        hit = CACHE.get(key)
     if hit is not None:
+        if memo is not None:
+            memo[key] = hit
         return hit
     if material.diffuse_texture is not None:
         where_d = f"{where}.diffuse_texture"
@@ -247,6 +260,8 @@ def load(material: Material, base_dir: str | None, where: str = "material") -> T
     tex = next((t for t in CACHE.values() if t.key == digest), None)
     if tex is None:  # same pixels under another name (glTF files repeat their images)
         tex = Texture(digest, mip_chain(rgba))
+    if memo is not None:
+        memo[key] = tex
     return CACHE.put(key, tex)
 
 

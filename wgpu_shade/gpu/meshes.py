@@ -55,13 +55,17 @@ class MeshCache:
         return sum(b.size for b in bufs if b is not None)
 
     def get(self, mesh: Mesh, index: int, scene: Scene, flat: bool,
-            textured: bool = False) -> GpuMesh:
+            textured: bool = False, memo: dict | None = None) -> GpuMesh:
+        """The mesh's buffers; ``memo``: a frame's own {key: GpuMesh}, so a frame uploads a
+        mesh once even when the cache cannot keep it."""
         key = (_mesh_key(mesh, scene), flat, scene.is_gl and flat, textured)
-        gm = self.cache.get(key)
-        if gm is not None:
-            return gm
-        md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
-        return self.cache.put(key, self._upload(md, flat, scene.is_gl))
+        gm = (memo or {}).get(key) or self.cache.get(key)
+        if gm is None:
+            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
+            gm = self.cache.put(key, self._upload(md, flat, scene.is_gl))
+        if memo is not None:
+            memo[key] = gm
+        return gm
 
     def _upload(self, md: geometry.MeshData, flat: bool, gl: bool) -> GpuMesh:
         dev = self.device
@@ -103,9 +107,10 @@ class TextureCache:
             address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
             min_filter="linear", mipmap_filter="linear")
 
-    def group(self, tex: textures.Texture):
-        """The bind group of a texture (its mip chain uploaded once, shared by content)."""
-        hit = self.cache.get(tex.key)
+    def group(self, tex: textures.Texture, memo: dict | None = None):
+        """The bind group of a texture (its mip chain uploaded once, shared by content);
+        ``memo``: a frame's own {Texture.key: group}, as for meshes."""
+        hit = (memo or {}).get(tex.key) or self.cache.get(tex.key)
         if hit is not None:
             return hit[0]
         w, h = tex.size
@@ -120,4 +125,6 @@ class TextureCache:
         group = self.layouts.bind_group(
             bindings.TEXTURE, surface_map=gt.create_view(), surface_sampler=self._sampler)
         self.cache.put(tex.key, (group, tex.nbytes))
+        if memo is not None:
+            memo[tex.key] = (group, tex.nbytes)
         return group

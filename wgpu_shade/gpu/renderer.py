@@ -157,11 +157,13 @@ class Renderer:
         r = scene.render
         mapped = [textures.mesh_material(scene, m, f"meshes.{i}")
                   for i, m in enumerate(scene.meshes)]
-        meshes = [self._mesh(scene, i, mapped[i] is not None) for i in range(len(scene.meshes))]
+        memo: dict = {}  # the frame's own: each mesh and texture uploaded once, cached or not
+        meshes = [self._mesh(scene, i, mapped[i] is not None, memo)
+                  for i in range(len(scene.meshes))]
         for i, t in enumerate(mapped):
             spectra.check_rgb_only(r, f"meshes.{i}", t is not None)
         groups = [None if t is None else self.textures.group(textures.load(
-            t, scene.base_dir, textures.material_path(m, i)))
+            t, scene.base_dir, textures.material_path(m, i)), memo)
             for i, (m, t) in enumerate(zip(scene.meshes, mapped, strict=True))]
         models = [m.transform.to_matrix() @ transforms.translation(gm.center)
                   for m, gm in zip(scene.meshes, meshes, strict=True)]
@@ -173,9 +175,9 @@ class Renderer:
             frame.depth_target = self.targets.get(r.width, r.height, fmt, 1, True)
         return frame
 
-    def _mesh(self, scene: Scene, i: int, textured: bool) -> GpuMesh:
+    def _mesh(self, scene: Scene, i: int, textured: bool, memo: dict | None = None) -> GpuMesh:
         m = scene.meshes[i]
-        gm = self.meshes.get(m, i, scene, scene.render.shading == "flat", textured)
+        gm = self.meshes.get(m, i, scene, scene.render.shading == "flat", textured, memo)
         variant = MeshVariant(gm.vertex_colors, gm.textured, scene.mesh_cull(m),
                               scene.mesh_two_side(m))
         return replace(gm, variant=variant)
