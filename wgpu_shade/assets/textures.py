@@ -98,7 +98,7 @@ def _halve(rows: np.ndarray, in_h: int, in_w: int) -> np.ndarray:
     return rows.reshape(h, rows.shape[0] // h, w, rows.shape[1] // w, 4).mean((1, 3))
 
 
-MIP_BAND_TEXELS = 1 << 20  # level-0 texels a band of the mip chain reads at once
+MIP_BAND_TEXELS = 1 << 18  # level-0 texels a band of the mip chain reads at once
 
 
 def mip_chain(rgba8: np.ndarray, band_texels: int = MIP_BAND_TEXELS) -> list[np.ndarray]:
