@@ -202,10 +202,13 @@ def test_8192_png_texture_renders_in_bounded_memory(tmp_path, big_png):
               f"peak +{peak:.0f} MiB, after +{after:.0f} MiB")
         assert r.status_code == 200, r.text
         assert peak < 1024, peak
-        assert after < 256, after  # the 341 MiB chain is over each 128 MiB cache budget
         t = time.perf_counter()
         assert upload(c, textured_plane("w.png"), {"w.png": png(64, 64)}).status_code == 200
-        assert time.perf_counter() - t < 2
+        took = time.perf_counter() - t
+        after_next = rss_mib(pid) - base  # the device frees what a frame used on its next one
+        print(f"the next request: {took:.2f} s, RSS after it +{after_next:.0f} MiB")
+        assert took < 2
+        assert after_next < 128, after_next  # the 341 MiB chain is over each cache's 128 MiB
 
 
 def test_mip_chain_memory_is_a_few_bands():

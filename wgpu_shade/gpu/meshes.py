@@ -18,6 +18,9 @@ from .frame import GpuMesh
 
 _U = wgpu.BufferUsage
 _T = wgpu.TextureUsage
+# a texture goes up in pieces of about this size, the queue drained between them, so the staging
+# copies wgpu makes of the data stay this size however large the texture
+UPLOAD_CHUNK_BYTES = 32 << 20
 
 
 def _mesh_key(mesh: Mesh, scene: Scene) -> str:
@@ -103,6 +106,7 @@ class TextureCache:
         self.device = device
         self.layouts = layouts
         self.cache = LruCache("gpu_textures", max_bytes, max_textures, lambda e: e[1])
+        self._fence = device.create_buffer(size=4, usage=_U.COPY_SRC)
         self._sampler = device.create_sampler(
             address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
             min_filter="linear", mipmap_filter="linear")
@@ -117,11 +121,20 @@ class TextureCache:
         gt = self.device.create_texture(size=(w, h, 1), format="rgba8unorm-srgb",
                                         mip_level_count=len(tex.levels),
                                         usage=_T.TEXTURE_BINDING | _T.COPY_DST)
+        staged = 0  # bytes written since the queue last finished its work
         for k, level in enumerate(tex.levels):
             lh, lw = level.shape[:2]
-            self.device.queue.write_texture(
-                {"texture": gt, "mip_level": k, "origin": (0, 0, 0)}, memoryview(level),
-                {"offset": 0, "bytes_per_row": 4 * lw, "rows_per_image": lh}, (lw, lh, 1))
+            rows = max(1, UPLOAD_CHUNK_BYTES // (4 * lw))
+            for y in range(0, lh, rows):
+                part = level[y:y + rows]
+                self.device.queue.write_texture(
+                    {"texture": gt, "mip_level": k, "origin": (0, y, 0)}, part,
+                    {"offset": 0, "bytes_per_row": 4 * lw, "rows_per_image": len(part)},
+                    (lw, len(part), 1))
+                staged += part.nbytes
+                if staged >= UPLOAD_CHUNK_BYTES:  # let the staging copies go before the next
+                    self.device.queue.read_buffer(self._fence)  # submits, waits for the queue
+                    staged = 0
         group = self.layouts.bind_group(
             bindings.TEXTURE, surface_map=gt.create_view(), surface_sampler=self._sampler)
         self.cache.put(tex.key, (group, tex.nbytes))
