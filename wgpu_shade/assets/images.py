@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import ctypes
+import ctypes.util
+import functools
 import io
 
 from ..scene import SceneError
@@ -49,9 +52,10 @@ def texel_budget(max_texels: int | None):
     textures) may hold ``max_texels`` texels in all (None: no budget; the check is made from each
     image's header, before it is decoded, and raises :class:`TexelBudgetError`), and a texture
     is decoded once however often the render asks for it (:func:`render_memo`)."""
-    token = _SCOPE.set(_Scope(None if max_texels is None else int(max_texels)))
+    scope = _Scope(None if max_texels is None else int(max_texels))
+    token = _SCOPE.set(scope)
     try:
-        yield
+        yield scope
     finally:
         _SCOPE.reset(token)
 
@@ -64,11 +68,31 @@ def render_memo() -> dict | None:
 
 def charge_texels(n: int, where: str) -> None:
     scope = _SCOPE.get()
-    if scope is None or scope.max_texels is None:
+    if scope is None:
         return
-    if scope.used + n > scope.max_texels:
+    if scope.max_texels is not None and scope.used + n > scope.max_texels:
         raise TexelBudgetError(where, n, scope.used + n, scope.max_texels)
     scope.used += n
+
+
+TRIM_AFTER_TEXELS = 1 << 22  # a render that decoded this many texels gives freed memory back
+
+
+@functools.cache
+def _malloc_trim():
+    name = ctypes.util.find_library("c")
+    libc = ctypes.CDLL(name) if name else None
+    return getattr(libc, "malloc_trim", None)
+
+
+def trim_heap() -> None:
+    """Give the heap's free memory back to the system (glibc's ``malloc_trim``; elsewhere
+    nothing).  Once a large block has been freed, glibc serves the next ones of that size from
+    its heap rather than from fresh mappings, and keeps what they leave: measured, 20 distinct
+    2048² textures left 230 MiB of free heap resident that this returns."""
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
 
 
 def reopened(img):

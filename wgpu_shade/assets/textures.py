@@ -112,10 +112,21 @@ def mip_chain(rgba8: np.ndarray, band_texels: int = MIP_BAND_TEXELS) -> list[np.
     are the same bytes."""
     shapes = _level_shapes(*rgba8.shape[:2])
     levels = [rgba8] + [np.empty((h, w, 4), np.uint8) for h, w in shapes[1:]]
-    held: list[np.ndarray | None] = [None] * len(shapes)
+    held: list[np.ndarray | None] = [None] * len(shapes)  # a row kept back for the next pair
     done = [0] * len(shapes)  # rows of each level made so far
+    band = max(2, 2 * (band_texels // (2 * rgba8.shape[1])))
+    for y in range(0, rgba8.shape[0], band):
+        lin = rgba8[y:y + band].astype(np.float64) / 255.0
+        lin[..., :3] = srgb_decode(lin[..., :3])
+        _flow(lin, shapes, levels, held, done)
+    return levels
 
-    def arrive(k: int, rows: np.ndarray) -> None:  # linear rows of level k, in order
+
+def _flow(rows: np.ndarray, shapes: list, levels: list, held: list, done: list) -> None:
+    """Linear rows of level 0, in order, through the levels below it (a loop, not a recursive
+    closure: that would be a reference cycle holding the levels until the collector ran)."""
+    k = 0
+    while True:
         if k:
             levels[k][done[k]:done[k] + len(rows)] = _encode8(rows)
         done[k] += len(rows)
@@ -129,16 +140,9 @@ def mip_chain(rgba8: np.ndarray, band_texels: int = MIP_BAND_TEXELS) -> list[np.
                 rows = np.concatenate([rows, rows[-1:]], 0)
             else:
                 held[k], rows = rows[-1:], rows[:-1]
-        if len(rows):
-            arrive(k + 1, _halve(rows, in_h, in_w))
-
-    w0 = rgba8.shape[1]
-    band = max(2, 2 * (band_texels // (2 * w0)))
-    for y in range(0, rgba8.shape[0], band):
-        lin = rgba8[y:y + band].astype(np.float64) / 255.0
-        lin[..., :3] = srgb_decode(lin[..., :3])
-        arrive(0, lin)
-    return levels
+        if not len(rows):
+            return
+        rows, k = _halve(rows, in_h, in_w), k + 1
 
 
 def _decoded(level: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from .. import assets
 from ..assets import cache as asset_caches
-from ..assets import spectra, textures
+from ..assets import images, spectra, textures
 from ..assets.cache import MiB
 from ..image import Image
 from ..plan import Plan, make_plan
@@ -99,8 +99,12 @@ class Renderer:
         """The scene's image; threads calling this wait for each other (one frame at a time).
         In a forked child of a process that had a device it raises ForkedDeviceError."""
         gpu.check_not_forked()  # before the lock: fork may have copied it held
-        with self._lock, textures.texel_budget(self.max_texels):
-            return self._render(scene)
+        with self._lock:
+            with textures.texel_budget(self.max_texels) as scope:
+                img = self._render(scene)
+            if scope.used >= images.TRIM_AFTER_TEXELS:  # its textures are gone: give back
+                images.trim_heap()                     # the heap they leave (see trim_heap)
+            return img
 
     def _render(self, scene: Scene | dict | str | Path) -> Image:
         t0 = time.perf_counter()
