@@ -1,6 +1,7 @@
 """Bounded caches: least recently used entries go first once a cache is over its byte or entry
 budget, so a cache never holds more than its budget (an item bigger than the whole budget is
-not kept at all, and evicts nothing: a render that uses it twice keeps it for itself, see images.render_scope).  The module-level caches of the assets (decoded textures, loaded mesh
+not kept at all, and evicts nothing: a render that uses it twice keeps it for itself, see
+images.texel_budget).  The module-level caches of the assets (decoded textures, loaded mesh
 files, file expansions) are registered here by name: :func:`configure` sets their budgets for
 the whole process, :func:`stats` reports their sizes (the service's /metrics)."""
 
