@@ -329,6 +329,7 @@ def test_renderer_cache_budgets_and_texel_budget(tmp_path):
         assert stats["gpu_textures"]["bytes"] <= 400_000 and stats["gpu_textures"]["entries"] == 1
         assert stats["pipelines"]["entries"] <= 4
     assert stats["gpu_textures"]["evictions"] == 2
+    assert 0 < stats["targets"]["bytes"] <= stats["targets"]["max_bytes"]
     assert textures.CACHE.max_bytes is not None and stats["textures"]["entries"] >= 1
     two = textured_plane(str(tmp_path / "t3.png"), 16)  # two textures not decoded yet
     two["materials"]["u"] = {"diffuse_texture": str(tmp_path / "t4.png")}

@@ -86,7 +86,7 @@ def resample(angles_deg, intensity) -> np.ndarray:
     return table / peak
 
 
-@functools.cache
+@functools.lru_cache(maxsize=32)  # by path and time: each service request's uploads are new
 def _ies_table(path: str, mtime: int) -> np.ndarray:
     v, h, cd = parse_ies(Path(path).read_text(errors="replace"))
     return resample(v, azimuth_mean(h, cd))

@@ -34,12 +34,12 @@ REFLECTANCE_TERMS = ("ambient", "diffuse", "specular")
 MATERIAL_TERMS = (*REFLECTANCE_TERMS, "emission")  # rows of a material in the tables
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)  # scenes bring their own spectra: bounded
 def binned(spectrum: Spectrum, n: int) -> np.ndarray:
     return cm.bins(n).average(*spectrum.sampled())
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def light_power(spectrum: Spectrum | None, n: int, where: str = "spectrum") -> np.ndarray:
     """Per-bin relative power of a light (or emission) spectrum, D65's luminance; None: D65."""
     if spectrum is None:

@@ -7,7 +7,8 @@ renderers follow.
 * Colour is sRGB-encoded (8-bit PNG/JPEG convention) and decoded to linear light before any
   filtering; alpha is linear.  The mip chain is made here, in float64 linear light, by 2×2
   box filtering (odd sizes: the last row / column repeated), each level re-encoded to 8-bit
-  sRGB.  The GPU gets these 8-bit levels in an rgba8unorm-srgb texture; the reference decodes
+  sRGB; the float64 values flow through the levels a band of rows at a time, so only the
+  8-bit levels are ever held whole.  The GPU gets these 8-bit levels in an rgba8unorm-srgb texture; the reference decodes
   the very same levels, so both filter the same data.
 * Rows are stored bottom row first, so texture coordinate (u, v) = (0, 0) is the image's
   lower-left corner, as in OBJ and OpenGL (glTF's top-left origin is flipped by the loader).
@@ -17,6 +18,10 @@ renderers follow.
   bilinear, the magnification filter).
 
 A reference ``"<file>.glb#<n>"`` names image n embedded in a glTF file (see gltf.py).
+
+Bounds: an image's size is read from its header and checked (MAX_TEXTURE_SIDE, and a render's
+``max_texels``, images.py) before it is decoded; it is converted to RGBA a band of rows at a
+time; decoded textures are cached within a byte and an entry budget (:data:`CACHE`).
 """
 
 from __future__ import annotations

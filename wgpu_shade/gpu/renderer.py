@@ -57,11 +57,13 @@ class Renderer:
                  max_cached_textures: int | None = 64,
                  texture_cache_bytes: int | None = 256 * MiB,
                  max_pipelines: int | None = 256,
+                 target_cache_bytes: int | None = 512 * MiB,
                  max_texels: int | None = None):
         """``max_cached_meshes`` / ``mesh_cache_bytes``: meshes kept on the device and the
         bytes of their buffers; ``max_cached_textures`` / ``texture_cache_bytes``: textures on
         the device and the bytes of their mip levels; ``max_pipelines``: compiled pipelines
-        (None: no such budget).  ``max_texels``: texels the images one render decodes may hold
+        (None: no such budget); ``target_cache_bytes``: render targets kept (8 at most).
+        ``max_texels``: texels the images one render decodes may hold
         (from their headers, before decoding; None: no budget; the side limit is
         textures.MAX_TEXTURE_SIDE either way)."""
         self.max_texels = max_texels
@@ -76,7 +78,7 @@ class Renderer:
         self.meshes = MeshCache(self.device, max_cached_meshes, mesh_cache_bytes)
         self.textures = TextureCache(self.device, self.layouts, max_cached_textures,
                                      texture_cache_bytes)
-        self.targets = Targets(self.device)
+        self.targets = Targets(self.device, max_bytes=target_cache_bytes)
         self.pipelines = PipelineCache(self.device, max_pipelines)
         self.passes: dict[str, TransparencyPass] = {name: cls(self)
                                                     for name, cls in PASSES.items()}
@@ -91,7 +93,7 @@ class Renderer:
     def cache_stats(self) -> dict[str, dict[str, int | None]]:
         """{cache: {"bytes", "entries", "max_bytes", "max_entries", "evictions"}}: this
         Renderer's device caches and the process's asset caches."""
-        own = (self.meshes.cache, self.textures.cache, self.pipelines.cache)
+        own = (self.meshes.cache, self.textures.cache, self.pipelines.cache, self.targets.cache)
         return {**asset_caches.stats(), **{c.name: asset_caches.describe(c) for c in own}}
 
     # -- a frame ----------------------------------------------------------------------------

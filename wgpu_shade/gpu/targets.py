@@ -1,15 +1,17 @@
-"""Render targets, one per image size / format / sample count, kept across frames (the least
-recently used go first, and with them what the passes kept for them: Target.state)."""
+"""Render targets, one per image size / format / sample count, kept across frames within an
+entry and a byte budget (the least recently used go first, and with them what the passes kept
+for them: Target.state; the bytes are the colour, MSAA, depth and readback memory, the passes'
+own textures not counted)."""
 
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import wgpu
 
+from ..assets.cache import LruCache, MiB
 from .frame import Target
 
 MAX_TARGETS = 8  # image size / format / sample count combinations kept
+TARGET_BYTES = 512 * MiB
 _U = wgpu.BufferUsage
 _T = wgpu.TextureUsage
 
@@ -18,24 +20,29 @@ def _row(width: int, bpp: int) -> int:
     return -(-width * bpp // 256) * 256  # copies to buffers want 256-byte rows
 
 
+def target_bytes(t: Target) -> int:
+    samples = t.key[3]
+    return (t.width * t.height * (t.bpp * (1 + (samples if samples > 1 else 0)) + 4 * samples)
+            + t.row * t.height + t.depth_row * t.height)
+
+
 class Targets:
-    def __init__(self, device) -> None:
+    def __init__(self, device, max_targets: int | None = MAX_TARGETS,
+                 max_bytes: int | None = TARGET_BYTES) -> None:
         self.device = device
-        self._targets: OrderedDict = OrderedDict()  # least recently used first
+        self.cache = LruCache("targets", max_bytes, max_targets, target_bytes)
 
     def get(self, w: int, h: int, fmt: str, samples: int, want_depth: bool) -> Target:
+        """The target (a frame holds it while it renders, whether the cache keeps it or not)."""
         key = (w, h, fmt, samples)
-        t = self._targets.get(key)
-        if t is not None:
-            self._targets.move_to_end(key)
-        else:
-            if len(self._targets) >= MAX_TARGETS:
-                self._targets.popitem(last=False)
-            t = self._targets[key] = self._make(key)
+        t = self.cache.get(key)
+        if t is None:
+            t = self.cache.put(key, self._make(key))
         if want_depth and t.depth_read is None:
             t.depth_row = _row(w, 4)
             t.depth_read = self.device.create_buffer(size=t.depth_row * h,
                                                      usage=_U.COPY_DST | _U.MAP_READ)
+            self.cache.put(key, t)  # its size grew (re-put; it stays if it fits)
         return t
 
     def _make(self, key: tuple) -> Target:

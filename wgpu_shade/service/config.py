@@ -35,6 +35,7 @@ class ServiceConfig:
     mesh_cache_bytes: int = 128 << 20  # meshes' vertex and index buffers on the device
     file_cache_bytes: int = 128 << 20  # loaded glTF files, and mesh files split by material
     max_pipelines: int = 256  # compiled render pipelines
+    target_cache_bytes: int = 512 << 20  # render targets (8 sizes at most) and their readback
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -58,7 +59,8 @@ class ServiceConfig:
     def renderer_args(self) -> dict[str, int]:
         """The Renderer's arguments for these limits."""
         return {"max_texels": self.max_texels, "texture_cache_bytes": self.gpu_texture_cache_bytes,
-                "mesh_cache_bytes": self.mesh_cache_bytes, "max_pipelines": self.max_pipelines}
+                "mesh_cache_bytes": self.mesh_cache_bytes, "max_pipelines": self.max_pipelines,
+                "target_cache_bytes": self.target_cache_bytes}
 
     def asset_caches(self) -> dict[str, tuple[int | None, int | None]]:
         """The budgets of the process's asset caches (api.configure_caches)."""
