@@ -252,6 +252,20 @@ def test_gltf_13000_metallic_roughness_texture_is_refused(tmp_path):
         assert took < 10 and peak < 128, (took, peak)
 
 
+def test_gltf_textures_count_against_max_texels(tmp_path):
+    """Images inside a mesh file are held to the request's max_texels too: a 4096²
+    metallic-roughness texture uses up the default budget, so the 4096² base colour texture
+    is refused from its header, naming the limit."""
+    doc = gltf({"metallicRoughnessTexture": png(4096, 4096, seed=1, channels=3),
+                "baseColorTexture": png(4096, 4096, seed=2)})
+    with server(tmp_path) as (c, _):
+        r = upload(c, GLTF_SCENE, {"m.gltf": doc})
+        assert r.status_code == 422, r.text
+        detail = r.json()["detail"]
+        assert "max_texels (16777216" in detail and "diffuse_texture" in detail, detail
+        assert "/tmp" not in detail and "wgpu-shade-" not in detail, detail
+
+
 def test_gltf_textures_not_sampled_are_not_decoded(tmp_path):
     """An 8192² normal texture (never sampled) and a 2048² metallic-roughness texture (its
     mean only): the render's peak is about the one decode of the 2048² image, and nothing
