@@ -8,8 +8,8 @@ renderers follow.
   filtering; alpha is linear.  The mip chain is made here, in float64 linear light, by 2×2
   box filtering (odd sizes: the last row / column repeated), each level re-encoded to 8-bit
   sRGB; the float64 values flow through the levels a band of rows at a time, so only the
-  8-bit levels are ever held whole.  The GPU gets these 8-bit levels in an rgba8unorm-srgb texture; the reference decodes
-  the very same levels, so both filter the same data.
+  8-bit levels are ever held whole.  The GPU gets these 8-bit levels in an rgba8unorm-srgb
+  texture; the reference decodes the very same levels, so both filter the same data.
 * Rows are stored bottom row first, so texture coordinate (u, v) = (0, 0) is the image's
   lower-left corner, as in OBJ and OpenGL (glTF's top-left origin is flipped by the loader).
 * Sampling is trilinear with repeat wrapping, as the GPU's sampler: λ = log2 ρ with
