@@ -1,15 +1,16 @@
 """Geometry and textures on the device: each mesh's vertex (and index) buffers and each
-texture's bind group, uploaded once and kept by content (least recently used go first)."""
+texture's bind group, uploaded once and kept by content within a byte and an entry budget
+(least recently used go first; see wgpu_shade.assets.cache.LruCache)."""
 
 from __future__ import annotations
 
 import hashlib
-from collections import OrderedDict
 
 import numpy as np
 import wgpu
 
 from ..assets import geometry, textures
+from ..assets.cache import LruCache
 from ..scene import Mesh, Scene
 from ..scene.paths import resolve
 from . import bindings
@@ -17,6 +18,9 @@ from .frame import GpuMesh
 
 _U = wgpu.BufferUsage
 _T = wgpu.TextureUsage
+# a texture goes up in pieces of about this size, the queue drained between them, so the staging
+# copies wgpu makes of the data stay this size however large the texture
+UPLOAD_CHUNK_BYTES = 32 << 20
 
 
 def _mesh_key(mesh: Mesh, scene: Scene) -> str:
@@ -39,25 +43,31 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
 
 
 class MeshCache:
-    def __init__(self, device, max_meshes: int) -> None:
+    """Meshes' buffers by content: at most ``max_bytes`` of buffers and ``max_meshes``
+    meshes (None: no such budget)."""
+
+    def __init__(self, device, max_meshes: int | None, max_bytes: int | None = None) -> None:
         self.device = device
-        self.max_meshes = max_meshes
-        self._meshes: OrderedDict = OrderedDict()
         # without vertex colours location 2 reads this one white (instance-rate) vertex
         self.white = device.create_buffer_with_data(data=np.ones(4, np.float32).tobytes(),
                                                     usage=_U.VERTEX)
+        self.cache = LruCache("gpu_meshes", max_bytes, max_meshes, self._bytes)
+
+    def _bytes(self, gm: GpuMesh) -> int:
+        bufs = [b for b in gm.buffers if b is not self.white] + [gm.index]
+        return sum(b.size for b in bufs if b is not None)
 
     def get(self, mesh: Mesh, index: int, scene: Scene, flat: bool,
-            textured: bool = False) -> GpuMesh:
+            textured: bool = False, memo: dict | None = None) -> GpuMesh:
+        """The mesh's buffers; ``memo``: a frame's own {key: GpuMesh}, so a frame uploads a
+        mesh once even when the cache cannot keep it."""
         key = (_mesh_key(mesh, scene), flat, scene.is_gl and flat, textured)
-        gm = self._meshes.get(key)
-        if gm is not None:
-            self._meshes.move_to_end(key)
-            return gm
-        md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
-        gm = self._meshes[key] = self._upload(md, flat, scene.is_gl)
-        if len(self._meshes) > self.max_meshes:
-            self._meshes.popitem(last=False)
+        gm = (memo or {}).get(key) or self.cache.get(key)
+        if gm is None:
+            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
+            gm = self.cache.put(key, self._upload(md, flat, scene.is_gl))
+        if memo is not None:
+            memo[key] = gm
         return gm
 
     def _upload(self, md: geometry.MeshData, flat: bool, gl: bool) -> GpuMesh:
@@ -88,32 +98,46 @@ class MeshCache:
 
 
 class TextureCache:
-    def __init__(self, device, layouts: bindings.Layouts, max_textures: int) -> None:
+    """Textures' bind groups by content (Texture.key): at most ``max_bytes`` of mip levels on
+    the device and ``max_textures`` textures (None: no such budget)."""
+
+    def __init__(self, device, layouts: bindings.Layouts, max_textures: int | None,
+                 max_bytes: int | None = None) -> None:
         self.device = device
         self.layouts = layouts
-        self.max_textures = max_textures
-        self._groups: OrderedDict = OrderedDict()  # Texture.key -> bind group
+        self.cache = LruCache("gpu_textures", max_bytes, max_textures, lambda e: e[1])
+        self._fence = device.create_buffer(size=4, usage=_U.COPY_SRC)
         self._sampler = device.create_sampler(
             address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
             min_filter="linear", mipmap_filter="linear")
 
-    def group(self, tex: textures.Texture):
-        """The bind group of a texture (its mip chain uploaded once, shared by content)."""
-        group = self._groups.get(tex.key)
-        if group is not None:
-            self._groups.move_to_end(tex.key)
-            return group
+    def group(self, tex: textures.Texture, memo: dict | None = None):
+        """The bind group of a texture (its mip chain uploaded once, shared by content);
+        ``memo``: a frame's own {Texture.key: group}, as for meshes."""
+        hit = (memo or {}).get(tex.key) or self.cache.get(tex.key)
+        if hit is not None:
+            return hit[0]
         w, h = tex.size
         gt = self.device.create_texture(size=(w, h, 1), format="rgba8unorm-srgb",
                                         mip_level_count=len(tex.levels),
                                         usage=_T.TEXTURE_BINDING | _T.COPY_DST)
+        staged = 0  # bytes written since the queue last finished its work
         for k, level in enumerate(tex.levels):
             lh, lw = level.shape[:2]
-            self.device.queue.write_texture(
-                {"texture": gt, "mip_level": k, "origin": (0, 0, 0)}, level.tobytes(),
-                {"offset": 0, "bytes_per_row": 4 * lw, "rows_per_image": lh}, (lw, lh, 1))
-        group = self._groups[tex.key] = self.layouts.bind_group(
+            rows = max(1, UPLOAD_CHUNK_BYTES // (4 * lw))
+            for y in range(0, lh, rows):
+                part = level[y:y + rows]
+                self.device.queue.write_texture(
+                    {"texture": gt, "mip_level": k, "origin": (0, y, 0)}, part,
+                    {"offset": 0, "bytes_per_row": 4 * lw, "rows_per_image": len(part)},
+                    (lw, len(part), 1))
+                staged += part.nbytes
+                if staged >= UPLOAD_CHUNK_BYTES:  # let the staging copies go before the next
+                    self.device.queue.read_buffer(self._fence)  # submits, waits for the queue
+                    staged = 0
+        group = self.layouts.bind_group(
             bindings.TEXTURE, surface_map=gt.create_view(), surface_sampler=self._sampler)
-        if len(self._groups) > self.max_textures:
-            self._groups.popitem(last=False)
+        self.cache.put(tex.key, (group, tex.nbytes))
+        if memo is not None:
+            memo[tex.key] = (group, tex.nbytes)
         return group
