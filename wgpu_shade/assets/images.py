@@ -66,6 +66,23 @@ def render_memo() -> dict | None:
     return None if scope is None else scope.memo
 
 
+@contextlib.contextmanager
+def measured():
+    """Counts the texels decoded inside it (``[n]`` once it ends), in the current render's scope
+    or, outside any, in a scope of its own: what a cached expansion decoded is charged again on
+    every hit (:func:`charge_texels`), so a cache filled by the service's checks or an earlier
+    render does not make a render's budget forget the images behind it."""
+    scope, out = _SCOPE.get(), [0]
+    if scope is None:
+        with texel_budget(None) as own:
+            yield out
+            out[0] = own.used
+    else:
+        start = scope.used
+        yield out
+        out[0] = scope.used - start
+
+
 def charge_texels(n: int, where: str) -> None:
     scope = _SCOPE.get()
     if scope is None:

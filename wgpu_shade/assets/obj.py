@@ -36,6 +36,7 @@ from . import meshfiles
 from .cache import LruCache, MiB, array_bytes, register
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
+from .images import charge_texels, measured
 from .normals import weld
 
 _TEXTURES_BESIDE = ("the OBJ file's folder (textures must sit beside it, for the service among "
@@ -185,19 +186,21 @@ def _cached_parts(path: Path):
         return None  # geometry.build reports the missing file
     hit = CACHE.get(key)
     if hit is not None:
-        libs, stats, parts = hit
+        libs, stats, parts, texels = hit
         try:
             if [_stat(p) if p.is_file() else None for p in libs] == stats:
+                charge_texels(texels, path.name)  # the images the expansion decoded
                 return parts
         except OSError:
             pass
-    if path.suffix.lower() in GLTF_SUFFIXES:
-        libs, parts = [], gltf_parts(path)  # buffers and images are inside a GLB
-    else:
-        libs = _mtl_files(path)
-        parts = _file_parts(path)
+    with measured() as texels:
+        if path.suffix.lower() in GLTF_SUFFIXES:
+            libs, parts = [], gltf_parts(path)  # buffers and images are inside a GLB
+        else:
+            libs = _mtl_files(path)
+            parts = _file_parts(path)
     stats = [_stat(p) if p.is_file() else None for p in libs]
-    CACHE.put(key, (libs, stats, parts))
+    CACHE.put(key, (libs, stats, parts, texels[0]))
     return parts
 
 

@@ -199,13 +199,14 @@ def _stamp(ref: str | None, base_dir: str | None):
 DECODE_BAND_BYTES = 4 << 20  # rows of the image converted to RGBA at once
 
 
-def decode_rgba(img, where: str, name: str = "") -> np.ndarray:
+def decode_rgba(img, where: str, name: str = "", base_dir: str | None = None) -> np.ndarray:
     """(h, w, 4) uint8 RGBA of an opened image, bottom row first, converted a band of rows at a
     time (the decoded image in its own mode, and this array, are all it holds)."""
     try:
         img.load()
     except Exception as e:  # PIL raises many kinds
-        raise SceneError(f"{where}: cannot read texture {name}: {e}") from None
+        raise SceneError(f"{where}: cannot read texture {shown(name, base_dir)}: "
+                         f"{scrub(str(e), base_dir)}") from None
     w, h = img.size
     out = np.empty((h, w, 4), np.uint8)
     step = max(1, DECODE_BAND_BYTES // (4 * w))
@@ -227,7 +228,8 @@ def _alpha_band(material: Material, base_dir: str | None, where: str, size: tupl
     try:
         img.load()
     except Exception as e:  # PIL raises many kinds
-        raise SceneError(f"{where}: cannot read texture {material.alpha_texture}: {e}") from None
+        raise SceneError(f"{where}: cannot read texture {shown(material.alpha_texture, base_dir)}"
+                         f": {scrub(str(e), base_dir)}") from None
     band = img.getchannel("A") if "A" in img.getbands() else img.convert("RGB").getchannel(0)
     del img
     if size is not None and band.size != size:
@@ -256,7 +258,7 @@ def load(material: Material, base_dir: str | None, where: str = "material") -> T
     if material.diffuse_texture is not None:
         where_d = f"{where}.diffuse_texture"
         rgba = decode_rgba(_pil_of(material.diffuse_texture, base_dir, where_d), where_d,
-                           material.diffuse_texture)
+                           material.diffuse_texture, base_dir)
     else:
         rgba = np.full((1, 1, 4), 255, np.uint8)
     if material.alpha_texture is not None:
