@@ -46,11 +46,18 @@ def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _grid(nu: int, nv: int) -> np.ndarray:
-    """Faces of an (nu+1)×(nv+1) vertex grid, counter-clockwise seen from +normal."""
+    """Faces of an (nu+1)×(nv+1) vertex grid, counter-clockwise seen from +normal: every
+    quad's first triangle, then every quad's second (:func:`_grid_quads` numbers them)."""
     i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
     a = (i * (nv + 1) + j).ravel()
     b, c, d = a + (nv + 1), a + (nv + 2), a + 1
     return np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+
+
+def _grid_quads(faces: np.ndarray) -> np.ndarray:
+    """The quad of each of :func:`_grid`'s faces, for face_sum."""
+    n = len(faces) // 2
+    return np.arange(2 * n) % n
 
 
 def _plane(size: float, cells: int):
@@ -113,18 +120,23 @@ def sphere_uv(v: np.ndarray, f: np.ndarray):
 
 
 def _primitive(mesh: Mesh, want_uv: bool = False):
+    """(positions, normals, faces, uv, polygons): the plane's, cube's and torus's quads are
+    polygons (two triangles each); the sphere's triangles are its own."""
     s = mesh.subdivisions
     if mesh.primitive == "sphere":
         v, f = _icosphere(3 if s is None else s)
         if want_uv:
             rows, f, uv = sphere_uv(v, f)
-            return v[rows] * mesh.radius, v[rows].copy(), f, uv
-        return v * mesh.radius, v.copy(), f, None
+            return v[rows] * mesh.radius, v[rows].copy(), f, uv, None
+        return v * mesh.radius, v.copy(), f, None, None
     if mesh.primitive == "cube":
-        return _cube(mesh.size)
+        pos, nrm, faces, uv = _cube(mesh.size)
+        return pos, nrm, faces, uv, np.arange(len(faces)) // 2  # faces made two a square
     if mesh.primitive == "plane":
-        return _plane(mesh.size, 1 if s is None else 2**s)
-    return _torus(mesh.radius, mesh.tube_radius, 3 if s is None else s)
+        pos, nrm, faces, uv = _plane(mesh.size, 1 if s is None else 2**s)
+    else:
+        pos, nrm, faces, uv = _torus(mesh.radius, mesh.tube_radius, 3 if s is None else s)
+    return pos, nrm, faces, uv, _grid_quads(faces)
 
 
 # -- files --------------------------------------------------------------------------------
@@ -136,9 +148,10 @@ def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
     found = meshfiles.parts(meshfiles.load(path))
     if not found:
         raise SceneError(f"mesh file {path.name} holds no triangle mesh")
-    pos, nrm, faces, cols, uvs = [], [], [], [], []
+    pos, nrm, faces, cols, uvs, polys = [], [], [], [], [], []
     offset = 0
     for part in found:
+        polys.append(part.polygons + (polys[-1].max() + 1 if polys else 0))
         uvs.append(part.uv)
         pos.append(part.vertices)
         faces.append(part.faces + offset)
@@ -148,10 +161,11 @@ def _load_file(path: Path, want_uv: bool = False, normal_mode: str = "auto"):
     normals = None if any(n is None for n in nrm) else np.concatenate(nrm)
     colors = None if any(c is None for c in cols) else np.concatenate(cols)
     uv = None if any(t is None for t in uvs) else np.concatenate(uvs)
-    pos, faces = np.concatenate(pos), np.concatenate(faces)
+    pos, faces, polygons = np.concatenate(pos), np.concatenate(faces), np.concatenate(polys)
     if normals is None:  # (normals made here already follow normal_mode: True)
-        return (*weld(pos, faces, colors, uv if want_uv else None, normal_mode), want_uv)
-    return pos, normals, faces, colors, uv, False
+        return (*weld(pos, faces, colors, uv if want_uv else None, normal_mode, polygons),
+                want_uv, polygons)
+    return pos, normals, faces, colors, uv, False, polygons
 
 
 def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
@@ -159,8 +173,9 @@ def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
     """The mesh's arrays in model space (with texture coordinates when ``uv``; without, the
     arrays of an untextured mesh stay as they were). Raises SceneError naming ``where``."""
     colors = tex = None
+    polygons = mesh.polygons  # inline; primitives and files: their own
     if mesh.primitive is not None:
-        pos, nrm, faces, tex = _primitive(mesh, uv)
+        pos, nrm, faces, tex, polygons = _primitive(mesh, uv)
     elif mesh.vertices is not None:
         pos = np.asarray(mesh.vertices, np.float64)
         faces = np.asarray(mesh.faces, np.int64)
@@ -171,17 +186,21 @@ def build(mesh: Mesh, base_dir: str | None = None, where: str = "mesh",
             tex = np.asarray(mesh.uvs, np.float64)
     else:
         p = resolve(mesh.file, base_dir, f"{where}.file")
-        pos, nrm, faces, colors, tex, welded = _load_file(p, uv, mesh.normal_mode)
+        pos, nrm, faces, colors, tex, welded, polygons = _load_file(p, uv, mesh.normal_mode)
         where = f"{where} ({p.name})"
     if uv and tex is None:
         raise SceneError(f"{where}: the material has a texture but the mesh has no texture "
                          f"coordinates (give uvs, or a file with them)")
     if mesh.file is not None and welded:  # normals made on the welded mesh already
         return finish(pos, nrm, faces, colors, "auto", where, tex)
-    return finish(pos, nrm, faces, colors, mesh.normal_mode, where, tex if uv else None)
+    return finish(pos, nrm, faces, colors, mesh.normal_mode, where, tex if uv else None,
+                  polygons)
 
 
-def finish(pos, nrm, faces, colors, normal_mode: str, where: str, uv=None) -> MeshData:
+def finish(pos, nrm, faces, colors, normal_mode: str, where: str, uv=None,
+           polygons=None) -> MeshData:
+    """Check the arrays and make the vertex normals (``polygons``: per face, the polygon it is
+    part of, for face_sum)."""
     if len(faces) == 0:
         raise SceneError(f"{where}: mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(pos):
@@ -191,7 +210,8 @@ def finish(pos, nrm, faces, colors, normal_mode: str, where: str, uv=None) -> Me
             bad = int(np.argmax(~np.isfinite(arr).all(axis=1)))
             raise SceneError(f"{where}: {name}[{bad}] = {arr[bad].tolist()} is not finite")
     if normal_mode != "auto" or nrm is None:
-        nrm = vertex_normals(pos, faces, "face_sum" if normal_mode == "auto" else normal_mode)
+        nrm = vertex_normals(pos, faces, "face_sum" if normal_mode == "auto" else normal_mode,
+                             polygons)
     else:
         nrm = unit(nrm)
     return MeshData(pos, nrm, faces, colors, uv)

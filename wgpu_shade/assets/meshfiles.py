@@ -6,6 +6,9 @@ them.
 * OBJ text is pre-processed before trimesh sees it (trimesh 5.2 traps: tabs and runs of
   whitespace normalised, so ``v<TAB>x y z`` lines are kept; negative, relative face indices
   resolved to positive ones), and the files it names (MTL, textures) must stay in its folder.
+* An OBJ face of 4 or more corners is one polygon for face_sum, though trimesh splits it into
+  a fan of triangles: :func:`obj_polygons` reads the faces' corners from the text and
+  :func:`polygon_ids` finds each of trimesh's triangles among them (``Part.polygons``).
 * Whether a part's vertex normals came from the file is read from the loader's output before
   trimesh builds the mesh (``Trimesh.vertex_normals`` is computed from the faces otherwise, and
   trimesh has no public flag for it): the file's own normals are kept, others made here.
@@ -25,6 +28,8 @@ from ..scene.paths import resolve
 
 # Trimesh.metadata key set on every part loaded here: did the file give its vertex normals?
 FILE_NORMALS = "wgpu_shade.file_normals"
+# Trimesh.metadata key set on an OBJ's parts: per triangle, the number of its file polygon
+POLYGONS = "wgpu_shade.polygons"
 # file types trimesh.load hands back as the mesh itself (not a Scene) when they hold one
 _BARE = {"obj", "stl", "ply", "off", "msh", "xaml"}
 
@@ -79,9 +84,68 @@ def obj_resolver(path: Path):
 
 
 def load_obj(path: Path):
-    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it)."""
+    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it), each
+    part's triangles numbered by the file polygon they came from (metadata POLYGONS)."""
     text = preprocess_obj(path.read_text(errors="replace"))
-    return _load(io.StringIO(text), "obj", obj_resolver(path))
+    loaded = _load(io.StringIO(text), "obj", obj_resolver(path))
+    polygons = obj_polygons(text)
+    for part in parts(loaded):
+        part.mesh.metadata[POLYGONS] = polygon_ids(part.mesh, polygons)
+    return loaded
+
+
+# -- OBJ polygons (face_sum counts each once) ---------------------------------------------------
+
+def obj_polygons(text: str) -> dict[tuple, list[int]]:
+    """The fan triangles (corners 0, k, k + 1, as trimesh splits a face) of every ``f`` line
+    of the pre-processed OBJ ``text`` with 4 or more corners, keyed by their corners' positions
+    (sorted: trimesh writes a quad's second triangle as 2, 3, 0) -> the numbers of the faces
+    they came from, in file order.  Positions are the ``v`` lines' first three numbers."""
+    verts: list[tuple] = []
+    out: dict[tuple, list[int]] = {}
+    face = 0
+    for line in text.splitlines():
+        if line.startswith("v "):
+            try:
+                verts.append(tuple(float(x) for x in line.split()[1:4]))
+            except ValueError:
+                verts.append(None)
+        elif line.startswith("f "):
+            refs = line.split()[1:]
+            face += 1
+            if len(refs) < 4:
+                continue
+            try:
+                corners = [verts[int(r.split("/")[0]) - 1] for r in refs]
+            except (ValueError, IndexError):
+                corners = [None]
+            if not all(refs[k].split("/")[0].isdigit() and int(refs[k].split("/")[0]) > 0
+                       for k in range(len(refs))) or None in corners:
+                continue  # trimesh decides what such a face is; its triangles stay their own
+            for k in range(1, len(corners) - 1):
+                tri = (corners[0], corners[k], corners[k + 1])
+                out.setdefault(tuple(sorted(tri)), []).append(face)
+    return out
+
+
+def polygon_ids(mesh, polygons: dict[tuple, list[int]]) -> np.ndarray:
+    """Per triangle of the trimesh ``mesh``: the number of the OBJ face it is part of (from
+    :func:`obj_polygons`), or a number of its own (a triangle in the file, or one not found)."""
+    v = np.asarray(mesh.vertices, np.float64)
+    f = np.asarray(mesh.faces, np.int64)
+    ids = -np.ones(len(f), np.int64)
+    if polygons:
+        taken: dict[tuple, int] = {}
+        for i, tri in enumerate(f):
+            key = tuple(sorted(tuple(p) for p in v[tri].tolist()))
+            found = polygons.get(key)
+            if found:
+                n = taken.get(key, 0)
+                ids[i] = found[min(n, len(found) - 1)]
+                taken[key] = n + 1
+    own = ids < 0
+    ids[own] = -1 - np.arange(int(own.sum()))  # negative: never a file face's number
+    return ids
 
 
 def load(path: Path):
@@ -150,6 +214,15 @@ class Part:
             return None
         n = np.asarray(self.mesh.vertex_normals, np.float64)
         return n @ np.linalg.inv(self.matrix[:3, :3])
+
+    @property
+    def polygons(self) -> np.ndarray:
+        """Per triangle, the number of the polygon it is part of (an OBJ face of 4 or more
+        corners); elsewhere every triangle is one of its own."""
+        ids = self.mesh.metadata.get(POLYGONS)
+        if ids is None or len(ids) != len(self.mesh.faces):
+            return np.arange(len(self.mesh.faces))
+        return np.unique(ids, return_inverse=True)[1].reshape(-1)
 
     @property
     def uv(self) -> np.ndarray | None:

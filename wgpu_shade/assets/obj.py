@@ -30,6 +30,8 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve
 from . import meshfiles
@@ -167,10 +169,12 @@ def _file_parts(path: Path):
 
 def _part(path: Path, part: meshfiles.Part, mtl: dict[str, dict]) -> tuple[str, Material, Mesh]:
     name = part.material.name
-    v, f, n, uv = part.vertices, part.faces, part.normals, part.uv
+    v, f, n, uv, polygons = part.vertices, part.faces, part.normals, part.uv, part.polygons
     if n is None:  # weld corners at the same point so vertex normals see the adjacency
-        v, n, f, _, uv = weld(v, f, None, uv, "auto")
-    fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv}
+        v, n, f, _, uv = weld(v, f, None, uv, "auto", polygons)
+    if len(np.unique(polygons)) == len(f):
+        polygons = None  # triangles only: each its own polygon, as without the field
+    fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv, "polygons": polygons}
     base = Mesh(**{k: a for k, a in fields.items() if a is not None})
     material = mtl_material(mtl[name], f"{path.name}: material {name!r}", path.parent)
     return name, material, base

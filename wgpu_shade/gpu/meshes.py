@@ -21,7 +21,7 @@ _T = wgpu.TextureUsage
 
 def _mesh_key(mesh: Mesh, scene: Scene) -> str:
     """What a mesh's buffers depend on: its primitive's parameters, its file (path, time and
-    size) or its inline arrays' content; with its normal mode."""
+    size) or its inline arrays' content (polygons included); with its normal mode."""
     if mesh.primitive is not None:
         src = mesh.model_dump(include={"primitive", "subdivisions", "radius", "tube_radius",
                                        "size", "normal_mode"})
@@ -35,6 +35,8 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
                   (mesh.normals, np.float64), (mesh.colors, np.float64),
                   (mesh.uvs, np.float64)):
         h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
+    if mesh.polygons is not None:  # (left out when absent: the keys of before stay)
+        h.update(b"polygons" + np.asarray(mesh.polygons, np.int64).tobytes())
     return h.hexdigest()
 
 

@@ -453,6 +453,26 @@ def _rows(name: str, widths: tuple[int, ...], integer: bool = False):
                      PlainSerializer(lambda a: a.tolist(), return_type=list)]
 
 
+def _polygon_ids(v: Any) -> np.ndarray:
+    """Validator of ``polygons``: one integer >= 0 per face, as a read-only int64 array."""
+    try:
+        a = np.asarray(v.tolist() if isinstance(v, np.ndarray) and v.dtype == object else v)
+    except (ValueError, TypeError):
+        a = None
+    if a is None or a.ndim != 1 or a.dtype.kind not in "iuf" or (a.size and (
+            not np.isfinite(a).all() or (a != np.round(a)).any() or a.min() < 0)):
+        raise ValueError("polygons must be a list of integers >= 0, one per face")
+    out = a.astype(np.int64)
+    out.flags.writeable = False
+    return out
+
+
+PolygonIds = Annotated[np.ndarray, BeforeValidator(_polygon_ids),
+                       WithJsonSchema({"type": "array", "items": {"type": "integer",
+                                                                  "minimum": 0}}),
+                       PlainSerializer(lambda a: a.tolist(), return_type=list)]
+
+
 class Mesh(_Model):
     """One of: ``primitive`` (sphere: icosphere of ``subdivisions`` 0..8 and ``radius``; cube of
     edge ``size``; plane in z = 0 facing +z, edge ``size``, ``subdivisions`` cells a side; torus of
@@ -469,6 +489,11 @@ class Mesh(_Model):
     ``normal_mode``: ``auto`` keeps given normals (inline, file, or a primitive's exact ones) and
     otherwise uses ``face_sum``; ``face_sum`` is the lecture's N_v = ΣN_i/|ΣN_i| over unit face
     normals; ``area`` and ``angle`` weight the face normals by area or by corner angle.
+    ``face_sum`` counts each polygon once: inline ``polygons`` (one integer per face; faces with
+    the same number are the triangles of one polygon, e.g. an OBJ quad) says which faces make
+    one; a polygon's normal is the unit sum of its triangles' area vectors (Newell's normal,
+    whatever the triangulation).  Without it every face is its own polygon.  OBJ faces of 4
+    or more corners and the primitives' quads are polygons of their own.
 
     Per-vertex ``colors`` replace the material's ambient and diffuse colour, like
     glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE).
@@ -494,6 +519,7 @@ class Mesh(_Model):
     uvs: _rows("uvs", (2,)) | None = None
     file: str | None = None
     file_lights: bool = True
+    polygons: PolygonIds | None = None
     normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
     material: str | Material | None = None
     back_material: str | Material | None = None
@@ -523,8 +549,12 @@ class Mesh(_Model):
                 arr = getattr(self, name)
                 if arr is not None and len(arr) != n:
                     raise ValueError(f"{name} has {len(arr)} entries, need one per vertex ({n})")
-        elif self.faces is not None or self.normals is not None or self.uvs is not None:
-            raise ValueError("faces / normals / uvs belong with inline vertices")
+            if self.polygons is not None and len(self.polygons) != len(f):
+                raise ValueError(f"polygons has {len(self.polygons)} entries, need one per face "
+                                 f"({len(f)})")
+        elif (self.faces is not None or self.normals is not None or self.uvs is not None
+              or self.polygons is not None):
+            raise ValueError("faces / normals / uvs / polygons belong with inline vertices")
         return self
 
 
@@ -572,6 +602,11 @@ class RenderSettings(_Model):
     height: Annotated[int, Field(ge=1, le=16384)] = 512
     background: RGBA | None = None
     shading: Literal["flat", "gouraud", "phong"] = "phong"
+    interpolation: Literal["perspective", "screen"] = Field(
+        "perspective", description="how every varying (colour, normal, position, texture "
+        "coordinates, fog depth) is interpolated across a triangle: perspective-correct (GL "
+        "hardware's rule) or linearly in screen space (the lecture's scan-line rule, WGSL "
+        "@interpolate(linear))")
     specular: Literal["phong", "blinn"] = "blinn"
     msaa: Literal[1, 4] = 1
     output: Literal["linear", "srgb"] | None = None

@@ -1,0 +1,224 @@
+"""Fidelity to the lecture (issue 13, items 15 and 16).
+
+15. ``face_sum`` is N_v = ΣN_i / |ΣN_i| over the *polygons* around a vertex: a quad counts once,
+    whatever its triangulation.
+16. ``render.interpolation``: ``perspective`` (the default, GL hardware's rule) or ``screen``
+    (the lecture's scan-line rule, WGSL ``@interpolate(linear)``) for every varying, on the GPU
+    and in the reference alike."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from wgpu_shade import Scene
+from wgpu_shade.assets.geometry import build
+from wgpu_shade.assets.obj import expand_file_materials
+from wgpu_shade.gpu import shaders
+from wgpu_shade.reference import render_reference
+from wgpu_shade.scene import Mesh, SceneError
+
+from .conftest import compare
+
+# -- 15: face_sum over polygons ----------------------------------------------------------------
+
+CUBE_V = "".join(f"v {x} {y} {z}\n" for x in (-1, 1) for y in (-1, 1) for z in (-1, 1))
+# the six faces, counter-clockwise seen from outside (vertex k: x = k & 4, y = k & 2, z = k & 1)
+CUBE_QUADS = [(1, 2, 4, 3), (5, 7, 8, 6), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]
+CORNER = np.array([1.0, 1.0, -1.0]) / math.sqrt(3)
+
+
+def _cube_obj(path, rotate: int = 0, mtl: bool = False) -> str:
+    """A cube of 6 quads sharing its 8 corners, no normals; ``rotate`` starts every quad at
+    another corner (so trimesh splits it along the other diagonal)."""
+    lines = [CUBE_V]
+    if mtl:
+        (path.parent / "cube.mtl").write_text("newmtl grey\nKd 0.5 0.5 0.5\n")
+        lines.insert(0, "mtllib cube.mtl\nusemtl grey\n")
+    for q in CUBE_QUADS:
+        k = rotate % 4
+        q = q[k:] + q[:k]
+        lines.append("f " + " ".join(map(str, q)) + "\n")
+    path.write_text("".join(lines))
+    return str(path)
+
+
+def _normal_at(md, point) -> np.ndarray:
+    rows = np.flatnonzero(np.all(np.isclose(md.positions, point), axis=1))
+    assert len(rows), point
+    n = md.normals[rows]
+    assert np.allclose(n, n[0]), n  # every copy of the corner (texture seams) alike
+    return n[0]
+
+
+@pytest.mark.parametrize("rotate", [0, 1])
+def test_face_sum_counts_each_quad_once(tmp_path, rotate):
+    """The issue's cube of 6 quads: the corner (1, 1, −1) gets (1, 1, −1)/√3, not
+    (0.408, 0.408, −0.816), whichever diagonal splits the quads."""
+    md = build(Mesh(file=_cube_obj(tmp_path / "cube.obj", rotate)))
+    assert md.n_triangles == 12
+    for corner in ([1, 1, -1], [-1, -1, -1], [1, -1, 1], [-1, 1, 1]):
+        want = np.array(corner) / math.sqrt(3)
+        assert np.allclose(_normal_at(md, corner), want, atol=1e-12), (corner, rotate)
+
+
+def test_face_sum_of_an_obj_with_materials(tmp_path):
+    """Through the MTL expansion (one inline mesh a material): the polygons travel along."""
+    path = _cube_obj(tmp_path / "cube.obj", mtl=True)
+    scene = expand_file_materials(Scene.parse({"meshes": [{"file": path}]}))
+    mesh = scene.meshes[0]
+    assert mesh.file is None and mesh.polygons is not None
+    assert np.allclose(_normal_at(build(mesh), [1, 1, -1]), CORNER, atol=1e-12)
+    explicit = mesh.model_copy(update={"normal_mode": "face_sum"})
+    assert np.allclose(_normal_at(build(explicit), [1, 1, -1]), CORNER, atol=1e-12)
+
+
+def test_face_sum_is_independent_of_the_triangulation(tmp_path):
+    """A pentagon fan and a non-planar quad: the vertex normals do not change when the polygons
+    are split differently (inline meshes name their polygons with ``polygons``)."""
+    rng = np.random.default_rng(13)
+    pos = rng.normal(size=(7, 3))
+    # polygon 0: quad 0 1 2 3 (non-planar); polygon 1: pentagon 0 3 4 5 6
+    split_a = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5], [0, 5, 6]]
+    split_b = [[1, 2, 3], [1, 3, 0], [3, 4, 5], [3, 5, 6], [3, 6, 0]]
+    normals = []
+    for faces in (split_a, split_b):
+        mesh = Mesh(vertices=pos, faces=faces, polygons=[0, 0, 1, 1, 1], normal_mode="face_sum")
+        normals.append(build(mesh).normals)
+    assert np.allclose(normals[0], normals[1], atol=1e-12)
+    # counted once each: vertex 0 and vertex 3 are in both polygons, the others in one
+    tri = Mesh(vertices=pos, faces=split_a, normal_mode="face_sum")
+    assert not np.allclose(build(tri).normals[0], normals[0][0])
+
+
+def test_polygons_field_is_checked():
+    with pytest.raises(SceneError, match="polygons"):
+        Scene.parse({"meshes": [{"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+                                 "faces": [[0, 1, 2]], "polygons": [0, 1]}]})
+
+
+def test_triangle_meshes_keep_their_normals_bit_for_bit(tmp_path):
+    """A mesh of triangles only: face_sum as before (each triangle its own polygon)."""
+    import trimesh
+
+    from wgpu_shade.assets.normals import vertex_normals
+
+    path = tmp_path / "ico.obj"
+    trimesh.creation.icosphere(subdivisions=2).export(path)
+    md = build(Mesh(file=str(path), normal_mode="face_sum"))
+    assert np.array_equal(md.normals, vertex_normals(md.positions, md.faces, "face_sum"))
+
+
+def test_primitives_sum_their_quads():
+    """The torus's quads count once with normal_mode face_sum: each vertex's normal is the
+    normalised sum of the unit (Newell) normals of the quads around it."""
+    md = build(Mesh(primitive="torus", subdivisions=1, normal_mode="face_sum"))
+    n = md.n_triangles // 2  # the grid: first halves (a, b, c), then second halves (a, c, d)
+    quads = np.c_[md.faces[:n], md.faces[n:, 2]]
+    p = md.positions[quads]
+    newell = np.cross(p, np.roll(p, -1, axis=1)).sum(1)
+    unit = newell / np.linalg.norm(newell, axis=1, keepdims=True)
+    acc = np.zeros_like(md.positions)
+    for k in range(4):
+        np.add.at(acc, quads[:, k], unit)
+    want = acc / np.linalg.norm(acc, axis=1, keepdims=True)
+    assert np.allclose(md.normals, want, atol=1e-12)
+
+
+# -- 16: render.interpolation ------------------------------------------------------------------
+
+def _receding(interpolation: str | None, size: int = 64, shading: str = "gouraud") -> dict:
+    """A triangle from z = −1.2 to z = −12 seen by a 60° camera, red at the near corner, blue at
+    the far ones: perspective and screen-space interpolation of the colour differ a lot."""
+    r = {"width": size, "height": size, "shading": shading, "output": "linear"}
+    if interpolation is not None:
+        r["interpolation"] = interpolation
+    return {
+        "camera": {"eye": [0, 0, 0], "center": [0, 0, -1], "up": [0, 1, 0], "fovy": 60,
+                   "near": 0.5, "far": 50},
+        "render": r, "light_model": {"ambient": [1, 1, 1]}, "lights": [],
+        "meshes": [{"vertices": [[0, -0.9, -1.2], [6, 4, -12], [-6, 4, -12]],
+                    "faces": [[0, 1, 2]],
+                    "colors": [[1, 0, 0], [0, 0, 1], [0, 0, 1]],
+                    "material": {"ambient": [1, 1, 1], "diffuse": [0, 0, 0],
+                                 "specular": [0, 0, 0]}}],
+    }
+
+
+def test_interpolation_setting():
+    assert Scene.parse({}).render.interpolation == "perspective"
+    assert Scene.parse({"render": {"interpolation": "screen"}}).render.interpolation == "screen"
+    with pytest.raises(SceneError, match="interpolation"):
+        Scene.parse({"render": {"interpolation": "noperspective"}})
+
+
+def test_screen_interpolation_module_has_linear_varyings():
+    """Every varying of the mesh stage interfaces: flat, or linear in the screen variant and
+    perspective in the default one (textured and not)."""
+    for textured in (False, True):
+        for interp, want in (("perspective", "perspective"), ("screen", "linear")):
+            src = shaders.mesh_source("f32", textured, [], interp)
+            for struct in ("FlatOut", "SmoothOut", "PhongOut"):
+                body = re.search(rf"struct {struct} {{(.*?)\n}}", src, re.S).group(1)
+                locs = re.findall(r"@location\(\d+\)([^:]*):", body)
+                assert locs
+                for attrs in locs:
+                    assert f"@interpolate({want})" in attrs or "@interpolate(flat)" in attrs, (
+                        struct, attrs)
+
+
+@pytest.mark.parametrize("shading", ["gouraud", "phong", "flat"])
+def test_receding_triangle_gpu_matches_reference(renderer, shading):
+    """GPU against the float64 reference in both modes (within 1 LSB), and screen against
+    perspective measurably different (Gouraud and Phong: the colour is a varying)."""
+    images = {}
+    for interp in ("perspective", "screen"):
+        c = compare(renderer, _receding(interp, shading=shading))
+        assert c.max_lsb <= 1 and c.compared > 900, (interp, shading, str(c))
+        images[interp] = renderer.render(Scene.parse(_receding(interp, shading=shading)))
+    diff = np.abs(images["screen"].color.astype(int) - images["perspective"].color.astype(int))
+    if shading == "flat":  # one colour per face: nothing to interpolate but the fog depth
+        assert diff.max() == 0
+    else:
+        assert diff.max() >= 30, diff.max()
+
+
+def test_screen_interpolation_is_linear_in_the_window(renderer):
+    """The lecture's rule itself: along a scan line the colour changes by the same step per
+    pixel (screen), not so with perspective."""
+    img = {i: render_reference(Scene.parse(_receding(i, 128))).hdr for i in ("perspective",
+                                                                            "screen")}
+    row = 80
+    for interp, linear in (("screen", True), ("perspective", False)):
+        red = img[interp][row, :, 0]
+        cols = np.flatnonzero(red > 0)[5:-5]
+        steps = np.diff(red[cols])
+        assert np.allclose(steps, steps.mean(), atol=1e-9) == linear, interp
+
+
+def test_default_is_perspective(renderer):
+    """No interpolation given renders as perspective, byte for byte."""
+    a = renderer.render(Scene.parse(_receding(None)))
+    b = renderer.render(Scene.parse(_receding("perspective")))
+    assert np.array_equal(a.color, b.color)
+
+
+def test_screen_interpolation_textured(renderer, tmp_path):
+    """Texture coordinates are varyings too: a checker on the receding triangle, GPU against
+    the reference in screen mode."""
+    from PIL import Image as PILImage
+
+    tex = np.zeros((16, 16, 3), np.uint8)
+    tex[(np.arange(16)[:, None] // 4 + np.arange(16)[None, :] // 4) % 2 == 0] = 255
+    PILImage.fromarray(tex).save(tmp_path / "check.png")
+    scene = _receding("screen", 64)
+    m = scene["meshes"][0]
+    m["uvs"] = [[0.5, 0], [1, 1], [0, 1]]
+    m["material"]["diffuse_texture"] = str(tmp_path / "check.png")
+    m["material"]["diffuse"] = [1, 1, 1]
+    m["material"]["ambient"] = [1, 1, 1]
+    c = compare(renderer, scene, edge_px=1.0)
+    assert c.compared > 500 and c.max_lsb <= 2, str(c)
