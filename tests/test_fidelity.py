@@ -172,30 +172,42 @@ def test_screen_interpolation_module_has_linear_varyings():
 
 @pytest.mark.parametrize("shading", ["gouraud", "phong", "flat"])
 def test_receding_triangle_gpu_matches_reference(renderer, shading):
-    """GPU against the float64 reference in both modes (within 1 LSB), and screen against
-    perspective measurably different (Gouraud and Phong: the colour is a varying)."""
+    """GPU against the float64 reference in both modes (measured: 0 LSB; allowed 1), and screen
+    against perspective measurably different: the colour (Gouraud, Phong) or, flat, the fog's
+    eye depth, a varying too."""
     images = {}
     for interp in ("perspective", "screen"):
-        c = compare(renderer, _receding(interp, shading=shading))
-        assert c.max_lsb <= 1 and c.compared > 900, (interp, shading, str(c))
-        images[interp] = renderer.render(Scene.parse(_receding(interp, shading=shading)))
-    diff = np.abs(images["screen"].color.astype(int) - images["perspective"].color.astype(int))
-    if shading == "flat":  # one colour per face: nothing to interpolate but the fog depth
-        assert diff.max() == 0
-    else:
-        assert diff.max() >= 30, diff.max()
+        scene = _receding(interp, shading=shading)
+        scene["fog"] = {"mode": "linear", "start": 1, "end": 30, "color": [1, 1, 1]}
+        c = compare(renderer, scene)
+        assert c.max_lsb <= 1 and c.compared > 1500, (interp, shading, str(c))
+        images[interp] = renderer.render(Scene.parse(scene)).color.astype(int)
+    diff = np.abs(images["screen"] - images["perspective"]).max()
+    assert diff >= (10 if shading == "flat" else 30), diff
+
+
+def test_clipped_receding_triangle(renderer):
+    """A corner behind the near plane: the vertex clipping makes gets its attributes at its
+    window-space place along the edge in screen mode (as lavapipe's clipper does; with the
+    clip-space one the reference is off by 147 LSB)."""
+    for interp in ("perspective", "screen"):
+        scene = _receding(interp)
+        scene["meshes"][0]["vertices"][0] = [0, -0.3, -0.2]  # near = 0.5
+        c = compare(renderer, scene)
+        assert c.max_lsb <= 1 and c.compared > 1500, (interp, str(c))
 
 
 def test_screen_interpolation_is_linear_in_the_window(renderer):
-    """The lecture's rule itself: along a scan line the colour changes by the same step per
-    pixel (screen), not so with perspective."""
+    """The lecture's rule itself: the colour changes by the same step per pixel down the
+    window (screen), not so with perspective (rows are lines of constant depth here, so down a
+    column is where the two differ)."""
     img = {i: render_reference(Scene.parse(_receding(i, 128))).hdr for i in ("perspective",
                                                                             "screen")}
-    row = 80
     for interp, linear in (("screen", True), ("perspective", False)):
-        red = img[interp][row, :, 0]
-        cols = np.flatnonzero(red > 0)[5:-5]
-        steps = np.diff(red[cols])
+        red = img[interp][:, 64, 0]
+        rows = np.flatnonzero(red > 0)[2:-2]
+        assert len(rows) > 30
+        steps = np.diff(red[rows])
         assert np.allclose(steps, steps.mean(), atol=1e-9) == linear, interp
 
 

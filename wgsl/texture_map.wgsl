@@ -27,28 +27,28 @@ struct FlatOut {
     @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
     @location(0) @interpolate(flat) front: vec4<f32>,
     @location(1) @interpolate(flat) back: vec4<f32>,
-    @location(2) depth: f32,
-    @location(3) uv: vec2<f32>,
+    @location(2) @interpolate(perspective) depth: f32,
+    @location(3) @interpolate(perspective) uv: vec2<f32>,
     @location(4) @interpolate(flat) front_mod: vec3<f32>,
     @location(5) @interpolate(flat) back_mod: vec3<f32>,
 }
 
 struct SmoothOut {
     @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
-    @location(0) front: vec4<f32>,
-    @location(1) back: vec4<f32>,
-    @location(2) depth: f32,
-    @location(3) uv: vec2<f32>,
-    @location(4) front_mod: vec3<f32>,
-    @location(5) back_mod: vec3<f32>,
+    @location(0) @interpolate(perspective) front: vec4<f32>,
+    @location(1) @interpolate(perspective) back: vec4<f32>,
+    @location(2) @interpolate(perspective) depth: f32,
+    @location(3) @interpolate(perspective) uv: vec2<f32>,
+    @location(4) @interpolate(perspective) front_mod: vec3<f32>,
+    @location(5) @interpolate(perspective) back_mod: vec3<f32>,
 }
 
 struct PhongOut {
     @builtin(position) @invariant clip: vec4<f32>,  // invariant: peeling tests "equal"
-    @location(0) eye_position: vec3<f32>,
-    @location(1) eye_normal: vec3<f32>,
-    @location(2) color: vec4<f32>,
-    @location(3) uv: vec2<f32>,
+    @location(0) @interpolate(perspective) eye_position: vec3<f32>,
+    @location(1) @interpolate(perspective) eye_normal: vec3<f32>,
+    @location(2) @interpolate(perspective) color: vec4<f32>,
+    @location(3) @interpolate(perspective) uv: vec2<f32>,
 }
 
 fn flat_out(clip: vec4<f32>, c: Sides, depth: f32, v: FlatIn) -> FlatOut {

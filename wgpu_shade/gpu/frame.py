@@ -49,12 +49,14 @@ class FrameVariant:
     depth_test: str
     depth_write: bool
     reversed_z: bool
+    interpolation: str = "perspective"  # render.interpolation: picks the mesh module
 
     @classmethod
     def of(cls, scene: Scene, plan: Plan, fmt: str) -> FrameVariant:
         r = scene.render
         return cls(r.shading, r.precision, tuple(sorted(plan.constants.items())), r.msaa, fmt,
-                   r.front_face, r.depth_test, r.depth_write, scene.reversed_z)
+                   r.front_face, r.depth_test, r.depth_write, scene.reversed_z,
+                   r.interpolation)
 
 
 @dataclass

@@ -192,15 +192,17 @@ class Renderer:
         }
 
     # -- pipelines and draws ----------------------------------------------------------------
-    def mesh_module(self, precision: str, textured: bool = False):
+    def mesh_module(self, precision: str, textured: bool = False,
+                    interpolation: str = "perspective"):
         """The mesh shader module, its lighting arithmetic in ``precision``, with the texture
-        bindings when ``textured``, and the shader parts of every pass the device can run."""
-        key = (precision, textured)
+        bindings when ``textured``, its varyings interpolated by ``interpolation``, and the
+        shader parts of every pass the device can run."""
+        key = (precision, textured, interpolation)
         if key not in self._modules:
             parts = [p.shader for p in self.passes.values()
                      if p.shader and self.features.issuperset(p.features)]
             self._modules[key] = self.device.create_shader_module(
-                code=shaders.mesh_source(precision, textured, parts))
+                code=shaders.mesh_source(precision, textured, parts, interpolation))
         return self._modules[key]
 
     def mesh_pipeline(self, frame: Frame, gm: GpuMesh, pv: PassVariant) -> Pipeline:
@@ -209,7 +211,7 @@ class Renderer:
 
         def build():
             layout, filled = self.layouts.pipeline(mesh_groups(mv, pv))
-            module = self.mesh_module(fv.precision, mv.textured)
+            module = self.mesh_module(fv.precision, mv.textured, fv.interpolation)
             return mesh_descriptor(fv, mv, pv, module, layout), filled
 
         return self.pipelines.get((fv, mv, pv), build)

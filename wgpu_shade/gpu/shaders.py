@@ -12,6 +12,11 @@ from ..plan.structs import wgsl_source
 from . import bindings
 
 TEXTURE_PRELUDE = {False: "texture_none", True: "texture_map"}  # the stage interfaces
+# render.interpolation -> the attribute of every varying that is not flat.  WGSL interpolation
+# attributes cannot depend on override constants, so the choice is made when the module is
+# built: the preludes write ``@interpolate(perspective)`` on each such varying, and the
+# ``screen`` module has it replaced (the only change between the two).
+INTERPOLATION = {"perspective": "@interpolate(perspective)", "screen": "@interpolate(linear)"}
 # per shading: its fragment input struct (texture_*.wgsl) and the eye depth of a fragment
 SHADINGS = {"flat": ("FlatOut", "f.depth"), "gouraud": ("SmoothOut", "f.depth"),
             "phong": ("PhongOut", "-f.eye_position.z")}
@@ -59,13 +64,23 @@ class ShaderPart:
                 + "".join(o.wgsl(s) for o in self.outputs for s in SHADINGS))
 
 
-def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart]) -> str:
+def stage_interfaces(textured: bool, interpolation: str = "perspective") -> str:
+    """The texture prelude (the mesh stages' interfaces), its varyings interpolated as
+    ``render.interpolation`` says."""
+    src = wgsl_source(TEXTURE_PRELUDE[textured])
+    return src.replace(INTERPOLATION["perspective"], INTERPOLATION[interpolation])
+
+
+def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
+                interpolation: str = "perspective") -> str:
     """The mesh module: lighting arithmetic in ``precision``, the texture bindings when
-    ``textured``, the opaque pass and every pass part given."""
+    ``textured``, varyings interpolated by ``interpolation`` (perspective | screen), the opaque
+    pass and every pass part given."""
     parts = list(parts)
     enables = (["f16"] if precision == "f16" else []) + [e for p in parts for e in p.enables]
     groups = (bindings.FRAME, bindings.DRAW) + ((bindings.TEXTURE,) if textured else ())
-    src = (wgsl_source(f"precision_{precision}", TEXTURE_PRELUDE[textured], "structs")
+    src = (wgsl_source(f"precision_{precision}") + "\n"
+           + stage_interfaces(textured, interpolation) + "\n" + wgsl_source("structs")
            + "\n" + bindings.declarations(groups)
            + wgsl_source("lighting", "fog", "mesh") + "\n"
            + "".join(OPAQUE.wgsl(s) for s in SHADINGS)

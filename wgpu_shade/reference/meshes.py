@@ -13,7 +13,7 @@ from ..assets import spectra as spectral
 from ..assets.geometry import MeshData
 from ..scene import Mesh, Scene
 from .frame import EyeMesh, Frame
-from .raster import clip_polygon, to_window
+from .raster import clip_polygon, interpolation_w, to_window
 from .shading import corner_lighting, mask_keep, masked
 
 
@@ -47,8 +47,9 @@ def _rasterise(frame: Frame, mi: int, mesh: Mesh, md: MeshData, em: EyeMesh,
     clip = np.c_[em.pe, np.ones(len(em.pe))] @ frame.proj.T
     for fi, f in enumerate(em.faces):
         attrs = np.c_[clip[f], np.eye(3)]  # carry corner weights through clipping
-        for piece in clip_polygon(attrs):
+        for piece in clip_polygon(attrs, r.interpolation):
             win, inv_w, signed_area = to_window(piece, r.width, r.height)
+            inv_w = interpolation_w(inv_w, r.interpolation)  # what the barycentrics use
             front = (signed_area > 0) == (r.front_face == "ccw")
             if (cull == "back" and not front) or (cull == "front" and front):
                 continue

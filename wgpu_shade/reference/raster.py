@@ -1,7 +1,12 @@
 """The rasteriser: near/far clipping in homogeneous coordinates, window mapping, coverage by
 edge functions at Vulkan's sample positions (vertices snapped to lavapipe's 8-bit sub-pixel
 grid, a shared-edge tie rule), perspective-correct barycentrics and the depth test in draw
-order."""
+order.
+
+``render.interpolation = screen`` (WGSL ``@interpolate(linear)``): the barycentrics are the
+window's own, which is the perspective-correct rule with every 1/w taken as 1
+(:func:`interpolation_w`); a vertex made by clipping gets its attributes at the point's
+window-space position along the edge, as lavapipe's clipper does for linear varyings."""
 
 from __future__ import annotations
 
@@ -24,8 +29,16 @@ _CMP = {
 Keep = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-def clip_polygon(verts: np.ndarray) -> list[np.ndarray]:
-    """Clip a triangle (rows: clip-space x, y, z, w then attributes) to 0 <= z <= w."""
+def interpolation_w(inv_w: np.ndarray, interpolation: str) -> np.ndarray:
+    """The corners' 1/w as interpolation uses them: as they are (perspective), or ones
+    (screen: barycentrics linear in the window)."""
+    return inv_w if interpolation == "perspective" else np.ones_like(inv_w)
+
+
+def clip_polygon(verts: np.ndarray, interpolation: str = "perspective") -> list[np.ndarray]:
+    """Clip a triangle (rows: clip-space x, y, z, w then attributes) to 0 <= z <= w.  A new
+    vertex's attributes: at its clip-space parameter t along the edge (perspective), or at its
+    window-space one, t·w_b / w (screen)."""
     poly = list(verts)
     for plane in (lambda v: v[2], lambda v: v[3] - v[2]):
         out = []
@@ -35,7 +48,11 @@ def clip_polygon(verts: np.ndarray) -> list[np.ndarray]:
             if da >= 0:
                 out.append(a)
             if (da >= 0) != (db >= 0):
-                out.append(a + (b - a) * (da / (da - db)))
+                t = da / (da - db)
+                p = a + (b - a) * t
+                if interpolation == "screen":
+                    p[4:] = a[4:] + (b[4:] - a[4:]) * (t * b[3] / p[3])
+                out.append(p)
         poly = out
         if len(poly) < 3:
             return []
