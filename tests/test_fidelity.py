@@ -65,6 +65,77 @@ def test_face_sum_counts_each_quad_once(tmp_path, rotate):
         assert np.allclose(_normal_at(md, corner), want, atol=1e-12), (corner, rotate)
 
 
+def _cube_points():
+    return [tuple(float(c) for c in line.split()[1:]) for line in CUBE_V.splitlines()]
+
+
+# the cube's faces, 0-based, with its top (y = 1) face a pentagon (a fifth corner mid-edge, at
+# (0, 1, −1)) and its x = −1 face two triangles: a file of mixed polygons
+MIXED = [[4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6, 8], [0, 2, 6, 4], [1, 5, 7, 3], [0, 1, 3],
+         [0, 3, 2]]
+MIXED_POINTS = _cube_points() + [(0.0, 1.0, -1.0)]
+MIXED_CORNERS = ([1, 1, -1], [1, 1, 1], [1, -1, 1])  # three polygons each (not the triangles)
+
+
+def _write_ply(path, binary: bool) -> str:
+    """Binary: the cube of quads; ASCII: the mixed polygons."""
+    import struct
+
+    pts, faces = (_cube_points(), [[i - 1 for i in q] for q in CUBE_QUADS]) if binary else (
+        MIXED_POINTS, MIXED)
+    head = ["ply", f"format {'binary_little_endian' if binary else 'ascii'} 1.0",
+            f"element vertex {len(pts)}", "property float x", "property float y",
+            "property float z", f"element face {len(faces)}",
+            "property list uchar int vertex_indices", "end_header"]
+    if binary:
+        body = b"".join(struct.pack("<3f", *p) for p in pts)
+        body += b"".join(struct.pack(f"<B{len(f)}i", len(f), *f) for f in faces)
+        path.write_bytes(("\n".join(head) + "\n").encode() + body)
+    else:
+        rows = [" ".join(map(str, p)) for p in pts]
+        rows += [f"{len(f)} " + " ".join(map(str, f)) for f in faces]
+        path.write_text("\n".join(head + rows) + "\n")
+    return str(path)
+
+
+def _write_off(path) -> str:
+    """The cube of quads (trimesh's OFF reader fails on mixed polygons of its own)."""
+    rows = [[i - 1 for i in q] for q in CUBE_QUADS]
+    text = ["OFF", f"8 {len(rows)} 0"] + [" ".join(map(str, p)) for p in _cube_points()]
+    text += ["4 " + " ".join(map(str, r)) for r in rows]
+    path.write_text("\n".join(text) + "\n")
+    return str(path)
+
+
+@pytest.mark.parametrize("kind", ["ply", "ply-binary", "off"])
+def test_face_sum_of_ply_and_off_polygons(tmp_path, kind):
+    """PLY and OFF faces are polygons too: corners of three polygons get their diagonal
+    direction (ASCII PLY: a pentagon, quads and two triangles)."""
+    if kind == "ply":
+        md = build(Mesh(file=_write_ply(tmp_path / "cube.ply", False)))
+        corners = MIXED_CORNERS
+    else:
+        path = (_write_off(tmp_path / "cube.off") if kind == "off"
+                else _write_ply(tmp_path / "cube.ply", True))
+        md = build(Mesh(file=path))
+        corners = ([1, 1, -1], [-1, -1, -1], [-1, 1, 1])
+    for corner in corners:
+        want = np.array(corner) / math.sqrt(3)
+        assert np.allclose(_normal_at(md, corner), want, atol=1e-12), (kind, corner)
+
+
+def test_face_sum_of_a_mixed_obj(tmp_path):
+    """An OBJ of a pentagon, quads and triangles (trimesh splits those faces itself, one line
+    at a time): each polygon counts once."""
+    path = tmp_path / "mixed.obj"
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in MIXED_POINTS)
+                    + "".join("f " + " ".join(str(i + 1) for i in f) + "\n" for f in MIXED))
+    md = build(Mesh(file=str(path)))
+    for corner in MIXED_CORNERS:
+        want = np.array(corner) / math.sqrt(3)
+        assert np.allclose(_normal_at(md, corner), want, atol=1e-12), corner
+
+
 def test_face_sum_of_an_obj_with_materials(tmp_path):
     """Through the MTL expansion (one inline mesh a material): the polygons travel along."""
     path = _cube_obj(tmp_path / "cube.obj", mtl=True)

@@ -6,9 +6,11 @@ them.
 * OBJ text is pre-processed before trimesh sees it (trimesh 5.2 traps: tabs and runs of
   whitespace normalised, so ``v<TAB>x y z`` lines are kept; negative, relative face indices
   resolved to positive ones), and the files it names (MTL, textures) must stay in its folder.
-* An OBJ face of 4 or more corners is one polygon for face_sum, though trimesh splits it into
-  a fan of triangles: :func:`obj_polygons` reads the faces' corners from the text and
-  :func:`polygon_ids` finds each of trimesh's triangles among them (``Part.polygons``).
+* An OBJ, PLY or OFF face of 4 or more corners is one polygon for face_sum, though trimesh
+  splits it into a fan of triangles (``Part.polygons`` numbers them): for OBJ,
+  :func:`obj_polygons` reads the faces' corners from the text and :func:`polygon_ids` finds
+  each of trimesh's triangles among them; for PLY / OFF, :func:`fan_polygon_ids` makes the
+  triangles trimesh makes of the file's faces, kept when they are exactly the mesh's.
 * Whether a part's vertex normals came from the file is read from the loader's output before
   trimesh builds the mesh (``Trimesh.vertex_normals`` is computed from the faces otherwise, and
   trimesh has no public flag for it): the file's own normals are kept, others made here.
@@ -128,6 +130,73 @@ def obj_polygons(text: str) -> dict[tuple, list[int]]:
     return out
 
 
+def _ply_faces(path: Path) -> list | None:
+    """A PLY file's faces (vertex index lists, file order), read by trimesh's own parser."""
+    from trimesh.exchange import ply
+
+    with open(path, "rb") as f:
+        elements, is_ascii, _ = ply._parse_header(f)
+        (ply._ply_ascii if is_ascii else ply._ply_binary)(elements, f)
+    data = elements.get("face", {}).get("data")
+    if isinstance(data, dict):
+        data = next((data[k] for k in ("vertex_index", "vertex_indices") if k in data), None)
+    elif isinstance(data, np.ndarray) and data.dtype.names:
+        name = next((k for k in data.dtype.names if k in ("vertex_index", "vertex_indices")),
+                    data.dtype.names[0])
+        data = data[name]["f1"]
+    return None if data is None else [np.asarray(f, np.int64).reshape(-1) for f in data]
+
+
+def _off_faces(path: Path) -> list | None:
+    """An OFF file's faces (vertex index lists, file order), read as trimesh reads them."""
+    lines = [t.split() for raw in path.read_text(errors="replace").splitlines()
+             if (t := raw.split("#", 1)[0].strip())]
+    if len(lines) < 2:
+        return None
+    n_v, n_f = int(lines[1][0]), int(lines[1][1])
+    return [np.asarray(t[1:int(t[0]) + 1], np.int64) for t in lines[2 + n_v:2 + n_v + n_f]]
+
+
+POLYGON_READERS = {"ply": _ply_faces, "off": _off_faces}  # file types with polygon faces
+
+
+def fan_polygon_ids(polygons: list) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles trimesh makes of the faces ``polygons`` (vertex index lists, file order;
+    trimesh.geometry.triangulate_quads: the triangles, then each quad's (0, 1, 2), then each
+    quad's (2, 3, 0), then fans (0, k, k + 1) of the larger ones) and per triangle the number
+    of the face it came from."""
+    n = np.array([len(p) for p in polygons])
+    tri, quad, big = (np.flatnonzero(n == 3), np.flatnonzero(n == 4), np.flatnonzero(n > 4))
+    if len(quad) == 0 and len(big) == 0:
+        return np.array([polygons[i] for i in tri], np.int64).reshape(-1, 3), tri
+    q = np.array([polygons[i] for i in quad], np.int64).reshape(-1, 4)
+    fans = [(polygons[i][[0, k, k + 1]], i) for i in big for k in range(1, n[i] - 1)]
+    faces = np.concatenate([np.array([polygons[i] for i in tri], np.int64).reshape(-1, 3),
+                            q[:, [0, 1, 2]], q[:, [2, 3, 0]],
+                            np.array([f for f, _ in fans], np.int64).reshape(-1, 3)])
+    ids = np.concatenate([tri, quad, quad, np.array([i for _, i in fans], np.int64)])
+    return faces, ids.astype(np.int64)
+
+
+def mark_file_polygons(loaded, path: Path, file_type: str) -> None:
+    """Set POLYGONS on a PLY / OFF file's mesh when its triangles are exactly the ones trimesh
+    makes of the file's faces (a re-indexed mesh, e.g. split at texture seams, is left with
+    its triangles as polygons)."""
+    import trimesh
+
+    if not isinstance(loaded, trimesh.Trimesh):
+        return
+    try:
+        polygons = POLYGON_READERS[file_type](path)
+    except Exception:  # trimesh read it: what it made stands (each triangle its own polygon)
+        return
+    if not polygons or all(len(p) == 3 for p in polygons):
+        return
+    faces, ids = fan_polygon_ids(polygons)
+    if np.array_equal(faces, np.asarray(loaded.faces, np.int64)):
+        loaded.metadata[POLYGONS] = ids
+
+
 def polygon_ids(mesh, polygons: dict[tuple, list[int]]) -> np.ndarray:
     """Per triangle of the trimesh ``mesh``: the number of the OBJ face it is part of (from
     :func:`obj_polygons`), or a number of its own (a triangle in the file, or one not found)."""
@@ -162,7 +231,10 @@ def load(path: Path):
             return trimesh.load(str(path), process=False)
         resolver = trimesh.resolvers.FilePathResolver(os.path.abspath(path))
         with open(path, "rb") as f:
-            return _load(f, file_type, resolver)
+            loaded = _load(f, file_type, resolver)
+        if file_type in POLYGON_READERS:
+            mark_file_polygons(loaded, path, file_type)
+        return loaded
     except Exception as e:  # trimesh raises many kinds
         raise SceneError(f"cannot load mesh file {path.name}: {e}") from None
 
