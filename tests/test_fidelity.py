@@ -305,3 +305,23 @@ def test_screen_interpolation_textured(renderer, tmp_path):
     m["material"]["ambient"] = [1, 1, 1]
     c = compare(renderer, scene, edge_px=1.0)
     assert c.compared > 500 and c.max_lsb <= 2, str(c)
+
+
+def test_cli_interpolation(tmp_path):
+    """``wgpu-shade render --interpolation screen`` renders the receding triangle screen-space
+    interpolated (the PNG differs from the default one's)."""
+    import json
+
+    from PIL import Image as PILImage
+
+    from wgpu_shade.cli import main
+
+    scene = tmp_path / "receding.json"
+    scene.write_text(json.dumps(_receding(None, 48)))
+    out = {}
+    for interp in (None, "screen"):
+        png = tmp_path / f"{interp}.png"
+        extra = ["--interpolation", interp] if interp else []
+        assert main(["render", str(scene), "-o", str(png), "--reference", *extra]) == 0
+        out[interp] = np.asarray(PILImage.open(png)).astype(int)
+    assert np.abs(out["screen"] - out[None]).max() >= 30

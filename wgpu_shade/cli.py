@@ -29,7 +29,8 @@ def _scene(args: argparse.Namespace, fmt: str) -> Scene:
     scene = Scene.parse(args.scene) if args.scene else default_scene()
     overrides = {k: v for k, v in (("width", args.width), ("height", args.height),
                                    ("shading", args.shading), ("msaa", args.msaa),
-                                   ("color", args.color)) if v}
+                                   ("color", args.color),
+                                   ("interpolation", args.interpolation)) if v}
     if fmt in ("hdr", "png16"):
         overrides["hdr"] = True
     elif fmt == "depth":
@@ -96,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--width", type=int)
     r.add_argument("--height", type=int)
     r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
+    r.add_argument("--interpolation", choices=["perspective", "screen"],
+                   help="varyings across a triangle: perspective-correct (default) or linear "
+                        "in screen space (the lecture's scan-line rule)")
     r.add_argument("--msaa", type=int, choices=[1, 4])
     r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..405; 405: 1 nm)")
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")

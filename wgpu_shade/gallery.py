@@ -117,6 +117,8 @@ def settings_of(scene: Scene) -> dict[str, str]:
         s["fog"] = scene.fog_mode
     if r.color != "rgb":
         s["color"] = r.color
+    if r.interpolation != "perspective":
+        s["interpolation"] = r.interpolation
     if any(scene.material_of(m.material).opacity < 1 for m in scene.meshes):
         s["transparency"] = scene.transparency
     return s
