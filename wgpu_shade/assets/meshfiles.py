@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -91,43 +92,78 @@ def load_obj(path: Path):
     text = preprocess_obj(path.read_text(errors="replace"))
     loaded = _load(io.StringIO(text), "obj", obj_resolver(path))
     polygons = obj_polygons(text)
-    for part in parts(loaded):
-        part.mesh.metadata[POLYGONS] = polygon_ids(part.mesh, polygons)
+    if polygons is not None:
+        for part in parts(loaded):
+            part.mesh.metadata[POLYGONS] = polygon_ids(part.mesh, polygons)
     return loaded
 
 
 # -- OBJ polygons (face_sum counts each once) ---------------------------------------------------
 
-def obj_polygons(text: str) -> dict[tuple, list[int]]:
+def obj_polygons(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The fan triangles (corners 0, k, k + 1, as trimesh splits a face) of every ``f`` line
-    of the pre-processed OBJ ``text`` with 4 or more corners, keyed by their corners' positions
-    (sorted: trimesh writes a quad's second triangle as 2, 3, 0) -> the numbers of the faces
-    they came from, in file order.  Positions are the ``v`` lines' first three numbers."""
-    verts: list[tuple] = []
-    out: dict[tuple, list[int]] = {}
-    face = 0
-    for line in text.splitlines():
-        if line.startswith("v "):
-            try:
-                verts.append(tuple(float(x) for x in line.split()[1:4]))
-            except ValueError:
-                verts.append(None)
-        elif line.startswith("f "):
-            refs = line.split()[1:]
-            face += 1
-            if len(refs) < 4:
-                continue
-            try:
-                corners = [verts[int(r.split("/")[0]) - 1] for r in refs]
-            except (ValueError, IndexError):
-                corners = [None]
-            if not all(refs[k].split("/")[0].isdigit() and int(refs[k].split("/")[0]) > 0
-                       for k in range(len(refs))) or None in corners:
-                continue  # trimesh decides what such a face is; its triangles stay their own
-            for k in range(1, len(corners) - 1):
-                tri = (corners[0], corners[k], corners[k + 1])
-                out.setdefault(tuple(sorted(tri)), []).append(face)
-    return out
+    of the pre-processed OBJ ``text`` with 4 or more corners: (the ``v`` lines' positions
+    (N, 3), the triangles' ``v`` indices (T, 3), the number of the face each came from (T,)),
+    or None when there is no such face (or a line trimesh reads its own way)."""
+    lines = text.splitlines()
+    flines = [line for line in lines if line.startswith("f ")]
+    by_corners: dict[int, list[int]] = {}  # (pre-processed: one space between references)
+    for face, line in enumerate(flines):
+        if (n := line.count(" ")) > 3:
+            by_corners.setdefault(n, []).append(face)
+    if not by_corners:
+        return None
+    tris, ids = [], []
+    try:
+        for n, faces in by_corners.items():  # the faces of n corners at once
+            refs = re.sub(r"/[^ ]*", "", " ".join(flines[f][2:] for f in faces))
+            idx = np.array(refs.split(), np.int64).reshape(-1, n) - 1
+            k = np.arange(1, n - 1)
+            tris.append(np.stack([np.repeat(idx[:, :1], n - 2, 1), idx[:, k], idx[:, k + 1]],
+                                 -1).reshape(-1, 3))
+            ids.append(np.repeat(np.array(faces, np.int64) + 1, n - 2))
+        vlines = [line for line in lines if line.startswith("v ")]
+        if all(line.count(" ") == 3 for line in vlines):
+            pos = np.array(" ".join(line[2:] for line in vlines).split(), np.float64)
+        else:  # x y z w, or x y z r g b: the first three
+            pos = np.array([line.split()[1:4] for line in vlines], np.float64)
+        pos, tri, face_ids = pos.reshape(-1, 3), np.concatenate(tris), np.concatenate(ids)
+    except ValueError:
+        return None
+    if tri.min() < 0 or tri.max() >= len(pos):
+        return None  # (the face checks report such indices)
+    return pos, tri, face_ids
+
+
+def _row_ids(a: np.ndarray) -> np.ndarray:
+    """A number per distinct row of ``a`` (np.unique(axis=0)'s inverse, by one lexsort)."""
+    order = np.lexsort(a.T[::-1])
+    s = a[order]
+    new = np.r_[True, (s[1:] != s[:-1]).any(1)]
+    ids = np.empty(len(a), np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
+
+
+def polygon_ids(mesh, polygons: tuple | None) -> np.ndarray:
+    """Per triangle of the trimesh ``mesh``: the number of the OBJ face it is part of (from
+    :func:`obj_polygons`; triangles matched by their corners' positions, in any order), or a
+    number of its own (a triangle in the file, or one not found)."""
+    f = np.asarray(mesh.faces, np.int64)
+    ids = -1 - np.arange(len(f))  # negative: never a file face's number
+    if polygons is None or not len(f):
+        return ids
+    pos, tri, face = polygons
+    v = np.asarray(mesh.vertices, np.float64)
+    # one number per distinct position (+ 0.0: -0.0 and 0.0 are the same point)
+    corner = _row_ids(np.concatenate([pos, v]) + 0.0)
+    file_keys = np.sort(corner[:len(pos)][tri], axis=1)
+    mesh_keys = np.sort(corner[len(pos):][f], axis=1)
+    key = _row_ids(np.concatenate([file_keys, mesh_keys]))
+    owner = np.full(int(key.max()) + 1, -1, np.int64)
+    owner[key[:len(tri)][::-1]] = face[::-1]  # the first face with the triangle owns it
+    found = owner[key[len(tri):]]
+    return np.where(found >= 0, found, ids)
 
 
 def _ply_faces(path: Path) -> list | None:
@@ -195,26 +231,6 @@ def mark_file_polygons(loaded, path: Path, file_type: str) -> None:
     faces, ids = fan_polygon_ids(polygons)
     if np.array_equal(faces, np.asarray(loaded.faces, np.int64)):
         loaded.metadata[POLYGONS] = ids
-
-
-def polygon_ids(mesh, polygons: dict[tuple, list[int]]) -> np.ndarray:
-    """Per triangle of the trimesh ``mesh``: the number of the OBJ face it is part of (from
-    :func:`obj_polygons`), or a number of its own (a triangle in the file, or one not found)."""
-    v = np.asarray(mesh.vertices, np.float64)
-    f = np.asarray(mesh.faces, np.int64)
-    ids = -np.ones(len(f), np.int64)
-    if polygons:
-        taken: dict[tuple, int] = {}
-        for i, tri in enumerate(f):
-            key = tuple(sorted(tuple(p) for p in v[tri].tolist()))
-            found = polygons.get(key)
-            if found:
-                n = taken.get(key, 0)
-                ids[i] = found[min(n, len(found) - 1)]
-                taken[key] = n + 1
-    own = ids < 0
-    ids[own] = -1 - np.arange(int(own.sum()))  # negative: never a file face's number
-    return ids
 
 
 def load(path: Path):

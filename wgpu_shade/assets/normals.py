@@ -33,9 +33,10 @@ def _polygon_sum(positions, faces, polygons) -> np.ndarray | None:
         return None
     area = np.zeros((int(poly.max()) + 1, 3))
     np.add.at(area, poly, face_normals(positions, faces))
-    pairs = np.unique(np.c_[faces.reshape(-1), np.repeat(poly, 3)], axis=0)  # (vertex, polygon)
+    n_poly = len(area)
+    pairs = np.unique(faces.reshape(-1) * n_poly + np.repeat(poly, 3))  # (vertex, polygon)
     acc = np.zeros_like(positions)
-    np.add.at(acc, pairs[:, 0], unit(area)[pairs[:, 1]])
+    np.add.at(acc, pairs // n_poly, unit(area)[pairs % n_poly])
     return unit(acc)
 
 
