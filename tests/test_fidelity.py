@@ -289,22 +289,26 @@ def test_default_is_perspective(renderer):
     assert np.array_equal(a.color, b.color)
 
 
-def test_screen_interpolation_textured(renderer, tmp_path):
+@pytest.mark.parametrize("shading", ["gouraud", "phong", "flat"])
+def test_interpolation_textured(renderer, tmp_path, shading):
     """Texture coordinates are varyings too: a checker on the receding triangle, GPU against
-    the reference in screen mode."""
+    the reference in both modes (measured: perspective 2 LSB, screen 0), and the two modes
+    far apart."""
     from PIL import Image as PILImage
 
     tex = np.zeros((16, 16, 3), np.uint8)
     tex[(np.arange(16)[:, None] // 4 + np.arange(16)[None, :] // 4) % 2 == 0] = 255
     PILImage.fromarray(tex).save(tmp_path / "check.png")
-    scene = _receding("screen", 64)
-    m = scene["meshes"][0]
-    m["uvs"] = [[0.5, 0], [1, 1], [0, 1]]
-    m["material"]["diffuse_texture"] = str(tmp_path / "check.png")
-    m["material"]["diffuse"] = [1, 1, 1]
-    m["material"]["ambient"] = [1, 1, 1]
-    c = compare(renderer, scene, edge_px=1.0)
-    assert c.compared > 500 and c.max_lsb <= 2, str(c)
+    images = {}
+    for interp in ("perspective", "screen"):
+        scene = _receding(interp, 64, shading)
+        m = scene["meshes"][0]
+        m["uvs"] = [[0.5, 0], [1, 1], [0, 1]]
+        m["material"].update(diffuse_texture=str(tmp_path / "check.png"), diffuse=[1, 1, 1])
+        c = compare(renderer, scene)
+        assert c.compared > 1500 and c.max_lsb <= 2, (interp, str(c))
+        images[interp] = renderer.render(Scene.parse(scene)).color.astype(int)
+    assert np.abs(images["screen"] - images["perspective"]).max() > 100
 
 
 def test_cli_interpolation(tmp_path):
