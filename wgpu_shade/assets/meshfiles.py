@@ -31,7 +31,8 @@ from ..scene.paths import resolve
 
 # Trimesh.metadata key set on every part loaded here: did the file give its vertex normals?
 FILE_NORMALS = "wgpu_shade.file_normals"
-# Trimesh.metadata key set on an OBJ's parts: per triangle, the number of its file polygon
+# Trimesh.metadata key set on an OBJ's parts (and a PLY's or OFF's mesh) with polygon faces:
+# per triangle, the number of the file face it came from
 POLYGONS = "wgpu_shade.polygons"
 # file types trimesh.load hands back as the mesh itself (not a Scene) when they hold one
 _BARE = {"obj", "stl", "ply", "off", "msh", "xaml"}
@@ -166,12 +167,15 @@ def polygon_ids(mesh, polygons: tuple | None) -> np.ndarray:
     return np.where(found >= 0, found, ids)
 
 
-def _ply_faces(path: Path) -> list | None:
-    """A PLY file's faces (vertex index lists, file order), read by trimesh's own parser."""
+def _ply_faces(path: Path, n_triangles: int) -> list | None:
+    """A PLY file's faces (vertex index lists, file order), read by trimesh's own parser; None
+    when the header counts as many faces as the mesh has triangles (no polygons)."""
     from trimesh.exchange import ply
 
     with open(path, "rb") as f:
         elements, is_ascii, _ = ply._parse_header(f)
+        if elements.get("face", {}).get("length") == n_triangles:
+            return None
         (ply._ply_ascii if is_ascii else ply._ply_binary)(elements, f)
     data = elements.get("face", {}).get("data")
     if isinstance(data, dict):
@@ -183,13 +187,16 @@ def _ply_faces(path: Path) -> list | None:
     return None if data is None else [np.asarray(f, np.int64).reshape(-1) for f in data]
 
 
-def _off_faces(path: Path) -> list | None:
-    """An OFF file's faces (vertex index lists, file order), read as trimesh reads them."""
+def _off_faces(path: Path, n_triangles: int) -> list | None:
+    """An OFF file's faces (vertex index lists, file order), read as trimesh reads them; None
+    when there are as many as the mesh has triangles (no polygons)."""
     lines = [t.split() for raw in path.read_text(errors="replace").splitlines()
              if (t := raw.split("#", 1)[0].strip())]
     if len(lines) < 2:
         return None
     n_v, n_f = int(lines[1][0]), int(lines[1][1])
+    if n_f == n_triangles:
+        return None
     return [np.asarray(t[1:int(t[0]) + 1], np.int64) for t in lines[2 + n_v:2 + n_v + n_f]]
 
 
@@ -223,7 +230,7 @@ def mark_file_polygons(loaded, path: Path, file_type: str) -> None:
     if not isinstance(loaded, trimesh.Trimesh):
         return
     try:
-        polygons = POLYGON_READERS[file_type](path)
+        polygons = POLYGON_READERS[file_type](path, len(loaded.faces))
     except Exception:  # trimesh read it: what it made stands (each triangle its own polygon)
         return
     if not polygons or all(len(p) == 3 for p in polygons):
