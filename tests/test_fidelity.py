@@ -329,3 +329,22 @@ def test_cli_interpolation(tmp_path):
         assert main(["render", str(scene), "-o", str(png), "--reference", *extra]) == 0
         out[interp] = np.asarray(PILImage.open(png)).astype(int)
     assert np.abs(out["screen"] - out[None]).max() >= 30
+
+
+def test_inline_polygons_render_on_gpu_and_reference(renderer, tmp_path):
+    """An inline cube of 12 triangles with and without ``polygons`` (the same arrays): two GPU
+    meshes (the buffer cache tells them apart), each as the reference draws it."""
+    md = build(Mesh(file=_cube_obj(tmp_path / "cube.obj")))
+    n = md.n_triangles // 2  # trimesh: every quad's first triangle, then every second
+    mesh = {"vertices": md.positions.tolist(), "faces": md.faces.tolist(),
+            "normal_mode": "face_sum", "material": {"diffuse": [0.8, 0.8, 0.8]},
+            "transform": {"rotate": [30, 1, 1, 0]}}
+    images = []
+    for polygons in (None, (np.arange(2 * n) % n).tolist()):
+        scene = {"render": {"width": 64, "height": 64, "shading": "gouraud"},
+                 "camera": {"eye": [0, 0, 5]}, "lights": [{"position": [2, 3, 4, 1]}],
+                 "meshes": [{**mesh, **({"polygons": polygons} if polygons else {})}]}
+        c = compare(renderer, scene)
+        assert c.max_lsb <= 1 and c.compared > 500, str(c)
+        images.append(renderer.render(Scene.parse(scene)).color.astype(int))
+    assert np.abs(images[0] - images[1]).max() > 10
