@@ -169,7 +169,7 @@ class Raster:
         bc = edges(x, y, px, py)  # screen-space barycentrics at pixel centres
         pc = bc * inv_w
         with np.errstate(divide="ignore", invalid="ignore"):  # far outside: never used
-            pc /= pc.sum(-1, keepdims=True)  # perspective-correct, used for shading
+            pc /= pc.sum(-1, keepdims=True)  # perspective-correct (1/w all 1: screen)
         dist = np.min(np.abs(bc) * abs(area) / edge_len, axis=-1)
         kept = None if keep is None else self._kept(x, y, px, py, pc, tid, keep)
         for s, (ox, oy) in enumerate(self.offsets):
