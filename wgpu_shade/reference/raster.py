@@ -6,7 +6,10 @@ order.
 ``render.interpolation = screen`` (WGSL ``@interpolate(linear)``): the barycentrics are the
 window's own, which is the perspective-correct rule with every 1/w taken as 1
 (:func:`interpolation_w`); a vertex made by clipping gets its attributes at the point's
-window-space position along the edge, as lavapipe's clipper does for linear varyings."""
+window-space position along the edge, as lavapipe's clipper does for linear varyings.  A
+triangle with a corner behind the eye (w < 0) has no window-space image to be linear over: what
+it shows depends on how the clipper splits it (lavapipe also clips at its guard band), so there
+the two renderers differ."""
 
 from __future__ import annotations
 

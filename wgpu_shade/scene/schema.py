@@ -606,7 +606,8 @@ class RenderSettings(_Model):
         "perspective", description="how every varying (colour, normal, position, texture "
         "coordinates, fog depth) is interpolated across a triangle: perspective-correct (GL "
         "hardware's rule) or linearly in screen space (the lecture's scan-line rule, WGSL "
-        "@interpolate(linear))")
+        "@interpolate(linear)); a triangle with a corner behind the eye has no screen-space "
+        "image, so there screen depends on the clipper")
     specular: Literal["phong", "blinn"] = "blinn"
     msaa: Literal[1, 4] = 1
     output: Literal["linear", "srgb"] | None = None
