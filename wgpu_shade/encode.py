@@ -1,8 +1,8 @@
 """The image file formats, in one place: ``Image.save``, ``wgpu-shade render -o`` and the
 service's ``/render?format=`` all encode through :func:`encode`, so each can write every format.
 
-PNG (8- and 16-bit RGBA; Pillow cannot write 16-bit colour) by pypng, from rows filtered here;
-``.npy`` by numpy.  A format needs what it encodes: ``png16`` and ``hdr`` the float colour
+PNG: 8-bit files by Pillow; 16-bit (Pillow cannot write 16-bit colour) and the service's
+replies by pypng, from rows filtered here; ``.npy`` by numpy.  A format needs what it encodes: ``png16`` and ``hdr`` the float colour
 (``render.hdr``), ``depth`` the depth image (``render.depth``)."""
 
 from __future__ import annotations
@@ -126,14 +126,29 @@ def npy(array: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def encode(img: Encodable, fmt: str, output: str = "srgb", compress_level: int = 6) -> bytes:
+def png8_pillow(rgba: np.ndarray) -> bytes:
+    """An 8-bit RGBA PNG by Pillow, as files have always been written (so goldens and other
+    saved images regenerate byte for byte)."""
+    from PIL import Image as PILImage
+
+    buf = io.BytesIO()
+    PILImage.fromarray(np.asarray(rgba, np.uint8), "RGBA").save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def encode(img: Encodable, fmt: str, output: str = "srgb",
+           compress_level: int | None = None) -> bytes:
     """``img`` as a file in format ``fmt`` (a :data:`FORMATS` name).  ``output`` is the scene's
     (``srgb`` or ``linear``): how png16 encodes the float colour (the 8-bit colour is already
-    encoded).  ``compress_level``: zlib's, for the PNG formats."""
+    encoded).  ``compress_level``: zlib's, for the PNG formats; None (files): 8-bit by Pillow,
+    16-bit at level 6; a level (the service's replies): :func:`png`'s sub-filtered rows."""
     if fmt == "png":
+        if compress_level is None:
+            return png8_pillow(img.color)
         return png(np.asarray(img.color, np.uint8), compress_level)
     if fmt == "png16":
-        return png(to_16bit(_needs(img.hdr, fmt, "hdr"), output), compress_level)
+        level = 6 if compress_level is None else compress_level
+        return png(to_16bit(_needs(img.hdr, fmt, "hdr"), output), level)
     if fmt == "hdr":
         return npy(_needs(img.hdr, fmt, "hdr"))
     if fmt == "depth":
