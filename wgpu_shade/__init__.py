@@ -10,6 +10,7 @@ from .api import (
     Image,
     NoAdapterError,
     Renderer,
+    RenderTimeout,
     render,
     render_reference,
 )
@@ -17,7 +18,8 @@ from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSetting
 
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
-    "NoAdapterError", "RenderSettings", "Renderer", "Scene", "SceneError", "render",
+    "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
+    "render",
     "render_reference",
 ]
 __version__ = "0.1.0"

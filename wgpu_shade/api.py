@@ -8,7 +8,7 @@ from pathlib import Path
 
 from . import assets
 from .assets import geometry
-from .gpu import ForkedDeviceError, NoAdapterError, Renderer
+from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
 from .reference import render_reference
 from .scene import Mesh, Scene, SceneError
@@ -51,5 +51,5 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
-__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "Renderer", "Scene", "SceneError",
-           "prepare", "render", "render_reference", "triangle_count"]
+__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout", "Renderer", "Scene",
+           "SceneError", "prepare", "render", "render_reference", "triangle_count"]

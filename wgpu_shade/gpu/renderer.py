@@ -4,23 +4,34 @@ passes of passes/) and reads the image back.  ``render`` reads as the frame's st
 
 Threads: one Renderer may be shared; ``render`` holds a lock for the whole frame (its uniforms,
 targets, caches and readback buffers are one set), so frames from several threads run one after
-another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device."""
+another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device.
+
+Stopping: ``render(scene, timeout_s=..., cancel=...)`` submits a heavy opaque pass in chunks of
+64-pixel tiles (gpu.chunks) and raises RenderTimeout between two of them once the time is up or
+the event is set, so a stopped frame gives the device back within about ``chunk_s``; the image,
+when it finishes, is the one a single submit gives."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+
+import wgpu
 
 from .. import assets
 from ..assets import spectra, textures
 from ..image import Image
 from ..plan import Plan, make_plan
+from ..plan.cost import estimate
 from ..scene import Scene, SceneError, transforms
 from . import bindings, readback, shaders
 from . import device as gpu
+from .chunks import CHUNK_S, Chunks, Stop
 from .frame import Frame, FrameVariant, GpuMesh, MeshVariant
 from .meshes import MeshCache, TextureCache
 from .passes import PASSES, TransparencyPass, opaque_pass, pass_for
@@ -47,6 +58,7 @@ class Renderer:
 
     def __init__(self, adapter: str = "auto", max_cached_meshes: int = 64):
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
+        self._stopping = threading.local()  # Renderer.stopping: this thread's Stop
         self.adapter = gpu.request_adapter(adapter)
         self.device = gpu.request_device(self.adapter, OPTIONAL_FEATURES)
         self.features = set(self.device.features)
@@ -57,6 +69,8 @@ class Renderer:
         self.meshes = MeshCache(self.device, max_cached_meshes)
         self.textures = TextureCache(self.device, self.layouts, max_cached_meshes)
         self.targets = Targets(self.device)
+        self._fence = self.device.create_buffer(  # waited on between chunks (gpu.chunks)
+            size=4, usage=wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
         self.pipelines = PipelineCache(self.device)
         self.passes: dict[str, TransparencyPass] = {name: cls(self)
                                                     for name, cls in PASSES.items()}
@@ -64,19 +78,41 @@ class Renderer:
         self.composite_module = self.device.create_shader_module(
             code=shaders.composite_source())
 
+    @contextlib.contextmanager
+    def stopping(self, timeout_s: float | None = None, cancel: threading.Event | None = None,
+                 chunk_s: float = CHUNK_S) -> Iterator[None]:
+        """Within this block, this thread's ``render`` calls (a subclass's included) stop as
+        ``render(..., timeout_s=, cancel=, chunk_s=)`` would, ``timeout_s`` counted from each
+        call."""
+        self._stopping.stop = Stop(timeout_s, cancel, chunk_s)
+        try:
+            yield
+        finally:
+            self._stopping.stop = None
+
     @property
     def pipelines_compiled(self) -> int:
         return self.pipelines.compiled
 
     # -- a frame ----------------------------------------------------------------------------
-    def render(self, scene: Scene | dict | str | Path) -> Image:
+    def render(self, scene: Scene | dict | str | Path, *, timeout_s: float | None = None,
+               cancel: threading.Event | None = None, chunk_s: float = CHUNK_S) -> Image:
         """The scene's image; threads calling this wait for each other (one frame at a time).
-        In a forked child of a process that had a device it raises ForkedDeviceError."""
+        In a forked child of a process that had a device it raises ForkedDeviceError.
+
+        With ``timeout_s`` (seconds from this call, the wait for the lock included) or
+        ``cancel`` it raises RenderTimeout once the time is up or the event is set, checked
+        between submits of about ``chunk_s`` seconds each (see gpu.chunks)."""
+        stop = getattr(self._stopping, "stop", None)
+        if stop is None or timeout_s is not None or cancel is not None:
+            stop = Stop(timeout_s, cancel, chunk_s)
+        else:
+            stop = replace(stop, started=time.perf_counter())
         gpu.check_not_forked()  # before the lock: fork may have copied it held
         with self._lock:
-            return self._render(scene)
+            return self._render(scene, stop)
 
-    def _render(self, scene: Scene | dict | str | Path) -> Image:
+    def _render(self, scene: Scene | dict | str | Path, stop: Stop) -> Image:
         t0 = time.perf_counter()
         scene = assets.prepare(scene)  # file lights and materials, spectra
         self.check(scene)
@@ -88,7 +124,7 @@ class Renderer:
         t1 = time.perf_counter()
         self.uniforms.write(plan, frame)
         for _ in range(MAX_RENDERS):
-            self._submit(frame, tpass)
+            self._submit(frame, tpass, stop)
             if not (frame.transparent and tpass.needs_rerun(frame)):
                 break
         t2 = time.perf_counter()
@@ -164,18 +200,50 @@ class Renderer:
             (out if alpha < 1 else frame.opaque).append(i)
         return out
 
-    def _submit(self, frame: Frame, tpass: TransparencyPass) -> None:
+    def _submit(self, frame: Frame, tpass: TransparencyPass, stop: Stop) -> None:
         """Record and submit the frame: the opaque pass, the transparency pass, the 1-sample
-        depth pass under MSAA, the copies to the readback buffers."""
+        depth pass under MSAA, the copies to the readback buffers.  With ``stop`` active, an
+        opaque pass estimated over ``stop.chunk_s`` goes first, chunk by chunk."""
+        depth = None
+        if frame.depth_target is not frame.target:
+            depth = replace(frame, transparent=[], target=frame.depth_target, samples=1,
+                            variant=replace(frame.variant, samples=1))
+        passes = [frame] if depth is None else [frame, depth]
+        chunked = [False] * len(passes)
+        if stop.active:
+            stop.check()
+            triangles = sum(frame.meshes[i].n_triangles for i in frame.opaque)
+            for k, f in enumerate(passes):
+                chunks = Chunks(estimate(f.scene, triangles, f.samples), stop.chunk_s)
+                if not chunks.single:
+                    self._chunked(f, chunks, stop)
+                    chunked[k] = True
         enc = self.device.create_command_encoder()
-        opaque_pass(self, enc, frame)
+        if not chunked[0]:
+            opaque_pass(self, enc, frame)
         if frame.transparent:
             tpass.encode(frame, enc)
-        if frame.depth_target is not frame.target:
-            opaque_pass(self, enc, replace(frame, transparent=[], target=frame.depth_target,
-                                           samples=1, variant=replace(frame.variant, samples=1)))
+        if depth is not None and not chunked[1]:
+            opaque_pass(self, enc, depth)
         readback.copy_out(enc, frame)
         self.device.queue.submit([enc.finish()])
+
+    def _chunked(self, frame: Frame, chunks: Chunks, stop: Stop) -> None:
+        """The opaque pass of ``frame`` chunk by chunk, each submitted and waited for, ``stop``
+        checked before each."""
+        last = (frame.target.width, frame.target.height)
+        for rect in chunks:
+            stop.check()
+            t = time.perf_counter()
+            enc = self.device.create_command_encoder()
+            opaque_pass(self, enc, frame, (rect, chunks.count == 1,
+                                           (rect[0] + rect[2], rect[1] + rect[3]) == last))
+            enc.clear_buffer(self._fence)  # mapping it waits for this submit
+            self.device.queue.submit([enc.finish()])
+            self._fence.map_sync(wgpu.MapMode.READ)  # (queue.on_submitted_work_done_sync
+            self._fence.unmap()  # fails in wgpu-py 0.32: its callback's type is out of date)
+            chunks.took(time.perf_counter() - t)
+        frame.info["chunks"] = frame.info.get("chunks", 0) + chunks.count
 
     def _info(self, frame: Frame, compiled: int) -> dict:
         scene, r = frame.scene, frame.scene.render

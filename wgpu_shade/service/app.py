@@ -58,7 +58,8 @@ def create_app(config: ServiceConfig | None = None,
         token = os.environ.get(TOKEN_ENV)
     token = token or None
     metrics = Metrics()
-    worker = RenderWorker(renderer_factory or _default_factory, cfg.queue_size, metrics)
+    worker = RenderWorker(renderer_factory or _default_factory, cfg.queue_size, metrics,
+                          cfg.render_chunk_s)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):

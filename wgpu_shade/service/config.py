@@ -19,6 +19,9 @@ class ServiceConfig:
 
     queue_size: int = 16  # renders waiting for the device (the one rendering not counted)
     render_timeout_s: float = 30.0  # from the body being read to the image being ready
+    # a render is submitted in chunks of about this many seconds, and stopped between two of
+    # them at render_timeout_s (or when the client goes away): the device is free again by then
+    render_chunk_s: float = 0.25
     max_body_bytes: int = 16 << 20
     max_pixels: int = 2048 * 2048  # render.width * render.height
     max_triangles: int = 1_000_000  # over all meshes

@@ -21,7 +21,7 @@ from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException
 from starlette.requests import ClientDisconnect
 
-from ..api import Image
+from ..api import Image, RenderTimeout
 from ..encode import FORMATS, encode
 from ..scene import Scene, SceneError
 from .auth import OPEN_PATHS
@@ -66,6 +66,9 @@ def _reraise(e: BaseException) -> None:
     if isinstance(e, RenderFailed):
         raise ApiError(500, "render_failed", f"the device failed: {e}; it has been recreated, "
                        "the request can be retried") from None
+    if isinstance(e, RenderTimeout):  # the worker stopped it at the deadline
+        raise ApiError(504, "timeout", "the render did not finish within render_timeout_s",
+                       limit="render_timeout_s") from None
     if isinstance(e, DeviceUnavailable):
         raise ApiError(503, "unavailable", f"no device: {e}", {"Retry-After": "5"}) from None
     raise e
@@ -94,9 +97,9 @@ async def _wait(request: Request, worker: RenderWorker, job: Job, deadline: floa
             fut.cancel()
 
 
-def _submit(s: State, make_scene) -> Job:
+def _submit(s: State, make_scene, deadline: float) -> Job:
     try:
-        return s.worker.submit(make_scene)
+        return s.worker.submit(make_scene, deadline)
     except QueueFull:
         wait = math.ceil((s.worker.depth + 1) * s.worker.mean_job_s)
         raise ApiError(503, "overloaded", f"the render queue is full (queue_size "
@@ -113,7 +116,7 @@ async def _render(request: Request, s: State, fmt: str, t0: float) -> tuple[Imag
         else:
             text, files = body, None
         make_scene = await run_in_threadpool(prepare, text, fmt, s.config, files, stack)
-        job = _submit(s, make_scene)
+        job = _submit(s, make_scene, t0 + s.config.render_timeout_s)
         img = await _wait(request, s.worker, job, t0 + s.config.render_timeout_s)
     content = await run_in_threadpool(encode, img, fmt, job.scene.output, PNG_LEVEL)
     return img, job, content

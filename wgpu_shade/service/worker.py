@@ -7,12 +7,14 @@ import collections
 import concurrent.futures
 import gc
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from ..api import RenderTimeout
 from ..scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -38,10 +40,12 @@ class QueueFull(Exception):
 class Job:
     make_scene: Callable[[], Scene]  # validation: runs on the device thread, see RenderWorker
     future: concurrent.futures.Future = field(default_factory=concurrent.futures.Future)
+    deadline: float = math.inf  # time.perf_counter(): past it the render stops (504)
     submitted: float = field(default_factory=time.perf_counter)
     started: float = 0.0
     render_s: float = 0.0
     scene: Scene | None = None
+    cancel: threading.Event = field(default_factory=threading.Event)  # no one waits any more
 
 
 class RenderWorker:
@@ -55,8 +59,9 @@ class RenderWorker:
     device readiness and resets go to ``metrics`` as they change."""
 
     def __init__(self, factory: Callable[[], Renderer], queue_size: int,
-                 metrics: Metrics) -> None:
+                 metrics: Metrics, chunk_s: float = 0.25) -> None:
         self._factory = factory
+        self._chunk_s = chunk_s  # what a stoppable render's submits aim at (Renderer.stopping)
         self._size = queue_size
         self._metrics = metrics
         self._jobs: collections.deque[Job] = collections.deque()
@@ -90,8 +95,8 @@ class RenderWorker:
             self._cv.notify_all()
         self._thread.join(timeout)
 
-    def submit(self, make_scene: Callable[[], Scene]) -> Job:
-        job = Job(make_scene)
+    def submit(self, make_scene: Callable[[], Scene], deadline: float = math.inf) -> Job:
+        job = Job(make_scene, deadline=deadline)
         with self._cv:
             if len(self._jobs) >= self._size:
                 raise QueueFull
@@ -101,8 +106,10 @@ class RenderWorker:
         return job
 
     def discard(self, job: Job) -> None:
-        """Drop a job that has not started (its future is cancelled, so it would be skipped
-        anyway; removing it frees its queue slot now)."""
+        """Drop a job no one waits for: one that has not started leaves the queue (its future
+        is cancelled, so it would be skipped anyway; removing it frees its queue slot now); a
+        running one stops at its next submit (RenderTimeout)."""
+        job.cancel.set()
         if job.future.cancel():
             with self._cv:
                 try:
@@ -163,8 +170,8 @@ class RenderWorker:
             return
         try:
             img = self._render(job)
-        except (SceneError, DeviceUnavailable) as e:
-            job.future.set_exception(e)
+        except (SceneError, DeviceUnavailable, RenderTimeout) as e:
+            job.future.set_exception(e)  # a stopped render leaves the device as it was
         except Exception as e:
             log.exception("render failed; making a new device")
             self.resets += 1
@@ -181,6 +188,10 @@ class RenderWorker:
         if self.renderer is None:
             raise DeviceUnavailable(self.error)
         t = time.perf_counter()
-        img = self.renderer.render(job.scene)
+        if job.cancel.is_set() or t >= job.deadline:
+            raise RenderTimeout("the request's time ran out before its render began")
+        timeout_s = None if job.deadline == math.inf else job.deadline - t
+        with self.renderer.stopping(timeout_s, job.cancel, self._chunk_s):
+            img = self.renderer.render(job.scene)
         job.render_s = time.perf_counter() - t
         return img

@@ -1,0 +1,105 @@
+"""Issue 13, item 4: a render that times out gives the device back.  A real server (the CLI, a
+subprocess on 127.0.0.1) with ``--render-timeout-s 2`` gets a heavy in-limits scene (2048²,
+MSAA 4, spectral:16, 64 lights, 327,680 triangles: about 90 s in one submit on lavapipe here),
+answers 504, and a good request sent right after renders within twice its normal time."""
+
+from __future__ import annotations
+
+import time
+
+import httpx
+import numpy as np
+import pytest
+
+from wgpu_shade import Renderer, RenderTimeout, gallery
+from wgpu_shade.plan import cost
+
+from .conftest import ADAPTER
+from .test_service import cli_server, decode, metrics
+
+
+def lights(n: int) -> list[dict]:
+    return [{"position": [i % 8 - 3.5, i // 8 - 3.5, 3, 1], "diffuse": [0.03, 0.03, 0.03],
+             "specular": [0.02, 0.02, 0.02]} for i in range(n)]
+
+
+# the issue's request: every figure at (or under) the service's default limits
+HEAVY = {"render": {"width": 2048, "height": 2048, "msaa": 4, "color": "spectral:16"},
+         "lights": lights(64),
+         "meshes": [{"primitive": "sphere", "subdivisions": 7}]}  # 20 * 4**7 = 327,680
+# a good request that is not trivial: about half a second here
+GOOD = {"render": {"width": 1024, "height": 1024, "msaa": 4},
+        "lights": lights(8),
+        "meshes": [{"primitive": "sphere", "subdivisions": 5}]}
+
+
+def post(c: httpx.Client, scene: dict) -> tuple[httpx.Response, float]:
+    t = time.perf_counter()
+    r = c.post("/render", json=scene)
+    return r, time.perf_counter() - t
+
+
+def test_after_a_504_the_device_is_free(tmp_path):
+    with cli_server(tmp_path, "--render-timeout-s", "2") as (url, _), \
+            httpx.Client(base_url=url, timeout=60) as c:
+        first, _ = post(c, GOOD)  # compiles GOOD's pipelines
+        normal = min(post(c, GOOD)[1] for _ in range(2))
+        r, t_504 = post(c, HEAVY)
+        assert r.status_code == 504, r.text
+        assert r.json()["limit"] == "render_timeout_s"
+        assert t_504 < 2.5, t_504
+        good, t_good = post(c, GOOD)  # sent right after the 504
+        assert good.status_code == 200, good.text
+        queued = float(good.headers["x-queue-time-ms"]) / 1e3  # the device still busy
+        print(f"\nGOOD normally {normal:.2f} s; HEAVY 504 after {t_504:.2f} s; then GOOD in "
+              f"{t_good:.2f} s, of which {queued:.2f} s waiting for the device")
+        assert t_good <= 2 * normal, (t_good, normal, queued)
+        assert np.array_equal(decode(good), decode(first))
+        m = metrics(c)
+        assert m['wgpu_shade_failures_total{kind="timeout"}'] == 1
+        assert m["wgpu_shade_device_resets_total"] == 0  # a timeout is no device failure
+
+
+def test_a_stopped_frame_raises_and_the_next_frame_is_exact(renderer):
+    """The library side: ``Renderer.render(..., timeout_s=...)`` stops between chunks with
+    RenderTimeout, and the Renderer's next frame is the image an untouched Renderer gives."""
+    scene = {**HEAVY, "render": {**HEAVY["render"], "width": 1024, "height": 1024}}
+    t = time.perf_counter()
+    with pytest.raises(RenderTimeout, match="timeout_s"):
+        renderer.render(scene, timeout_s=0.5)
+    assert time.perf_counter() - t < 0.5 + 1.5  # the prepare step, then at most a chunk
+    small = {**GOOD, "render": {"width": 256, "height": 256, "msaa": 4}}
+    assert np.array_equal(renderer.render(small).color,
+                          Renderer(adapter=ADAPTER).render(small).color)
+
+
+def _variants():
+    """Every gallery scene, its longer side 256 pixels (4 tiles of 64), and those that allow it
+    with MSAA 4, depth and float colour on top (the 1-sample depth pass is chunked too)."""
+    _, groups = gallery.load()
+    for e in (e for g in groups for e in g.entries):
+        scene = gallery.sized(e.scene, 256)
+        yield e.name, scene
+        r = scene.render
+        if r.transparency in (None, "none", "sorted"):
+            yield e.name + "+msaa4", scene.model_copy(update={"render": r.model_copy(
+                update={"msaa": 4, "depth": True, "hdr": True})})
+
+
+@pytest.mark.parametrize(("name", "scene"), list(_variants()), ids=lambda v: v
+                         if isinstance(v, str) else "")
+def test_chunks_change_no_pixel(renderer, name, scene, monkeypatch):
+    """A frame drawn in chunks of one 64×64 tile is the frame drawn in one submit, bit for
+    bit (the triangles' and vertices' cost set to 0, so that nothing makes the chunks larger)."""
+    whole = renderer.render(scene)
+    monkeypatch.setattr(cost, "TRIANGLE_S", 0.0)
+    monkeypatch.setattr(cost, "VERTEX_LIT", 0.0)
+    chunked = renderer.render(scene, timeout_s=600, chunk_s=1e-9)
+    tiles = -(-scene.render.width // 64) * -(-scene.render.height // 64)
+    passes = 2 if scene.render.depth and scene.render.msaa > 1 else 1  # + the depth pass
+    assert chunked.info["chunks"] == tiles * passes
+    assert np.array_equal(chunked.color, whole.color)
+    for a, b in ((chunked.hdr, whole.hdr), (chunked.depth, whole.depth)):
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert np.array_equal(a, b, equal_nan=True)
