@@ -5,6 +5,7 @@ answers 504, and a good request sent right after renders within twice its normal
 
 from __future__ import annotations
 
+import math
 import time
 
 import httpx
@@ -12,6 +13,8 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Renderer, RenderTimeout, gallery
+from wgpu_shade.api import triangle_count
+from wgpu_shade.gpu import chunks
 from wgpu_shade.plan import cost
 
 from .conftest import ADAPTER
@@ -42,7 +45,9 @@ def post(c: httpx.Client, scene: dict) -> tuple[httpx.Response, float]:
 def test_after_a_504_the_device_is_free(tmp_path):
     with cli_server(tmp_path, "--render-timeout-s", "2") as (url, _), \
             httpx.Client(base_url=url, timeout=60) as c:
-        first, _ = post(c, GOOD)  # compiles GOOD's pipelines
+        for _ in range(5):  # the first compiles GOOD's pipelines: that may take over 2 s
+            if (first := post(c, GOOD)[0]).status_code == 200:
+                break
         normal = min(post(c, GOOD)[1] for _ in range(2))
         r, t_504 = post(c, HEAVY)
         assert r.status_code == 504, r.text
@@ -86,18 +91,24 @@ def _variants():
                 update={"msaa": 4, "depth": True, "hdr": True})})
 
 
+@pytest.mark.parametrize("split", ["ranges", "rects"])
 @pytest.mark.parametrize(("name", "scene"), list(_variants()), ids=lambda v: v
                          if isinstance(v, str) else "")
-def test_chunks_change_no_pixel(renderer, name, scene, monkeypatch):
-    """A frame drawn in chunks of one 64×64 tile is the frame drawn in one submit, bit for
-    bit (the triangles' and vertices' cost set to 0, so that nothing makes the chunks larger)."""
+def test_chunks_change_no_pixel(renderer, name, scene, split, monkeypatch):
+    """A frame drawn in chunks is the frame drawn in one submit, bit for bit: chunks of
+    triangle ranges (about 8 of them), or (every draw taken as having large triangles) of one
+    64×64 tile of one mesh each."""
     whole = renderer.render(scene)
-    monkeypatch.setattr(cost, "TRIANGLE_S", 0.0)
-    monkeypatch.setattr(cost, "VERTEX_LIT", 0.0)
-    chunked = renderer.render(scene, timeout_s=600, chunk_s=1e-9)
-    tiles = -(-scene.render.width // 64) * -(-scene.render.height // 64)
-    passes = 2 if scene.render.depth and scene.render.msaa > 1 else 1  # + the depth pass
-    assert chunked.info["chunks"] == tiles * passes
+    if split == "ranges":
+        monkeypatch.setattr(chunks, "BIG", math.inf)
+        triangles = sum(triangle_count(m, scene.base_dir) for m in scene.meshes)
+        r = scene.render
+        chunk_s = cost.draw_s(scene, r.width * r.height, triangles, r.msaa) / 8
+    else:
+        monkeypatch.setattr(chunks, "BIG", 0.0)
+        chunk_s = 1e-9
+    chunked = renderer.render(scene, timeout_s=600, chunk_s=chunk_s)
+    assert chunked.info["chunks"] >= 2
     assert np.array_equal(chunked.color, whole.color)
     for a, b in ((chunked.hdr, whole.hdr), (chunked.depth, whole.depth)):
         assert (a is None) == (b is None)

@@ -1,29 +1,31 @@
 """Stopping a frame: a render given ``timeout_s`` (or a ``cancel`` event) whose opaque pass is
-estimated over ``chunk_s`` draws that pass in rectangles of 64×64-pixel tiles, each rectangle
-its own submit, waited for, with the stop checked before each one.  lavapipe runs a submit on
-its CPU threads and cannot be interrupted inside one, so a chunk's length bounds how long a
-stopped frame keeps the device: chunks aim at ``chunk_s`` (or at twice what every chunk pays
-whatever its size, its triangles' setup, where that is more).
+estimated over ``chunk_s`` submits that pass in chunks, each its own submit, waited for, with
+the stop checked before each one.  lavapipe runs a submit on its CPU threads and cannot be
+interrupted inside one, so a chunk's length bounds how long a stopped frame keeps the device:
+chunks aim at ``chunk_s``.
 
-The tiles go in rows, top to bottom; a chunk is a run of tiles within a row of tiles, or whole
-rows.  The first chunk's size comes from the plan's cost estimate (plan.cost, every pixel taken
-as covered); then a chunk that took longer than aimed at shrinks the next ones, one that took
-less lets them grow, by at most 1.5× a chunk and to at most twice the estimate's size.  Each
-chunk draws every mesh in order, scissored to its rectangle, over what the chunks before it
-left (the first one clears), and only the last one resolves MSAA: chunks change no pixel."""
+The pass's draws keep their order.  A chunk holds consecutive triangle ranges of them (a fine
+mesh is split into ranges of its triangles, small meshes go together), drawn over the whole
+screen; a mesh whose single triangles may cost a good part of a chunk (a few large triangles,
+heavy shading) is drawn alone, once for each rectangle of 64×64-pixel tiles (llvmpipe's) of its
+screen rectangle, scissored to it.  What goes in a chunk comes from the plan's cost estimate
+(plan.cost), scaled by how long the chunks so far took against their estimate.  The first chunk
+clears; the others load what the ones before them drew; MSAA is resolved after the last: the
+chunks change no pixel (each pixel sees the same fragments in the same order)."""
 
 from __future__ import annotations
 
 import math
 import threading
 import time
-from dataclasses import dataclass
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 
-from ..plan.cost import Cost
-
-TILE = 64  # pixels: llvmpipe's tile size, so chunk edges lie on its tiles
+TILE = 64  # pixels: llvmpipe's tile size, so rectangles lie on its tiles
 CHUNK_S = 0.25  # default: what a chunk aims to take
-MAX_CHUNKS = 4096  # however cheap the estimate says a tile is
+BIG = 0.25  # a triangle estimated over this share of a chunk: its mesh goes by rectangles
+
+Rect = tuple[int, int, int, int]  # x, y, width, height
 
 
 class RenderTimeout(TimeoutError):
@@ -62,52 +64,112 @@ class Stop:
                                     f"{self.timeout_s:g} s")
 
 
-class Chunks:
-    """The rectangles (x, y, w, h) of one pass, chunk by chunk:
-    ``for rect in chunks: ...; chunks.took(seconds)``."""
+@dataclass(frozen=True)
+class Draw:
+    """One draw of the pass, in order: its mesh, triangles, screen rectangle, estimate."""
 
-    def __init__(self, cost: Cost, chunk_s: float) -> None:
-        self.width, self.height = cost.width, cost.height
-        self.cols, self.rows = -(-cost.width // TILE), -(-cost.height // TILE)
-        n = self.cols * self.rows
-        tile_s = cost.per_pixel_s * TILE * TILE
-        # every chunk pays the pass's fixed part too: aim at chunk_s, or twice the fixed part
-        self.aim = max(chunk_s, 2 * cost.per_pass_s)
-        est = math.floor((self.aim - cost.per_pass_s) / tile_s) if tile_s > 0 else n
-        self.tiles = max(1, min(n, est), math.ceil(n / MAX_CHUNKS))  # tiles a chunk
-        self.cap = max(1, 2 * self.tiles)
+    mesh: int
+    triangles: int
+    rect: Rect
+    cost_s: float
+
+
+@dataclass
+class Chunk:
+    """One submit: ``ranges`` (mesh -> first triangle, count) drawn, scissored to ``rect``
+    (None: the whole target); ``first``: it clears the target."""
+
+    ranges: dict[int, tuple[int, int]] = field(default_factory=dict)
+    rect: Rect | None = None
+    first: bool = False
+    cost_s: float = 0.0
+
+
+class Chunks:
+    """The chunks of one pass: ``for chunk in chunks: ...; chunks.took(seconds)``."""
+
+    def __init__(self, draws: list[Draw], chunk_s: float) -> None:
+        self.draws = draws
+        self.chunk_s = chunk_s
+        self.scale = 1.0  # measured / estimated, so far
         self.count = 0  # chunks drawn
-        self._full = False  # whether the last chunk had its full size
+        self._chunk: Chunk | None = None
+
+    @property
+    def cost_s(self) -> float:
+        return sum(d.cost_s for d in self.draws)
 
     @property
     def single(self) -> bool:
-        return self.tiles >= self.cols * self.rows
+        return self.cost_s <= self.chunk_s
 
-    def __iter__(self):
-        t, n = 0, self.cols * self.rows
-        while t < n:
-            row, col = divmod(t, self.cols)
-            if col == 0 and self.tiles >= self.cols:  # whole rows of tiles
-                k = min(self.tiles // self.cols, self.rows - row)
-                rect, used = (0, row * TILE, self.width, k * TILE), k * self.cols
-            else:
-                k = min(self.tiles, self.cols - col)
-                rect, used = (col * TILE, row * TILE, k * TILE, TILE), k
-            self._full = used == self.tiles
-            self.count += 1
-            yield _clip(rect, self.width, self.height)
-            t += used
+    @property
+    def budget(self) -> float:
+        """What the next chunk may be estimated at."""
+        return self.chunk_s / self.scale
 
     def took(self, seconds: float) -> None:
-        """The chunk just drawn took ``seconds``: size the next one."""
-        if not self._full:
-            return  # cut short by the end of a row: says less
-        if seconds > 1.25 * self.aim:
-            self.tiles = max(1, math.floor(self.tiles * self.aim / seconds))
-        elif seconds < 0.5 * self.aim:
-            self.tiles = min(self.cap, max(self.tiles + 1, math.floor(self.tiles * 1.5)))
+        """The chunk just drawn took ``seconds``: scale the estimate of the next ones."""
+        c = self._chunk
+        if c is not None and c.cost_s > 0:
+            ratio = min(max(seconds / c.cost_s, 1e-3), 1e3)
+            self.scale = ratio if self.count == 1 else math.sqrt(self.scale * ratio)
+
+    def __iter__(self) -> Iterator[Chunk]:
+        for chunk in self._chunks():
+            chunk.first = self.count == 0
+            self.count += 1
+            self._chunk = chunk
+            yield chunk
+
+    def _chunks(self) -> Iterator[Chunk]:
+        pending = Chunk()
+        for d in self.draws:
+            per = d.cost_s / max(d.triangles, 1)
+            if d.cost_s > self.budget and per > BIG * self.budget and d.rect[2] * d.rect[3]:
+                if pending.ranges:
+                    yield pending
+                    pending = Chunk()
+                yield from self._rects(d)
+                continue
+            start = 0
+            while start < d.triangles:
+                room = self.budget - pending.cost_s
+                if room < per and pending.ranges:
+                    yield pending
+                    pending = Chunk()
+                    continue
+                n = min(d.triangles - start, max(1, math.floor(room / per)) if per > 0
+                        else d.triangles)
+                pending.ranges[d.mesh] = (start, n)
+                pending.cost_s += n * per
+                start += n
+                if start < d.triangles:
+                    yield pending
+                    pending = Chunk()
+        if pending.ranges or self.count == 0:
+            yield pending
+
+    def _rects(self, d: Draw) -> Iterator[Chunk]:
+        """Draw ``d`` alone, over rectangles of tiles of its screen rectangle."""
+        x, y, w, h = d.rect
+        x0, y0 = x // TILE * TILE, y // TILE * TILE
+        cols, rows = -(-(x + w - x0) // TILE), -(-(y + h - y0) // TILE)
+        tile_s = d.cost_s / (cols * rows)
+        t = 0
+        while t < cols * rows:
+            row, col = divmod(t, cols)
+            k = max(1, math.floor(self.budget / tile_s))
+            if col == 0 and k >= cols:  # whole rows of tiles
+                n = min(k // cols, rows - row)
+                r, used = (x0, y0 + row * TILE, cols * TILE, n * TILE), n * cols
+            else:
+                n = min(k, cols - col)
+                r, used = (x0 + col * TILE, y0 + row * TILE, n * TILE, TILE), n
+            yield Chunk({d.mesh: (0, d.triangles)}, _clip(r, d.rect), cost_s=used * tile_s)
+            t += used
 
 
-def _clip(rect: tuple[int, int, int, int], width: int, height: int) -> tuple[int, int, int, int]:
-    x, y, w, h = rect
-    return x, y, min(w, width - x), min(h, height - y)
+def _clip(r: Rect, to: Rect) -> Rect:
+    x, y = max(r[0], to[0]), max(r[1], to[1])
+    return x, y, min(r[0] + r[2], to[0] + to[2]) - x, min(r[1] + r[3], to[1] + to[3]) - y

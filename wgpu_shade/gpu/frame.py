@@ -102,14 +102,19 @@ class Frame:
     def transparent_rect(self) -> tuple[int, int, int, int]:
         """The window rectangle (x, y, w, h) holding every transparent mesh: the full-screen
         composites need run only there."""
+        return self.screen_rect(self.transparent)
+
+    def screen_rect(self, which: list[int]) -> tuple[int, int, int, int]:
+        """The window rectangle (x, y, w, h) holding the meshes ``which`` (their bounding
+        boxes; the whole window if one reaches behind the eye)."""
         w, h = self.target.width, self.target.height
-        if not self.transparent:
+        if not which:
             return 0, 0, 0, 0
         # every mesh's 8 bounding-box corners at once (a Python loop costs ~1 ms at 64 meshes)
         signs = np.array([[sx, sy, sz, 0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        half = np.array([[*self.meshes[i].half_size, 1.0] for i in self.transparent])
+        half = np.array([[*self.meshes[i].half_size, 1.0] for i in which])
         corners = signs[None] * half[:, None] + np.array([0, 0, 0, 1.0])  # (n, 8, 4)
-        models = np.stack([self.models[i] for i in self.transparent])  # (n, 4, 4)
+        models = np.stack([self.models[i] for i in which])  # (n, 4, 4)
         clip = ((self.plan.projection @ self.plan.view @ models) @ corners.transpose(0, 2, 1)
                 ).transpose(0, 2, 1).reshape(-1, 4)
         if (clip[:, 3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound

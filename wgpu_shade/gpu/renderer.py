@@ -27,14 +27,14 @@ from .. import assets
 from ..assets import spectra, textures
 from ..image import Image
 from ..plan import Plan, make_plan
-from ..plan.cost import estimate
+from ..plan.cost import draw_s
 from ..scene import Scene, SceneError, transforms
 from . import bindings, readback, shaders
 from . import device as gpu
-from .chunks import CHUNK_S, Chunks, Stop
+from .chunks import CHUNK_S, Chunks, Draw, Stop
 from .frame import Frame, FrameVariant, GpuMesh, MeshVariant
 from .meshes import MeshCache, TextureCache
-from .passes import PASSES, TransparencyPass, opaque_pass, pass_for
+from .passes import PASSES, TransparencyPass, opaque_pass, pass_for, resolve_pass
 from .pipelines import (
     CompositeVariant,
     PassVariant,
@@ -208,19 +208,20 @@ class Renderer:
         if frame.depth_target is not frame.target:
             depth = replace(frame, transparent=[], target=frame.depth_target, samples=1,
                             variant=replace(frame.variant, samples=1))
-        passes = [frame] if depth is None else [frame, depth]
-        chunked = [False] * len(passes)
+        chunked = [False, False]
         if stop.active:
             stop.check()
-            triangles = sum(frame.meshes[i].n_triangles for i in frame.opaque)
-            for k, f in enumerate(passes):
-                chunks = Chunks(estimate(f.scene, triangles, f.samples), stop.chunk_s)
-                if not chunks.single:
-                    self._chunked(f, chunks, stop)
-                    chunked[k] = True
+            for k, f in enumerate((frame, depth)):
+                if f is not None:
+                    chunks = Chunks(self._draws(f), stop.chunk_s)
+                    if not chunks.single:
+                        self._chunked(f, chunks, stop)
+                        chunked[k] = True
         enc = self.device.create_command_encoder()
         if not chunked[0]:
             opaque_pass(self, enc, frame)
+        elif frame.samples > 1:
+            resolve_pass(enc, frame)
         if frame.transparent:
             tpass.encode(frame, enc)
         if depth is not None and not chunked[1]:
@@ -228,16 +229,25 @@ class Renderer:
         readback.copy_out(enc, frame)
         self.device.queue.submit([enc.finish()])
 
+    @staticmethod
+    def _draws(frame: Frame) -> list[Draw]:
+        """The opaque pass's draws, in order, with their estimated cost (plan.cost)."""
+        out = []
+        for i in frame.opaque:
+            rect = frame.screen_rect([i])
+            n = frame.meshes[i].n_triangles
+            out.append(Draw(i, n, rect, draw_s(frame.scene, rect[2] * rect[3], n,
+                                                frame.samples)))
+        return out
+
     def _chunked(self, frame: Frame, chunks: Chunks, stop: Stop) -> None:
         """The opaque pass of ``frame`` chunk by chunk, each submitted and waited for, ``stop``
         checked before each."""
-        last = (frame.target.width, frame.target.height)
-        for rect in chunks:
+        for chunk in chunks:
             stop.check()
             t = time.perf_counter()
             enc = self.device.create_command_encoder()
-            opaque_pass(self, enc, frame, (rect, chunks.count == 1,
-                                           (rect[0] + rect[2], rect[1] + rect[3]) == last))
+            opaque_pass(self, enc, frame, chunk)
             enc.clear_buffer(self._fence)  # mapping it waits for this submit
             self.device.queue.submit([enc.finish()])
             self._fence.map_sync(wgpu.MapMode.READ)  # (queue.on_submitted_work_done_sync
@@ -290,8 +300,10 @@ class Renderer:
 
         return self.pipelines.get(cv, build)
 
-    def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant) -> None:
-        """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for."""
+    def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,
+                    ranges: dict[int, tuple[int, int]] | None = None) -> None:
+        """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for; with
+        ``ranges`` (mesh -> first triangle, count) only those triangles of each."""
         uniforms = self.uniforms
         pass_.set_bind_group(0, uniforms.frame_group)
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
@@ -308,11 +320,12 @@ class Renderer:
                 pass_.set_bind_group(bindings.TEXTURE.index, frame.textures[i])
             for slot, b in enumerate(gm.buffers):
                 pass_.set_vertex_buffer(slot, b)
+            first, count = (0, gm.count) if ranges is None else (3 * k for k in ranges[i])
             if gm.index is not None:
                 pass_.set_index_buffer(gm.index, "uint32")
-                pass_.draw_indexed(gm.count)
+                pass_.draw_indexed(count, 1, first)
             else:
-                pass_.draw(gm.count)
+                pass_.draw(count, 1, first)
 
 
 def variant_name(shading: str, constants: dict) -> str:

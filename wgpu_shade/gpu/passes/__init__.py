@@ -5,11 +5,11 @@ others put the transparent meshes over the opaque image already in the colour ta
 from ...scene import TRANSPARENCY_MODES
 from . import exact, peel, weighted
 from .base import PASSES, TransparencyPass, pass_for, register
-from .opaque import opaque_pass
+from .opaque import opaque_pass, resolve_pass
 
 if sorted(PASSES) != sorted(TRANSPARENCY_MODES):  # the schema accepts what is registered
     raise RuntimeError(f"transparency passes {sorted(PASSES)} != the scene's modes "
                        f"{sorted(TRANSPARENCY_MODES)}")
 
 __all__ = ["PASSES", "TransparencyPass", "exact", "opaque_pass", "pass_for", "peel",
-           "register", "weighted"]
+           "register", "resolve_pass", "weighted"]

@@ -1,12 +1,13 @@
 """The opaque pass: clear, then the opaque meshes (and, for ``sorted``, the blended ones after
-them, straight-alpha "over", without depth writes).  ``chunk`` (x, y, w, h; first, last)
-scissors the pass to one chunk of the frame (gpu.chunks): the first chunk clears, the others
-load what the chunks before them drew, and only the last one resolves MSAA."""
+them, straight-alpha "over", without depth writes).  With a ``chunk`` (gpu.chunks) it draws
+that chunk's triangle ranges, scissored to its rectangle, over what the chunks before it drew
+(the first one clears), and leaves MSAA unresolved: ``resolve_pass`` follows the last."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..chunks import Chunk
 from ..frame import Frame
 from ..pipelines import PassVariant
 
@@ -16,28 +17,42 @@ if TYPE_CHECKING:
 OPAQUE = PassVariant()
 
 
-def opaque_pass(renderer: Renderer, enc, frame: Frame,
-                chunk: tuple[tuple[int, int, int, int], bool, bool] | None = None) -> None:
+def opaque_pass(renderer: Renderer, enc, frame: Frame, chunk: Chunk | None = None) -> None:
     tgt = frame.target
     msaa = frame.samples > 1
-    rect, first, last = chunk or (None, True, True)
-    load = "clear" if first else "load"
+    load = "clear" if chunk is None or chunk.first else "load"
     pass_ = enc.begin_render_pass(
         color_attachments=[{
             "view": tgt.msaa_view if msaa else tgt.color_view,
-            "resolve_target": tgt.color_view if msaa and last else None,
+            "resolve_target": tgt.color_view if msaa and chunk is None else None,
             "clear_value": tuple(float(c) for c in frame.scene.background), "load_op": load,
             "store_op": "store",
         }],
         depth_stencil_attachment={"view": tgt.depth_view, "depth_clear_value": frame.far_depth,
                                   "depth_load_op": load, "depth_store_op": "store"},
     )
-    if rect is not None:
-        pass_.set_scissor_rect(*rect)
     n = len(frame.opaque) - len(frame.blended)  # frame.opaque ends with the blended meshes
-    renderer.draw_meshes(pass_, frame, frame.opaque[:n], OPAQUE)
-    if frame.blended:
+    opaque, blended = frame.opaque[:n], frame.blended
+    ranges = None
+    if chunk is not None:
+        if chunk.rect is not None:
+            pass_.set_scissor_rect(*chunk.rect)
+        ranges = chunk.ranges
+        opaque = [i for i in opaque if i in ranges]
+        blended = [i for i in blended if i in ranges]
+    if opaque:
+        renderer.draw_meshes(pass_, frame, opaque, OPAQUE, ranges)
+    if blended:
         over = PassVariant(targets=((frame.fmt, "over"),),
                            depth=(frame.scene.render.depth_test, False))
-        renderer.draw_meshes(pass_, frame, frame.blended, over)
+        renderer.draw_meshes(pass_, frame, blended, over, ranges)
+    pass_.end()
+
+
+def resolve_pass(enc, frame: Frame) -> None:
+    """The MSAA resolve of a target the chunks drew (no draws: load, store, resolve)."""
+    tgt = frame.target
+    pass_ = enc.begin_render_pass(color_attachments=[{
+        "view": tgt.msaa_view, "resolve_target": tgt.color_view, "load_op": "load",
+        "store_op": "store"}])
     pass_.end()
