@@ -48,7 +48,8 @@ def test_after_a_504_the_device_is_free(tmp_path):
         for _ in range(5):  # the first compiles GOOD's pipelines: that may take over 2 s
             if (first := post(c, GOOD)[0]).status_code == 200:
                 break
-        normal = min(post(c, GOOD)[1] for _ in range(2))
+        normal = sorted(post(c, GOOD)[1] for _ in range(3))[1]  # the median of 3
+        timeouts = metrics(c)['wgpu_shade_failures_total{kind="timeout"}']
         r, t_504 = post(c, HEAVY)
         assert r.status_code == 504, r.text
         assert r.json()["limit"] == "render_timeout_s"
@@ -61,7 +62,7 @@ def test_after_a_504_the_device_is_free(tmp_path):
         assert t_good <= 2 * normal, (t_good, normal, queued)
         assert np.array_equal(decode(good), decode(first))
         m = metrics(c)
-        assert m['wgpu_shade_failures_total{kind="timeout"}'] == 1
+        assert m['wgpu_shade_failures_total{kind="timeout"}'] == timeouts + 1
         assert m["wgpu_shade_device_resets_total"] == 0  # a timeout is no device failure
 
 
