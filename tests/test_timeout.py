@@ -66,6 +66,19 @@ def test_after_a_504_the_device_is_free(tmp_path):
         assert m["wgpu_shade_device_resets_total"] == 0  # a timeout is no device failure
 
 
+def test_a_client_that_goes_away_stops_its_render(tmp_path):
+    """HEAVY with the default 30 s limit, its client gone after 2 s: the render stops too."""
+    with cli_server(tmp_path) as (url, _), httpx.Client(base_url=url, timeout=60) as c:
+        with httpx.Client(base_url=url, timeout=2) as quick, pytest.raises(httpx.ReadTimeout):
+            quick.post("/render", json=HEAVY)
+        gone = time.perf_counter()
+        while metrics(c)["wgpu_shade_renders_in_progress"] > 0:
+            assert time.perf_counter() - gone < 3, "the render went on"
+            time.sleep(0.02)
+        print(f"\ndevice free {time.perf_counter() - gone:.2f} s after the client went away")
+        assert metrics(c)['wgpu_shade_failures_total{kind="cancelled"}'] == 1
+
+
 def test_a_stopped_frame_raises_and_the_next_frame_is_exact(renderer):
     """The library side: ``Renderer.render(..., timeout_s=...)`` stops between chunks with
     RenderTimeout, and the Renderer's next frame is the image an untouched Renderer gives."""

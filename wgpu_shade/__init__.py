@@ -19,7 +19,6 @@ from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSetting
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
     "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
-    "render",
-    "render_reference",
+    "render", "render_reference",
 ]
 __version__ = "0.1.0"

@@ -5,7 +5,9 @@ jobs from a bounded queue (``worker``).  Request handlers (``routes``) read the 
 run the cheap checks (sizes, numbers, file names, mesh arrays; ``intake`` and ``prechecks``) on
 the thread pool, queue the job (503 + Retry-After when the queue is full), wait for it (504 past
 the time limit; a client that goes away has its queued job dropped, one that goes away during
-its upload is counted ``cancelled`` too) and encode the result with
+its upload is counted ``cancelled`` too; a render already on the device then stops at its
+next chunk of about ``render_chunk_s``, so the device is free again by then) and encode the
+result with
 :mod:`wgpu_shade.encode`; the device thread validates each scene against the schema just before
 rendering it.  A wgpu error or device loss fails that one request with 500 and the worker makes
 a new Renderer.  Every limit is a :class:`ServiceConfig` field (``config``), set by

@@ -75,7 +75,8 @@ def _reraise(e: BaseException) -> None:
 
 
 async def _wait(request: Request, worker: RenderWorker, job: Job, deadline: float) -> Image:
-    """The job's image; 504 past the deadline; a client gone away drops the queued job."""
+    """The job's image; 504 past the deadline; a client gone away drops the queued job.  Either
+    way a job that is rendering stops at its next chunk (``RenderWorker.discard``)."""
     fut = asyncio.wrap_future(job.future)
     try:
         while True:
