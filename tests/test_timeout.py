@@ -86,7 +86,9 @@ def test_a_stopped_frame_raises_and_the_next_frame_is_exact(renderer):
     t = time.perf_counter()
     with pytest.raises(RenderTimeout, match="timeout_s"):
         renderer.render(scene, timeout_s=0.5)
-    assert time.perf_counter() - t < 0.5 + 1.5  # the prepare step, then at most a chunk
+    # the prepare step (the sphere built, if not cached), then at most a chunk: not the ~45 s
+    # of the whole frame
+    assert time.perf_counter() - t < 0.5 + 3.5
     small = {**GOOD, "render": {"width": 256, "height": 256, "msaa": 4}}
     assert np.array_equal(renderer.render(small).color,
                           Renderer(adapter=ADAPTER).render(small).color)

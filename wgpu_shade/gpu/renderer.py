@@ -6,10 +6,10 @@ Threads: one Renderer may be shared; ``render`` holds a lock for the whole frame
 targets, caches and readback buffers are one set), so frames from several threads run one after
 another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device.
 
-Stopping: ``render(scene, timeout_s=..., cancel=...)`` submits a heavy opaque pass in chunks of
-64-pixel tiles (gpu.chunks) and raises RenderTimeout between two of them once the time is up or
-the event is set, so a stopped frame gives the device back within about ``chunk_s``; the image,
-when it finishes, is the one a single submit gives."""
+Stopping: ``render(scene, timeout_s=..., cancel=...)`` submits a heavy opaque pass in chunks
+(gpu.chunks: ranges of its draws' triangles, or rectangles of tiles) and raises RenderTimeout
+between two of them once the time is up or the event is set, so a stopped frame gives the device
+back within about ``chunk_s``; the image, when it finishes, is the one a single submit gives."""
 
 from __future__ import annotations
 
@@ -212,8 +212,9 @@ class Renderer:
         if stop.active:
             stop.check()
             for k, f in enumerate((frame, depth)):
-                if f is not None:
-                    chunks = Chunks(self._draws(f), stop.chunk_s)
+                draws = None if f is None else self._draws(f, stop.chunk_s)
+                if draws is not None:
+                    chunks = Chunks(draws, stop.chunk_s)
                     if not chunks.single:
                         self._chunked(f, chunks, stop)
                         chunked[k] = True
@@ -230,14 +231,18 @@ class Renderer:
         self.device.queue.submit([enc.finish()])
 
     @staticmethod
-    def _draws(frame: Frame) -> list[Draw]:
-        """The opaque pass's draws, in order, with their estimated cost (plan.cost)."""
+    def _draws(frame: Frame, chunk_s: float) -> list[Draw] | None:
+        """The opaque pass's draws, in order, with their estimated cost (plan.cost); None if
+        the pass is estimated under ``chunk_s`` even with every mesh covering the target."""
+        scene, samples, tgt = frame.scene, frame.samples, frame.target
+        tris = {i: frame.meshes[i].n_triangles for i in frame.opaque}
+        if sum(draw_s(scene, tgt.width * tgt.height, n, samples)
+               for n in tris.values()) <= chunk_s:
+            return None
         out = []
-        for i in frame.opaque:
+        for i, n in tris.items():
             rect = frame.screen_rect([i])
-            n = frame.meshes[i].n_triangles
-            out.append(Draw(i, n, rect, draw_s(frame.scene, rect[2] * rect[3], n,
-                                                frame.samples)))
+            out.append(Draw(i, n, rect, draw_s(scene, rect[2] * rect[3], n, samples)))
         return out
 
     def _chunked(self, frame: Frame, chunks: Chunks, stop: Stop) -> None:
