@@ -30,9 +30,9 @@ def lights(n: int) -> list[dict]:
 HEAVY = {"render": {"width": 2048, "height": 2048, "msaa": 4, "color": "spectral:16"},
          "lights": lights(64),
          "meshes": [{"primitive": "sphere", "subdivisions": 7}]}  # 20 * 4**7 = 327,680
-# a good request that is not trivial: about half a second here
-GOOD = {"render": {"width": 1024, "height": 1024, "msaa": 4},
-        "lights": lights(8),
+# a good request well over a chunk (render_chunk_s = 0.25): about 1 s here on an idle machine
+GOOD = {"render": {"width": 1024, "height": 1024, "msaa": 4, "color": "spectral:16"},
+        "lights": lights(16),
         "meshes": [{"primitive": "sphere", "subdivisions": 5}]}
 
 
@@ -89,7 +89,7 @@ def test_a_stopped_frame_raises_and_the_next_frame_is_exact(renderer):
     # the prepare step (the sphere built, if not cached), then at most a chunk: not the ~45 s
     # of the whole frame
     assert time.perf_counter() - t < 0.5 + 3.5
-    small = {**GOOD, "render": {"width": 256, "height": 256, "msaa": 4}}
+    small = {**GOOD, "render": {**GOOD["render"], "width": 256, "height": 256}}
     assert np.array_equal(renderer.render(small).color,
                           Renderer(adapter=ADAPTER).render(small).color)
 
