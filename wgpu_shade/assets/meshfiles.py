@@ -6,6 +6,11 @@ them.
 * OBJ text is pre-processed before trimesh sees it (trimesh 5.2 traps: tabs and runs of
   whitespace normalised, so ``v<TAB>x y z`` lines are kept; negative, relative face indices
   resolved to positive ones), and the files it names (MTL, textures) must stay in its folder.
+* An OBJ, PLY or OFF face of 4 or more corners is one polygon for face_sum, though trimesh
+  splits it into a fan of triangles (``Part.polygons`` numbers them): for OBJ,
+  :func:`obj_polygons` reads the faces' corners from the text and :func:`polygon_ids` finds
+  each of trimesh's triangles among them; for PLY / OFF, :func:`fan_polygon_ids` makes the
+  triangles trimesh makes of the file's faces, kept when they are exactly the mesh's.
 * Whether a part's vertex normals came from the file is read from the loader's output before
   trimesh builds the mesh (``Trimesh.vertex_normals`` is computed from the faces otherwise, and
   trimesh has no public flag for it): the file's own normals are kept, others made here.
@@ -26,6 +31,9 @@ from ..scene.paths import resolve, scrub
 
 # Trimesh.metadata key set on every part loaded here: did the file give its vertex normals?
 FILE_NORMALS = "wgpu_shade.file_normals"
+# Trimesh.metadata key set on an OBJ's parts (and a PLY's or OFF's mesh) with polygon faces:
+# per triangle, the number of the file face it came from
+POLYGONS = "wgpu_shade.polygons"
 # file types trimesh.load hands back as the mesh itself (not a Scene) when they hold one
 _BARE = {"obj", "stl", "ply", "off", "msh", "xaml"}
 
@@ -106,9 +114,156 @@ def obj_resolver(path: Path):
 
 
 def load_obj(path: Path):
-    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it)."""
+    """trimesh's load of the pre-processed OBJ text (MTL files still found next to it), each
+    part's triangles numbered by the file polygon they came from (metadata POLYGONS)."""
     text = preprocess_obj(path.read_text(errors="replace"), path.name)
-    return _load(io.StringIO(text), "obj", obj_resolver(path))
+    loaded = _load(io.StringIO(text), "obj", obj_resolver(path))
+    polygons = obj_polygons(text)
+    if polygons is not None:
+        for part in parts(loaded):
+            part.mesh.metadata[POLYGONS] = polygon_ids(part.mesh, polygons)
+    return loaded
+
+
+# -- OBJ polygons (face_sum counts each once) ---------------------------------------------------
+
+def obj_polygons(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The fan triangles (corners 0, k, k + 1, as trimesh splits a face) of every ``f`` line
+    of the pre-processed OBJ ``text`` with 4 or more corners: (the ``v`` lines' positions
+    (N, 3), the triangles' ``v`` indices (T, 3), the number of the face each came from (T,)),
+    or None when there is no such face (or a line trimesh reads its own way)."""
+    lines = text.splitlines()
+    flines = [line for line in lines if line.startswith("f ")]
+    by_corners: dict[int, list[int]] = {}  # (pre-processed: one space between references)
+    for face, line in enumerate(flines):
+        if (n := line.count(" ")) > 3:
+            by_corners.setdefault(n, []).append(face)
+    if not by_corners:
+        return None
+    tris, ids = [], []
+    try:
+        for n, faces in by_corners.items():  # the faces of n corners at once
+            refs = re.sub(r"/[^ ]*", "", " ".join(flines[f][2:] for f in faces))
+            idx = np.array(refs.split(), np.int64).reshape(-1, n) - 1
+            k = np.arange(1, n - 1)
+            tris.append(np.stack([np.repeat(idx[:, :1], n - 2, 1), idx[:, k], idx[:, k + 1]],
+                                 -1).reshape(-1, 3))
+            ids.append(np.repeat(np.array(faces, np.int64) + 1, n - 2))
+        vlines = [line for line in lines if line.startswith("v ")]
+        if all(line.count(" ") == 3 for line in vlines):
+            pos = np.array(" ".join(line[2:] for line in vlines).split(), np.float64)
+        else:  # x y z w, or x y z r g b: the first three
+            pos = np.array([line.split()[1:4] for line in vlines], np.float64)
+        pos, tri, face_ids = pos.reshape(-1, 3), np.concatenate(tris), np.concatenate(ids)
+    except ValueError:
+        return None
+    if tri.min() < 0 or tri.max() >= len(pos):
+        return None  # (the face checks report such indices)
+    return pos, tri, face_ids
+
+
+def _row_ids(a: np.ndarray) -> np.ndarray:
+    """A number per distinct row of ``a`` (np.unique(axis=0)'s inverse, by one lexsort)."""
+    order = np.lexsort(a.T[::-1])
+    s = a[order]
+    new = np.r_[True, (s[1:] != s[:-1]).any(1)]
+    ids = np.empty(len(a), np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
+
+
+def polygon_ids(mesh, polygons: tuple | None) -> np.ndarray:
+    """Per triangle of the trimesh ``mesh``: the number of the OBJ face it is part of (from
+    :func:`obj_polygons`; triangles matched by their corners' positions, in any order), or a
+    number of its own (a triangle in the file, or one not found)."""
+    f = np.asarray(mesh.faces, np.int64)
+    ids = -1 - np.arange(len(f))  # negative: never a file face's number
+    if polygons is None or not len(f):
+        return ids
+    pos, tri, face = polygons
+    v = np.asarray(mesh.vertices, np.float64)
+    # one number per distinct position (+ 0.0: -0.0 and 0.0 are the same point)
+    corner = _row_ids(np.concatenate([pos, v]) + 0.0)
+    file_keys = np.sort(corner[:len(pos)][tri], axis=1)
+    mesh_keys = np.sort(corner[len(pos):][f], axis=1)
+    key = _row_ids(np.concatenate([file_keys, mesh_keys]))
+    owner = np.full(int(key.max()) + 1, -1, np.int64)
+    owner[key[:len(tri)][::-1]] = face[::-1]  # the first face with the triangle owns it
+    found = owner[key[len(tri):]]
+    return np.where(found >= 0, found, ids)
+
+
+def _ply_faces(path: Path, n_triangles: int) -> list | None:
+    """A PLY file's faces (vertex index lists, file order), read by trimesh's own parser; None
+    when the header counts as many faces as the mesh has triangles (no polygons)."""
+    from trimesh.exchange import ply
+
+    with open(path, "rb") as f:
+        elements, is_ascii, _ = ply._parse_header(f)
+        if elements.get("face", {}).get("length") == n_triangles:
+            return None
+        (ply._ply_ascii if is_ascii else ply._ply_binary)(elements, f)
+    data = elements.get("face", {}).get("data")
+    if isinstance(data, dict):
+        data = next((data[k] for k in ("vertex_index", "vertex_indices") if k in data), None)
+    elif isinstance(data, np.ndarray) and data.dtype.names:
+        name = next((k for k in data.dtype.names if k in ("vertex_index", "vertex_indices")),
+                    data.dtype.names[0])
+        data = data[name]["f1"]
+    return None if data is None else [np.asarray(f, np.int64).reshape(-1) for f in data]
+
+
+def _off_faces(path: Path, n_triangles: int) -> list | None:
+    """An OFF file's faces (vertex index lists, file order), read as trimesh reads them; None
+    when there are as many as the mesh has triangles (no polygons)."""
+    lines = [t.split() for raw in path.read_text(errors="replace").splitlines()
+             if (t := raw.split("#", 1)[0].strip())]
+    if len(lines) < 2:
+        return None
+    n_v, n_f = int(lines[1][0]), int(lines[1][1])
+    if n_f == n_triangles:
+        return None
+    return [np.asarray(t[1:int(t[0]) + 1], np.int64) for t in lines[2 + n_v:2 + n_v + n_f]]
+
+
+POLYGON_READERS = {"ply": _ply_faces, "off": _off_faces}  # file types with polygon faces
+
+
+def fan_polygon_ids(polygons: list) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles trimesh makes of the faces ``polygons`` (vertex index lists, file order;
+    trimesh.geometry.triangulate_quads: the triangles, then each quad's (0, 1, 2), then each
+    quad's (2, 3, 0), then fans (0, k, k + 1) of the larger ones) and per triangle the number
+    of the face it came from."""
+    n = np.array([len(p) for p in polygons])
+    tri, quad, big = (np.flatnonzero(n == 3), np.flatnonzero(n == 4), np.flatnonzero(n > 4))
+    if len(quad) == 0 and len(big) == 0:
+        return np.array([polygons[i] for i in tri], np.int64).reshape(-1, 3), tri
+    q = np.array([polygons[i] for i in quad], np.int64).reshape(-1, 4)
+    fans = [(polygons[i][[0, k, k + 1]], i) for i in big for k in range(1, n[i] - 1)]
+    faces = np.concatenate([np.array([polygons[i] for i in tri], np.int64).reshape(-1, 3),
+                            q[:, [0, 1, 2]], q[:, [2, 3, 0]],
+                            np.array([f for f, _ in fans], np.int64).reshape(-1, 3)])
+    ids = np.concatenate([tri, quad, quad, np.array([i for _, i in fans], np.int64)])
+    return faces, ids.astype(np.int64)
+
+
+def mark_file_polygons(loaded, path: Path, file_type: str) -> None:
+    """Set POLYGONS on a PLY / OFF file's mesh when its triangles are exactly the ones trimesh
+    makes of the file's faces (a re-indexed mesh, e.g. split at texture seams, is left with
+    its triangles as polygons)."""
+    import trimesh
+
+    if not isinstance(loaded, trimesh.Trimesh):
+        return
+    try:
+        polygons = POLYGON_READERS[file_type](path, len(loaded.faces))
+    except Exception:  # trimesh read it: what it made stands (each triangle its own polygon)
+        return
+    if not polygons or all(len(p) == 3 for p in polygons):
+        return
+    faces, ids = fan_polygon_ids(polygons)
+    if np.array_equal(faces, np.asarray(loaded.faces, np.int64)):
+        loaded.metadata[POLYGONS] = ids
 
 
 def load(path: Path):
@@ -125,7 +280,10 @@ def load(path: Path):
             return trimesh.load(str(path), process=False)
         resolver = trimesh.resolvers.FilePathResolver(os.path.abspath(path))
         with open(path, "rb") as f:
-            return _load(f, file_type, resolver)
+            loaded = _load(f, file_type, resolver)
+        if file_type in POLYGON_READERS:
+            mark_file_polygons(loaded, path, file_type)
+        return loaded
     except SceneError:
         raise
     except Exception as e:  # trimesh raises many kinds
@@ -197,6 +355,15 @@ class Part:
             return None
         n = np.asarray(self.mesh.vertex_normals, np.float64)
         return n @ np.linalg.inv(self.matrix[:3, :3])
+
+    @property
+    def polygons(self) -> np.ndarray:
+        """Per triangle, the number of the polygon it is part of (an OBJ face of 4 or more
+        corners); elsewhere every triangle is one of its own."""
+        ids = self.mesh.metadata.get(POLYGONS)
+        if ids is None or len(ids) != len(self.mesh.faces):
+            return np.arange(len(self.mesh.faces))
+        return np.unique(ids, return_inverse=True)[1].reshape(-1)
 
     @property
     def uv(self) -> np.ndarray | None:

@@ -30,18 +30,23 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve, scrub
 from . import meshfiles
+from .cache import LruCache, MiB, array_bytes, register
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
+from .images import charge_texels, measured
 from .normals import weld
 
 _TEXTURES_BESIDE = ("the OBJ file's folder (textures must sit beside it, for the service among "
                     "the uploaded files)")
 
-_CACHE: dict = {}
-_CACHE_MAX = 64
+# a file's expansion, by path and stamp (with its MTL files' stamps): bytes of its meshes' arrays
+CACHE = register(LruCache("file_expansions", 256 * MiB, 64,
+                          lambda entry: array_bytes([m.__dict__ for _, _, m in entry[2] or ()])))
 
 
 # -- OBJ / MTL text ---------------------------------------------------------------------------
@@ -167,10 +172,12 @@ def _file_parts(path: Path):
 
 def _part(path: Path, part: meshfiles.Part, mtl: dict[str, dict]) -> tuple[str, Material, Mesh]:
     name = part.material.name
-    v, f, n, uv = part.vertices, part.faces, part.normals, part.uv
+    v, f, n, uv, polygons = part.vertices, part.faces, part.normals, part.uv, part.polygons
     if n is None:  # weld corners at the same point so vertex normals see the adjacency
-        v, n, f, _, uv = weld(v, f, None, uv, "auto")
-    fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv}
+        v, n, f, _, uv = weld(v, f, None, uv, "auto", polygons)
+    if len(np.unique(polygons)) == len(f):
+        polygons = None  # triangles only: each its own polygon, as without the field
+    fields = {"vertices": v, "faces": f, "normals": n, "uvs": uv, "polygons": polygons}
     base = Mesh(**{k: a for k, a in fields.items() if a is not None})
     material = mtl_material(mtl[name], f"{path.name}: material {name!r}", path.parent)
     return name, material, base
@@ -181,23 +188,23 @@ def _cached_parts(path: Path):
         key = (str(path.resolve()), *_stat(path))
     except OSError:
         return None  # geometry.build reports the missing file
-    hit = _CACHE.get(key)
+    hit = CACHE.get(key)
     if hit is not None:
-        libs, stats, parts = hit
+        libs, stats, parts, texels = hit
         try:
             if [_stat(p) if p.is_file() else None for p in libs] == stats:
+                charge_texels(texels, path.name)  # the images the expansion decoded
                 return parts
         except OSError:
             pass
-    if path.suffix.lower() in GLTF_SUFFIXES:
-        libs, parts = [], gltf_parts(path)  # buffers and images are inside a GLB
-    else:
-        libs = _mtl_files(path)
-        parts = _file_parts(path)
+    with measured() as texels:
+        if path.suffix.lower() in GLTF_SUFFIXES:
+            libs, parts = [], gltf_parts(path)  # buffers and images are inside a GLB
+        else:
+            libs = _mtl_files(path)
+            parts = _file_parts(path)
     stats = [_stat(p) if p.is_file() else None for p in libs]
-    if len(_CACHE) >= _CACHE_MAX:
-        _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = (libs, stats, parts)
+    CACHE.put(key, (libs, stats, parts, texels[0]))
     return parts
 
 
