@@ -8,7 +8,7 @@ from pathlib import Path
 
 from . import assets
 from .assets import cache, geometry
-from .gpu import ForkedDeviceError, NoAdapterError, Renderer
+from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
 from .reference import render_reference
 from .scene import Mesh, Scene, SceneError
@@ -59,5 +59,6 @@ def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
     cache.configure(**budgets)
 
 
-__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "Renderer", "Scene", "SceneError",
-           "configure_caches", "prepare", "render", "render_reference", "triangle_count"]
+__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout", "Renderer", "Scene",
+           "SceneError", "configure_caches", "prepare", "render", "render_reference",
+           "triangle_count"]

@@ -9,15 +9,24 @@ them.
 
 Threads: one Renderer may be shared; ``render`` holds a lock for the whole frame (its uniforms,
 targets, caches and readback buffers are one set), so frames from several threads run one after
-another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device."""
+another, each the image a lone call gives.  Fork: see wgpu_shade.gpu.device.
+
+Stopping: ``render(scene, timeout_s=..., cancel=...)`` submits a heavy opaque pass in chunks
+(gpu.chunks: ranges of its draws' triangles, or rectangles of tiles) and raises RenderTimeout
+between two of them once the time is up or the event is set, so a stopped frame gives the device
+back within about ``chunk_s``; the image, when it finishes, is the one a single submit gives."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+
+import wgpu
 
 from .. import assets
 from ..assets import cache as asset_caches
@@ -25,12 +34,14 @@ from ..assets import images, spectra, textures
 from ..assets.cache import MiB
 from ..image import Image
 from ..plan import Plan, make_plan
+from ..plan.cost import draw_s
 from ..scene import Scene, SceneError, transforms
 from . import bindings, readback, shaders
 from . import device as gpu
+from .chunks import CHUNK_S, Chunks, Draw, Stop
 from .frame import Frame, FrameVariant, GpuMesh, MeshVariant
 from .meshes import MeshCache, TextureCache
-from .passes import PASSES, TransparencyPass, opaque_pass, pass_for
+from .passes import PASSES, TransparencyPass, opaque_pass, pass_for, resolve_pass
 from .pipelines import (
     CompositeVariant,
     PassVariant,
@@ -68,6 +79,7 @@ class Renderer:
         textures.MAX_TEXTURE_SIDE either way)."""
         self.max_texels = max_texels
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
+        self._stopping = threading.local()  # Renderer.stopping: this thread's Stop
         self.adapter = gpu.request_adapter(adapter)
         self.device = gpu.request_device(self.adapter, OPTIONAL_FEATURES)
         self.features = set(self.device.features)
@@ -80,11 +92,25 @@ class Renderer:
                                      texture_cache_bytes)
         self.targets = Targets(self.device, max_bytes=target_cache_bytes)
         self.pipelines = PipelineCache(self.device, max_pipelines)
+        self._fence = self.device.create_buffer(  # waited on between chunks (gpu.chunks)
+            size=4, usage=wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST)
         self.passes: dict[str, TransparencyPass] = {name: cls(self)
                                                     for name, cls in PASSES.items()}
         self._modules: dict = {}
         self.composite_module = self.device.create_shader_module(
             code=shaders.composite_source())
+
+    @contextlib.contextmanager
+    def stopping(self, timeout_s: float | None = None, cancel: threading.Event | None = None,
+                 chunk_s: float = CHUNK_S) -> Iterator[None]:
+        """Within this block, this thread's ``render`` calls (a subclass's included) stop as
+        ``render(..., timeout_s=, cancel=, chunk_s=)`` would, ``timeout_s`` counted from each
+        call."""
+        self._stopping.stop = Stop(timeout_s, cancel, chunk_s)
+        try:
+            yield
+        finally:
+            self._stopping.stop = None
 
     @property
     def pipelines_compiled(self) -> int:
@@ -97,18 +123,28 @@ class Renderer:
         return {**asset_caches.stats(), **{c.name: asset_caches.describe(c) for c in own}}
 
     # -- a frame ----------------------------------------------------------------------------
-    def render(self, scene: Scene | dict | str | Path) -> Image:
+    def render(self, scene: Scene | dict | str | Path, *, timeout_s: float | None = None,
+               cancel: threading.Event | None = None, chunk_s: float = CHUNK_S) -> Image:
         """The scene's image; threads calling this wait for each other (one frame at a time).
-        In a forked child of a process that had a device it raises ForkedDeviceError."""
+        In a forked child of a process that had a device it raises ForkedDeviceError.
+
+        With ``timeout_s`` (seconds from this call, the wait for the lock included) or
+        ``cancel`` it raises RenderTimeout once the time is up or the event is set, checked
+        between submits of about ``chunk_s`` seconds each (see gpu.chunks)."""
+        stop = getattr(self._stopping, "stop", None)
+        if stop is None or timeout_s is not None or cancel is not None:
+            stop = Stop(timeout_s, cancel, chunk_s)
+        else:
+            stop = replace(stop, started=time.perf_counter())
         gpu.check_not_forked()  # before the lock: fork may have copied it held
         with self._lock:
             with textures.texel_budget(self.max_texels) as scope:
-                img = self._render(scene)
+                img = self._render(scene, stop)
             if scope.used >= images.TRIM_AFTER_TEXELS:  # its textures are gone: give back
                 images.trim_heap()                     # the heap they leave (see trim_heap)
             return img
 
-    def _render(self, scene: Scene | dict | str | Path) -> Image:
+    def _render(self, scene: Scene | dict | str | Path, stop: Stop) -> Image:
         t0 = time.perf_counter()
         scene = assets.prepare(scene)  # file lights and materials, spectra
         self.check(scene)
@@ -120,7 +156,7 @@ class Renderer:
         t1 = time.perf_counter()
         self.uniforms.write(plan, frame)
         for _ in range(MAX_RENDERS):
-            self._submit(frame, tpass)
+            self._submit(frame, tpass, stop)
             if not (frame.transparent and tpass.needs_rerun(frame)):
                 break
         t2 = time.perf_counter()
@@ -198,18 +234,65 @@ class Renderer:
             (out if alpha < 1 else frame.opaque).append(i)
         return out
 
-    def _submit(self, frame: Frame, tpass: TransparencyPass) -> None:
+    def _submit(self, frame: Frame, tpass: TransparencyPass, stop: Stop) -> None:
         """Record and submit the frame: the opaque pass, the transparency pass, the 1-sample
-        depth pass under MSAA, the copies to the readback buffers."""
+        depth pass under MSAA, the copies to the readback buffers.  With ``stop`` active, an
+        opaque pass estimated over ``stop.chunk_s`` goes first, chunk by chunk."""
+        depth = None
+        if frame.depth_target is not frame.target:
+            depth = replace(frame, transparent=[], target=frame.depth_target, samples=1,
+                            variant=replace(frame.variant, samples=1))
+        chunked = [False, False]
+        if stop.active:
+            stop.check()
+            for k, f in enumerate((frame, depth)):
+                draws = None if f is None else self._draws(f, stop.chunk_s)
+                if draws is not None:
+                    chunks = Chunks(draws, stop.chunk_s)
+                    if not chunks.single:
+                        self._chunked(f, chunks, stop)
+                        chunked[k] = True
         enc = self.device.create_command_encoder()
-        opaque_pass(self, enc, frame)
+        if not chunked[0]:
+            opaque_pass(self, enc, frame)
+        elif frame.samples > 1:
+            resolve_pass(enc, frame)
         if frame.transparent:
             tpass.encode(frame, enc)
-        if frame.depth_target is not frame.target:
-            opaque_pass(self, enc, replace(frame, transparent=[], target=frame.depth_target,
-                                           samples=1, variant=replace(frame.variant, samples=1)))
+        if depth is not None and not chunked[1]:
+            opaque_pass(self, enc, depth)
         readback.copy_out(enc, frame)
         self.device.queue.submit([enc.finish()])
+
+    @staticmethod
+    def _draws(frame: Frame, chunk_s: float) -> list[Draw] | None:
+        """The opaque pass's draws, in order, with their estimated cost (plan.cost); None if
+        the pass is estimated under ``chunk_s`` even with every mesh covering the target."""
+        scene, samples, tgt = frame.scene, frame.samples, frame.target
+        tris = {i: frame.meshes[i].n_triangles for i in frame.opaque}
+        if sum(draw_s(scene, tgt.width * tgt.height, n, samples)
+               for n in tris.values()) <= chunk_s:
+            return None
+        out = []
+        for i, n in tris.items():
+            rect = frame.screen_rect([i])
+            out.append(Draw(i, n, rect, draw_s(scene, rect[2] * rect[3], n, samples)))
+        return out
+
+    def _chunked(self, frame: Frame, chunks: Chunks, stop: Stop) -> None:
+        """The opaque pass of ``frame`` chunk by chunk, each submitted and waited for, ``stop``
+        checked before each."""
+        for chunk in chunks:
+            stop.check()
+            t = time.perf_counter()
+            enc = self.device.create_command_encoder()
+            opaque_pass(self, enc, frame, chunk)
+            enc.clear_buffer(self._fence)  # mapping it waits for this submit
+            self.device.queue.submit([enc.finish()])
+            self._fence.map_sync(wgpu.MapMode.READ)  # (queue.on_submitted_work_done_sync
+            self._fence.unmap()  # fails in wgpu-py 0.32: its callback's type is out of date)
+            chunks.took(time.perf_counter() - t)
+        frame.info["chunks"] = frame.info.get("chunks", 0) + chunks.count
 
     def _info(self, frame: Frame, compiled: int) -> dict:
         scene, r = frame.scene, frame.scene.render
@@ -258,8 +341,10 @@ class Renderer:
 
         return self.pipelines.get(cv, build)
 
-    def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant) -> None:
-        """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for."""
+    def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,
+                    ranges: dict[int, tuple[int, int]] | None = None) -> None:
+        """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for; with
+        ``ranges`` (mesh -> first triangle, count) only those triangles of each."""
         uniforms = self.uniforms
         pass_.set_bind_group(0, uniforms.frame_group)
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
@@ -276,11 +361,12 @@ class Renderer:
                 pass_.set_bind_group(bindings.TEXTURE.index, frame.textures[i])
             for slot, b in enumerate(gm.buffers):
                 pass_.set_vertex_buffer(slot, b)
+            first, count = (0, gm.count) if ranges is None else (3 * k for k in ranges[i])
             if gm.index is not None:
                 pass_.set_index_buffer(gm.index, "uint32")
-                pass_.draw_indexed(gm.count)
+                pass_.draw_indexed(count, 1, first)
             else:
-                pass_.draw(gm.count)
+                pass_.draw(count, 1, first)
 
 
 def variant_name(shading: str, constants: dict) -> str:

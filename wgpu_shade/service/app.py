@@ -62,7 +62,8 @@ def create_app(config: ServiceConfig | None = None,
         token = os.environ.get(TOKEN_ENV)
     token = token or None
     metrics = Metrics()
-    worker = RenderWorker(renderer_factory or _default_factory(cfg), cfg.queue_size, metrics)
+    worker = RenderWorker(renderer_factory or _default_factory(cfg), cfg.queue_size, metrics,
+                          cfg.render_chunk_s)
     metrics.watch_caches(lambda: worker.renderer)
 
     @contextlib.asynccontextmanager
