@@ -2,8 +2,9 @@
 service's ``/render?format=`` all encode through :func:`encode`, so each can write every format.
 
 PNG: 8-bit files by Pillow; 16-bit (Pillow cannot write 16-bit colour) and the service's
-replies by pypng, from rows filtered here; ``.npy`` by numpy.  A format needs what it encodes: ``png16`` and ``hdr`` the float colour
-(``render.hdr``), ``depth`` the depth image (``render.depth``)."""
+replies by pypng, from rows filtered here; ``.npy`` by numpy.  A format needs what it encodes:
+``png16`` and ``hdr`` the float colour (``render.hdr``), ``depth`` the depth image
+(``render.depth``)."""
 
 from __future__ import annotations
 
