@@ -142,6 +142,16 @@ def upload(c: httpx.Client, scene: dict, files: dict[str, bytes]) -> httpx.Respo
                   files=[("files", (name, data)) for name, data in files.items()])
 
 
+def measured_upload(c: httpx.Client, pid: int, scene: dict, files: dict[str, bytes]):
+    """``upload`` with the server's memory watched: (response, seconds, peak and resident MiB
+    above the resident set before it, that resident set in MiB)."""
+    base = reset_peak(pid)
+    t = time.perf_counter()
+    r = upload(c, scene, files)
+    took = time.perf_counter() - t
+    return r, took, rss_mib(pid, "VmHWM") - base, rss_mib(pid) - base, base
+
+
 def warm(c: httpx.Client) -> None:
     """A small textured render first, so pipelines and allocator pools exist before measuring."""
     r = upload(c, textured_plane("w.png"), {"w.png": png(64, 64, seed=99)})
@@ -171,12 +181,8 @@ def test_8192_png_texture_is_refused_before_decoding(tmp_path, big_png):
     fix: a 504 after 30 s and a 7.4 GB peak)."""
     with server(tmp_path) as (c, pid):
         warm(c)
-        base = reset_peak(pid)
-        t = time.perf_counter()
-        r = upload(c, textured_plane("big.png"), {"big.png": big_png})
-        took = time.perf_counter() - t
-        peak = rss_mib(pid, "VmHWM") - base
-        after = rss_mib(pid) - base
+        r, took, peak, after, base = measured_upload(c, pid, textured_plane("big.png"),
+                                                     {"big.png": big_png})
         print(f"\n8192² texture, default limits: {r.status_code} in {took:.2f} s, "
               f"peak +{peak:.0f} MiB, after +{after:.0f} MiB")
         assert r.status_code == 422, r.text
@@ -192,12 +198,8 @@ def test_8192_png_texture_renders_in_bounded_memory(tmp_path, big_png):
     than 1 GiB and falls back once the texture is out of the (smaller) caches."""
     with server(tmp_path, max_texels=BIG * BIG, render_timeout_s=120) as (c, pid):
         warm(c)
-        base = reset_peak(pid)
-        t = time.perf_counter()
-        r = upload(c, textured_plane("big.png"), {"big.png": big_png})
-        took = time.perf_counter() - t
-        peak = rss_mib(pid, "VmHWM") - base
-        after = rss_mib(pid) - base
+        r, took, peak, after, base = measured_upload(c, pid, textured_plane("big.png"),
+                                                     {"big.png": big_png})
         print(f"\n8192² texture, max_texels {BIG * BIG}: {r.status_code} in {took:.1f} s, "
               f"peak +{peak:.0f} MiB, after +{after:.0f} MiB")
         assert r.status_code == 200, r.text
@@ -238,11 +240,7 @@ def test_gltf_13000_metallic_roughness_texture_is_refused(tmp_path):
     assert len(doc) < 1_000_000
     with server(tmp_path) as (c, pid):
         warm(c)
-        base = reset_peak(pid)
-        t = time.perf_counter()
-        r = upload(c, GLTF_SCENE, {"m.gltf": doc})
-        took = time.perf_counter() - t
-        peak = rss_mib(pid, "VmHWM") - base
+        r, took, peak, _, _ = measured_upload(c, pid, GLTF_SCENE, {"m.gltf": doc})
         print(f"\n13000² metallicRoughnessTexture: {r.status_code} in {took:.2f} s, "
               f"peak +{peak:.0f} MiB")
         assert r.status_code == 422, r.text
@@ -274,10 +272,7 @@ def test_gltf_textures_not_sampled_are_not_decoded(tmp_path):
     doc = gltf({"metallicRoughnessTexture": mr, "normalTexture": png(BIG, BIG, channels=3)})
     with server(tmp_path) as (c, pid):
         warm(c)
-        base = reset_peak(pid)
-        r = upload(c, GLTF_SCENE, {"m.gltf": doc})
-        peak = rss_mib(pid, "VmHWM") - base
-        after = rss_mib(pid) - base
+        r, _, peak, after, _ = measured_upload(c, pid, GLTF_SCENE, {"m.gltf": doc})
         print(f"\nglTF, 8192² normal + 2048² metallic-roughness: {r.status_code}, "
               f"peak +{peak:.0f} MiB, after +{after:.0f} MiB")
         assert r.status_code == 200, r.text
