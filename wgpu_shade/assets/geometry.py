@@ -36,13 +36,48 @@ class MeshData:
 
 # -- primitives ---------------------------------------------------------------------------
 
+# trimesh's icosahedron (trimesh/resources/creation.json), the icosphere's start
+_A, _B = 0.5257311121191336, 0.85065080835204
+_ICO_VERTICES = ((-_A, _B, 0.0), (_A, _B, 0.0), (-_A, -_B, 0.0), (_A, -_B, 0.0),
+                 (0.0, -_A, _B), (0.0, _A, _B), (0.0, -_A, -_B), (0.0, _A, -_B),
+                 (_B, 0.0, -_A), (_B, 0.0, _A), (-_B, 0.0, -_A), (-_B, 0.0, _A))
+_ICO_FACES = ((0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+              (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+              (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1))
+
+
+def _to_radius(v: np.ndarray) -> None:
+    """Push the vertices onto the unit sphere in place, as trimesh's icosphere does."""
+    scalar = np.sqrt(np.dot(v**2, [1, 1, 1]))
+    v += v / scalar.reshape((-1, 1)) * (1.0 - scalar).reshape((-1, 1))
+
+
+def _subdivide(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every face split in four at its edges' midpoints: trimesh.remesh.subdivide's arithmetic
+    and vertex order (unique edges sorted by trimesh's packed row key, (hi << 32) ^ lo)."""
+    edges = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape((-1, 2)), axis=1)
+    off = np.int64(2**31)  # grouping.hashable_rows: two int columns in one uint64
+    key = (edges[:, 0] + off).astype(np.uint64) ^ ((edges[:, 1] + off).astype(np.uint64)
+                                                   << np.uint64(32))
+    _, unique, inverse = np.unique(key, return_index=True, return_inverse=True)
+    mid = v[edges[unique]].mean(axis=1)
+    m = inverse.reshape((-1, 3)) + len(v)
+    faces = np.column_stack([f[:, 0], m[:, 0], m[:, 2], m[:, 0], f[:, 1], m[:, 1],
+                             m[:, 2], m[:, 1], f[:, 2], m[:, 0], m[:, 1], m[:, 2]])
+    return np.vstack((v, mid)), faces.reshape((-1, 3))
+
+
 @functools.lru_cache(maxsize=32)
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
-
-    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    v = np.asarray(m.vertices, np.float64)
-    return v / np.linalg.norm(v, axis=1, keepdims=True), np.asarray(m.faces, np.int64)
+    """The unit icosphere, bit for bit trimesh.creation.icosphere's (tests/test_startup.py
+    compares them) without importing trimesh (0.3-0.5 s of a new process)."""
+    v, f = np.array(_ICO_VERTICES, np.float64), np.array(_ICO_FACES, np.int64)
+    for _ in range(subdivisions):
+        v, f = _subdivide(v, f)
+        _to_radius(v)
+    if subdivisions <= 0:
+        _to_radius(v)
+    return v / np.linalg.norm(v, axis=1, keepdims=True), f
 
 
 def _grid(nu: int, nv: int) -> np.ndarray:

@@ -18,6 +18,8 @@ import ctypes
 import os
 import weakref
 
+from . import fastffi
+
 NO_ADAPTER = (
     "lavapipe not found, install mesa-vulkan-drivers "
     "(Debian/Ubuntu: sudo apt-get install mesa-vulkan-drivers): "
@@ -79,6 +81,7 @@ def request_adapter(kind: str = "auto"):
     import wgpu
 
     check_not_forked()  # before wgpu: the inherited instance would hang at the first submit
+    fastffi.install()  # wgpu-py's first use of each C type: 13 ms -> 0.2 ms (see fastffi)
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")  # silences a harmless Mesa warning
     if kind == "auto":
         kind = os.environ.get("WGPU_SHADE_ADAPTER", "auto")
