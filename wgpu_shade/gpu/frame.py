@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..plan import Plan
-from ..scene import Scene
+from ..scene import Scene, transforms
 
 
 @dataclass(frozen=True)
@@ -142,3 +142,32 @@ def back_to_front(plan: Plan, models: list[np.ndarray], which: list[int]) -> lis
     """Mesh indices ``which`` sorted farthest first by the eye depth of their bounding-box
     centres."""
     return sorted(which, key=lambda i: (plan.view @ models[i])[2, 3])  # more negative: farther
+
+
+def _plain_translation(t) -> bool:
+    """A Transform that is a translation only (no matrix, no rotation, unit scale)."""
+    s = t.scale
+    return (t.matrix is None and t.rotate[0] == 0
+            and (s == 1 if isinstance(s, int | float) else all(x == 1 for x in s)))
+
+
+def model_matrices(scene: Scene, meshes: list[GpuMesh]) -> list[np.ndarray]:
+    """Each mesh's model matrix of its uploaded (centred) positions, ``transform.to_matrix()
+    @ translation(centre)``.  The meshes whose transform only translates (most of a scene of
+    many objects) are done in one numpy step: that product's translation column is
+    ``(t + 0.0) + centre`` (its one non-zero sum, the identity block exact), the same bits
+    as the matrix product gives."""
+    n = len(meshes)
+    out: list = [None] * n
+    plain = [i for i, m in enumerate(scene.meshes) if _plain_translation(m.transform)]
+    if plain:
+        t = np.array([scene.meshes[i].transform.translate for i in plain], np.float64)
+        c = np.array([meshes[i].center for i in plain], np.float64)
+        stack = np.tile(np.eye(4), (len(plain), 1, 1))
+        stack[:, :3, 3] = (t + 0.0) + c
+        for k, i in enumerate(plain):
+            out[i] = stack[k]
+    for i, m in enumerate(scene.meshes):
+        if out[i] is None:
+            out[i] = m.transform.to_matrix() @ transforms.translation(meshes[i].center)
+    return out

@@ -26,10 +26,9 @@ UPLOAD_CHUNK_BYTES = 32 << 20
 def _mesh_key(mesh: Mesh, scene: Scene) -> str:
     """What a mesh's buffers depend on: its primitive's parameters, its file (path, time and
     size) or its inline arrays' content (polygons included); with its normal mode."""
-    if mesh.primitive is not None:
-        src = mesh.model_dump(include={"primitive", "subdivisions", "radius", "tube_radius",
-                                       "size", "normal_mode"})
-        return repr(sorted(src.items()))
+    if mesh.primitive is not None:  # (the fields by hand: model_dump costs 20 us a mesh)
+        return repr((mesh.primitive, mesh.subdivisions, mesh.radius, mesh.tube_radius,
+                     mesh.size, mesh.normal_mode))
     if mesh.file is not None:
         p = resolve(mesh.file, scene.base_dir, "meshes.file")
         st = p.stat() if p.is_file() else None

@@ -35,11 +35,11 @@ from ..assets.cache import MiB
 from ..image import Image
 from ..plan import Plan, make_plan
 from ..plan.cost import draw_s
-from ..scene import Scene, SceneError, transforms
+from ..scene import Scene, SceneError
 from . import bindings, readback, shaders
 from . import device as gpu
 from .chunks import CHUNK_S, Chunks, Draw, Stop
-from .frame import Frame, FrameVariant, GpuMesh, MeshVariant
+from .frame import Frame, FrameVariant, GpuMesh, MeshVariant, model_matrices
 from .meshes import MeshCache, TextureCache
 from .passes import PASSES, TransparencyPass, opaque_pass, pass_for, resolve_pass
 from .pipelines import (
@@ -207,8 +207,7 @@ class Renderer:
         groups = [None if t is None else self.textures.group(textures.load(
             t, scene.base_dir, textures.material_path(m, i)), memo)
             for i, (m, t) in enumerate(zip(scene.meshes, mapped, strict=True))]
-        models = [m.transform.to_matrix() @ transforms.translation(gm.center)
-                  for m, gm in zip(scene.meshes, meshes, strict=True)]
+        models = model_matrices(scene, meshes)
         fmt = self.color_format(scene)
         tgt = self.targets.get(r.width, r.height, fmt, r.msaa, r.depth)
         frame = Frame(scene, plan, meshes, models, [], [], [], tgt, fmt, r.msaa,
@@ -222,7 +221,12 @@ class Renderer:
         gm = self.meshes.get(m, i, scene, scene.render.shading == "flat", textured, memo)
         variant = MeshVariant(gm.vertex_colors, gm.textured, scene.mesh_cull(m),
                               scene.mesh_two_side(m))
-        return replace(gm, variant=variant)
+        if memo is None:
+            return replace(gm, variant=variant)
+        key = ("variant", id(gm), variant)  # meshes sharing buffers and variant share one
+        if key not in memo:
+            memo[key] = replace(gm, variant=variant)
+        return memo[key]
 
     @staticmethod
     def _transparent(frame: Frame) -> list[int]:
@@ -348,25 +352,41 @@ class Renderer:
         uniforms = self.uniforms
         pass_.set_bind_group(0, uniforms.frame_group)
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
+        # what is bound: a state the pass already has is not set again (a thousand copies of
+        # one primitive cost a bind group offset and a draw each); a new pipeline binds all
+        pipe = texture = buffers = None
         for i in which:
             gm = frame.meshes[i]
-            pipe = pipes.get(gm.variant)
-            if pipe is None:
-                pipe = pipes[gm.variant] = self.mesh_pipeline(frame, gm, pv)
-            pass_.set_pipeline(pipe.gpu)
+            if pipe is None or gm.variant != variant:
+                variant = gm.variant
+                if variant not in pipes:
+                    pipes[variant] = self.mesh_pipeline(frame, gm, pv)
+                if pipes[variant] is not pipe:
+                    pipe, texture, buffers = pipes[variant], None, None
+                    pass_.set_pipeline(pipe.gpu)
+                    for g in pipe.filled:
+                        pass_.set_bind_group(g, self.layouts.empty_group)
             pass_.set_bind_group(1, uniforms.draw_group, uniforms.offset(i))
-            for g in pipe.filled:
-                pass_.set_bind_group(g, self.layouts.empty_group)
-            if gm.textured:
-                pass_.set_bind_group(bindings.TEXTURE.index, frame.textures[i])
-            for slot, b in enumerate(gm.buffers):
-                pass_.set_vertex_buffer(slot, b)
+            if gm.textured and frame.textures[i] is not texture:
+                texture = frame.textures[i]
+                pass_.set_bind_group(bindings.TEXTURE.index, texture)
+            if buffers is not gm.buffers:
+                buffers = self._bind_buffers(pass_, gm, buffers)
             first, count = (0, gm.count) if ranges is None else (3 * k for k in ranges[i])
             if gm.index is not None:
-                pass_.set_index_buffer(gm.index, "uint32")
                 pass_.draw_indexed(count, 1, first)
             else:
                 pass_.draw(count, 1, first)
+
+    @staticmethod
+    def _bind_buffers(pass_, gm: GpuMesh, bound: list | None) -> list:
+        """Set ``gm``'s vertex (and index) buffers where they differ from ``bound``."""
+        for slot, b in enumerate(gm.buffers):
+            if bound is None or slot >= len(bound) or bound[slot] is not b:
+                pass_.set_vertex_buffer(slot, b)
+        if gm.index is not None:
+            pass_.set_index_buffer(gm.index, "uint32")
+        return gm.buffers
 
 
 def variant_name(shading: str, constants: dict) -> str:

@@ -59,17 +59,32 @@ class Uniforms:
         q.write_buffer(self.tables, 0, plan.tables.tobytes())
         if not frame.meshes:
             return
-        scene = frame.scene
-        self._draws_buffer(len(frame.meshes))
-        draws = np.zeros((len(frame.meshes), DRAW_STRIDE), np.uint8)
-        first = np.cumsum([0] + [gm.n_triangles for gm in frame.meshes])
-        for i, m in enumerate(scene.meshes):
-            d = plan.draw(frame.models[i], scene.material_of(m.material),
-                          scene.material_of(m.back_material or m.material), i,
-                          int(first[i]) & 0xFFFFFFFF)
-            draws[i, : d.nbytes] = np.frombuffer(d.tobytes(), np.uint8)
-        q.write_buffer(self.draws, 0, draws.tobytes())
+        n = len(frame.meshes)
+        self._draws_buffer(n)
+        front, back = material_rows(plan, frame.scene)
+        first = np.cumsum([0] + [gm.n_triangles for gm in frame.meshes])[:n]
+        records = plan.draws(np.asarray(frame.models, np.float64).reshape(n, 4, 4), front,
+                             back, first)
+        draws = np.zeros((n, DRAW_STRIDE), np.uint8)  # one record a 256-byte slot
+        draws[:, : records.dtype.itemsize] = records.view(np.uint8).reshape(n, -1)
+        q.write_buffer(self.draws, 0, draws)
 
     @staticmethod
     def offset(i: int) -> list[int]:
         return [i * DRAW_STRIDE]
+
+
+def material_rows(plan: Plan, scene) -> tuple[np.ndarray, np.ndarray]:
+    """Each mesh's front and back material rows; a reference is looked up once however many
+    meshes share it (named ones by name: hashing a Material costs more than the lookup)."""
+    rows: dict = {}
+
+    def row(ref) -> int:
+        key = ref if isinstance(ref, str) or ref is None else id(ref)
+        if key not in rows:
+            rows[key] = plan.material_index[scene.material_of(ref)]
+        return rows[key]
+
+    front = np.array([row(m.material) for m in scene.meshes], np.int64)
+    back = np.array([row(m.back_material or m.material) for m in scene.meshes], np.int64)
+    return front, back

@@ -57,6 +57,26 @@ class Plan:
         d["material_back"] = self.material_index[back]
         return d
 
+    def draws(self, models: np.ndarray, front: np.ndarray, back: np.ndarray,
+              first_triangle: np.ndarray) -> np.ndarray:
+        """Every mesh's Draw record at once, each the bytes ``draw`` makes for it: ``models``
+        (n, 4, 4) float64, ``front`` / ``back`` their material rows, ``first_triangle`` (n,).
+        The stacked matmul and inverse run the same BLAS / LAPACK call per matrix as one
+        matrix does, so the records are bit for bit the one-at-a-time ones."""
+        n = len(models)
+        d = zeros("Draw", n)
+        d["index"] = np.arange(n)
+        d["first_triangle"] = np.asarray(first_triangle, np.int64) & 0xFFFFFFFF
+        mv = np.matmul(self.view, models)
+        d["modelview"] = mv.transpose(0, 2, 1)
+        nm = np.zeros((n, 4, 4))
+        nm[:, 3, 3] = 1.0
+        nm[:, :3, :3] = np.linalg.inv(mv[:, :3, :3]).transpose(0, 2, 1)
+        d["normal_matrix"] = nm.transpose(0, 2, 1)
+        d["material_front"] = front
+        d["material_back"] = back
+        return d
+
 
 def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
     """Each light's position (4-vector) and unit spot direction in eye space, float64."""
@@ -169,8 +189,8 @@ def pack_frame(scene: Scene, proj: np.ndarray) -> np.ndarray:
 
 def _uses_specular(scene: Scene) -> bool:
     """Some light has a specular colour and some used material reflects it."""
-    used = [m for mesh in scene.meshes for m in (scene.material_of(mesh.material),
-                                                  scene.material_of(mesh.back_material))]
+    refs = {id(r): r for mesh in scene.meshes for r in (mesh.material, mesh.back_material)}
+    used = [scene.material_of(r) for r in refs.values()]  # each reference once
     any_spec_light = any(any(scene.light_specular(i)[:3]) for i in range(len(scene.lights)))
     return any_spec_light and any(any(m.specular[:3]) or m.specular_spectrum is not None
                                   for m in used)
