@@ -113,3 +113,85 @@ def measure(r: Renderer, n: int, blocks: int, per_block: int) -> dict[str, dict[
             for row in _frames(r, s, per_block):
                 rows[k].append({**row, "parse": parse})
     return {k: {p: statistics.median(x[p] for x in v) for p in v[0]} for k, v in rows.items()}
+
+
+def _plot(scaling: dict[int, dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ns = sorted(scaling)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
+    for form, style in (("separate", "o-"), ("merged", "s--")):
+        ax.plot(ns, [scaling[n][form]["total"] for n in ns], style, label=f"{form}: total")
+    ax.plot(ns, [scaling[n]["separate"]["parse"] for n in ns], "^:",
+            label="separate: Scene.parse (not in total)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("unit cubes")
+    ax.set_ylabel("ms a frame (median)")
+    ax.set_title(f"Cost per mesh: cubes as separate meshes or one merged mesh, {SIZE}²")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def _table(scaling: dict[int, dict]) -> list[str]:
+    parts = ("parse", "prepare", "encode", "gpu_and_readback", "total")
+    head = " | ".join(f"{p} (ms)" for p in parts)
+    lines = [f"| cubes | form | {head} | separate / merged |",
+             "|---:|---|" + "---:|" * (len(parts) + 1)]
+    for n in sorted(scaling):
+        ratio = scaling[n]["separate"]["total"] / scaling[n]["merged"]["total"]
+        for form in ("separate", "merged"):
+            row = scaling[n][form]
+            cells = " | ".join(f"{row[p]:.1f}" for p in parts)
+            lines.append(f"| {n} | {form} | {cells} | "
+                         + (f"**{ratio:.2f}**" if form == "separate" else "") + " |")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--blocks", type=int, default=6, help="alternating blocks per form")
+    ap.add_argument("--frames", type=int, default=5, help="frames a block")
+    ap.add_argument("--counts", type=int, nargs="+", default=list(COUNTS))
+    ap.add_argument("--quick", action="store_true", help="1 block of 2 frames, writes nothing")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.blocks, args.frames = 1, 2
+    load0 = os.getloadavg()[0]
+    r = Renderer()
+    scaling = {}
+    for n in args.counts:
+        scaling[n] = measure(r, n, args.blocks, args.frames)
+        print(n, {k: round(v["total"], 1) for k, v in scaling[n].items()}, flush=True)
+    table = _table(scaling)
+    print("\n".join(table))
+    load = (f"load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
+            f"({os.cpu_count()} CPUs)")
+    print(load)
+    out = args.out or (None if args.quick else ROOT / "docs" / "benchmarks")
+    if out is None:
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    _plot(scaling, out / "meshes.png")
+    (out / "meshes.md").write_text(
+        "# Cost per mesh\n\n"
+        f"`python {' '.join(sys.argv)}` ({time.strftime('%Y-%m-%d %H:%M %Z')}, adapter "
+        f"{r.info.get('device')}; {load}).\n\n"
+        f"N unit cubes on a grid, {SIZE}x{SIZE}, 4 point lights, Phong: as N `cube` meshes "
+        "(separate) or as one inline mesh holding the same triangles (merged). One process, "
+        f"{args.blocks} blocks of {args.frames} frames alternating between the two forms; "
+        "medians. `parse` is `Scene.parse` of the scene's dict (pydantic), timed apart from "
+        "the frame; `prepare`, `encode`, `gpu_and_readback` and `total` are "
+        "`Image.info['ms']` of `Renderer.render` given the parsed Scene. Target: 1000 "
+        f"separate cubes at most {TARGET}x the merged mesh.\n\n"
+        + "\n".join(table) + "\n\n![scaling over the mesh count](meshes.png)\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -10,10 +10,17 @@ from . import assets
 from .assets import cache, geometry
 from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
-from .reference import render_reference
 from .scene import Mesh, Scene, SceneError
 
 _default: Renderer | None = None
+
+
+def render_reference(scene: Scene | dict | str | Path, **kwargs) -> Image:
+    """The float64 reference renderer's image (wgpu_shade.reference.render_reference, imported
+    on first use: a GPU render's start does not pay for it)."""
+    from .reference import render_reference as reference
+
+    return reference(scene, **kwargs)
 
 
 def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:

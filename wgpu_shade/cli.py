@@ -10,7 +10,6 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from . import gallery, service
 from .api import NoAdapterError
 from .encode import FORMATS, FormatError, format_for
 from .scene import Scene, SceneError
@@ -102,18 +101,30 @@ def main(argv: list[str] | None = None) -> int:
                         "in screen space (the lecture's scan-line rule)")
     r.add_argument("--msaa", type=int, choices=[1, 4])
     r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..405; 405: 1 nm)")
+    # serve's and gallery's modules are imported only for those commands (a render's start)
+    command = argv[0] if argv else None
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
-    service.add_arguments(s)
+    if command == "serve":
+        from . import service
+
+        service.add_arguments(s)
     sub.add_parser("bench", add_help=False,
                    help="speed against accuracy benchmark (benchmarks/tradeoff.py; "
                         "`wgpu-shade bench --help`)")
     g = sub.add_parser("gallery", help="render the example gallery (examples/gallery/) to PNGs "
                                        "and an offline index.html")
-    gallery.add_arguments(g)
+    if command == "gallery":
+        from . import gallery
+
+        gallery.add_arguments(g)
     args = p.parse_args(argv)
     if args.command == "serve":
+        from . import service
+
         return service.main(args)
     if args.command == "gallery":
+        from . import gallery
+
         try:
             return gallery.run(args)
         except NoAdapterError as e:

@@ -354,7 +354,7 @@ class Renderer:
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
         # what is bound: a state the pass already has is not set again (a thousand copies of
         # one primitive cost a bind group offset and a draw each); a new pipeline binds all
-        pipe = texture = buffers = None
+        pipe = texture = buffers = variant = None
         for i in which:
             gm = frame.meshes[i]
             if pipe is None or gm.variant != variant:

@@ -1,0 +1,123 @@
+"""Cost per mesh (issue 14): many meshes are prepared and drawn as arrays, with the pass state
+set once where meshes share it; the image stays what one mesh holding the same triangles gives,
+and a frame never reuses what an earlier frame of a changed scene had."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wgpu_shade import Scene
+from wgpu_shade.assets.geometry import build
+from wgpu_shade.gpu.frame import GpuMesh, model_matrices
+from wgpu_shade.plan import make_plan
+from wgpu_shade.scene import Material, Mesh, transforms
+
+SIZE = 128
+
+
+def _offsets(n: int) -> np.ndarray:
+    k = np.arange(n)
+    grid = np.stack([k % 10, (k // 10) % 10, k // 100], 1).astype(np.float64)
+    return 2.0 * (grid - 4.5)  # odd integers: every vertex exact in f32 either way
+
+
+def _scene(meshes: list[dict], light_x: float = 6.0) -> dict:
+    # an axis-aligned camera: the view and every cube's translation are exact in f32, so the
+    # separate and merged forms compute the same eye-space positions to the bit
+    return {"camera": {"eye": [0, 0, 60], "center": [0, 0, 0], "fovy": 30, "near": 1,
+                       "far": 200},
+            "render": {"width": SIZE, "height": SIZE, "shading": "phong", "cull": "back"},
+            "lights": [{"position": [light_x, 8, 40, 1], "specular": [0.5, 0.5, 0.5]},
+                       {"position": [-20, -5, 30, 1], "diffuse": [0.3, 0.4, 0.9]}],
+            "materials": {"m": {"diffuse": [0.8, 0.5, 0.3], "specular": [0.6, 0.6, 0.6],
+                                "shininess": 20}},
+            "meshes": meshes}
+
+
+def _separate(n: int) -> list[dict]:
+    return [{"primitive": "cube", "size": 1.0, "material": "m",
+             "transform": {"translate": [float(x) for x in o]}} for o in _offsets(n)]
+
+
+def _merged(n: int) -> list[dict]:
+    md = build(Mesh(primitive="cube", size=1.0))
+    offs = _offsets(n)
+    return [{"vertices": (md.positions[None] + offs[:, None]).reshape(-1, 3).tolist(),
+             "normals": np.tile(md.normals, (n, 1)).tolist(),
+             "faces": (md.faces[None] + 24 * np.arange(n)[:, None, None]).reshape(-1, 3).tolist(),
+             "material": "m"}]
+
+
+def test_1000_separate_cubes_render_as_the_merged_mesh(renderer):
+    """1000 cube meshes and one mesh of the same 12,000 triangles: the same image, bit for bit
+    (0 LSB), and a lit one.  (The merged mesh's centre is the grid's, each cube's its own: the
+    axis-aligned camera keeps both forms' f32 arithmetic exact.)"""
+    sep = renderer.render(_scene(_separate(1000)))
+    one = renderer.render(_scene(_merged(1000)))
+    assert sep.info["triangles"] == one.info["triangles"] == 12_000
+    lit = sep.color[..., :3].max(-1) > 40
+    assert lit.mean() > 0.15, "the cubes cover a good part of the image"
+    assert np.array_equal(sep.color, one.color), (
+        f"{int((sep.color != one.color).any(-1).sum())} pixels differ")
+
+
+def test_repeated_frames_follow_changed_inputs(renderer):
+    """Frames of scenes that share every mesh's buffers but move, recolour or relight them:
+    each frame is what a fresh look gives, none left over from the frame before."""
+    base = _scene(_separate(100))
+    first = renderer.render(base).color
+    moved = _scene(_separate(100))
+    moved["meshes"][55]["transform"]["translate"][1] += 1.0
+    recoloured = _scene(_separate(100))
+    recoloured["materials"]["m"]["diffuse"] = [0.2, 0.7, 0.3]
+    relit = _scene(_separate(100), light_x=-6.0)
+    for changed in (moved, recoloured, relit):
+        img = renderer.render(changed).color
+        assert (img != first).any(-1).sum() > 20, "the change shows"
+        again = renderer.render(base).color  # and back: the first frame's image exactly
+        assert np.array_equal(again, first)
+
+
+def test_model_matrices_are_the_matrix_products():
+    """The vectorised translations equal ``to_matrix() @ translation(centre)`` in every bit
+    (signed zeros included), and the other transforms still take that path."""
+    rng = np.random.default_rng(7)
+    special = [0.0, -0.0, 1e-30, -3.7, 1e20]
+
+    def v() -> float:
+        return (float(rng.choice(special)) if rng.random() < 0.3
+                else float(rng.normal() * 10.0 ** rng.integers(-5, 6)))
+
+    meshes, gms = [], []
+    for i in range(300):
+        t = {"translate": [v(), v(), v()]}
+        if i % 7 == 0:
+            t["rotate"] = [30.0, 0, 1, 0]
+        if i % 11 == 0:
+            t["scale"] = 2.0
+        meshes.append({"primitive": "cube", "transform": t})
+        gms.append(GpuMesh([], None, 0, False, 12, 1.0, np.array([v(), v(), v()]), np.ones(3)))
+    scene = Scene.parse({"meshes": meshes})
+    got = model_matrices(scene, gms)
+    want = [m.transform.to_matrix() @ transforms.translation(g.center)
+            for m, g in zip(scene.meshes, gms, strict=True)]
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(got, want, strict=True))
+
+
+def test_draw_records_are_the_one_at_a_time_ones():
+    """Plan.draws (all meshes at once) writes the bytes Plan.draw writes mesh by mesh."""
+    rng = np.random.default_rng(3)
+    scene = Scene.parse({"camera": {"eye": [3, 4, 5], "center": [0, 0.3, 0]},
+                         "meshes": [{"primitive": "cube"}]})
+    plan = make_plan(scene)
+    models = []
+    for _ in range(200):
+        m = np.eye(4)
+        m[:3, :3] = rng.normal(size=(3, 3))
+        m[:3, 3] = rng.normal(size=3) * 100
+        models.append(m)
+    mat = Material()
+    many = plan.draws(np.stack(models), np.zeros(200, np.int64), np.zeros(200, np.int64),
+                      np.arange(200) * 7)
+    for i, m in enumerate(models):
+        assert many[i].tobytes() == plan.draw(m, mat, mat, i, 7 * i).tobytes()
