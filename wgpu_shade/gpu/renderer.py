@@ -197,8 +197,8 @@ class Renderer:
     def _frame(self, scene: Scene, plan: Plan) -> Frame:
         """Upload what the frame draws: meshes (cached by content), textures; pick the target."""
         r = scene.render
-        mapped = [textures.mesh_material(scene, m, f"meshes.{i}")
-                  for i, m in enumerate(scene.meshes)]
+        mapped = per_materials(scene, lambda m, i: textures.mesh_material(scene, m,
+                                                                          f"meshes.{i}"))
         memo: dict = {}  # the frame's own: each mesh and texture uploaded once, cached or not
         meshes = [self._mesh(scene, i, mapped[i] is not None, memo)
                   for i in range(len(scene.meshes))]
@@ -233,8 +233,9 @@ class Renderer:
         """The meshes with alpha < 1 (material, texture or vertex colours); the rest are set
         opaque."""
         scene, out = frame.scene, []
-        for i, (m, gm) in enumerate(zip(scene.meshes, frame.meshes, strict=True)):
-            alpha = min(textures.mesh_opacity(scene, m, i), gm.min_vertex_alpha)
+        opacity = per_materials(scene, lambda m, i: textures.mesh_opacity(scene, m, i))
+        for i, gm in enumerate(frame.meshes):
+            alpha = min(opacity[i], gm.min_vertex_alpha)
             (out if alpha < 1 else frame.opaque).append(i)
         return out
 
@@ -357,7 +358,7 @@ class Renderer:
         pipe = texture = buffers = variant = None
         for i in which:
             gm = frame.meshes[i]
-            if pipe is None or gm.variant != variant:
+            if pipe is None or (gm.variant is not variant and gm.variant != variant):
                 variant = gm.variant
                 if variant not in pipes:
                     pipes[variant] = self.mesh_pipeline(frame, gm, pv)
@@ -387,6 +388,21 @@ class Renderer:
         if gm.index is not None:
             pass_.set_index_buffer(gm.index, "uint32")
         return gm.buffers
+
+
+def per_materials(scene: Scene, fn) -> list:
+    """``fn(mesh, index)`` for each mesh, computed once per (material, back material) pair of
+    references: what depends on a mesh's materials alone (its texture, its opacity) costs a
+    dictionary lookup for the thousandth mesh that shares them.  Errors are the first such
+    mesh's, as they were."""
+    done: dict = {}
+    out = []
+    for i, m in enumerate(scene.meshes):
+        key = (id(m.material), id(m.back_material))  # the scene holds the objects: ids stay
+        if key not in done:
+            done[key] = fn(m, i)
+        out.append(done[key])
+    return out
 
 
 def variant_name(shading: str, constants: dict) -> str:
