@@ -15,8 +15,10 @@ from ``Image.info["ms"]``), and apart from it the pydantic parse of the scene's 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -24,8 +26,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+# WGPU_SHADE_BENCH_TREE: time another checkout's package (--before runs it so)
+TREE = Path(os.environ.get("WGPU_SHADE_BENCH_TREE", str(ROOT)))
+if str(TREE) not in sys.path:
+    sys.path.insert(0, str(TREE))
 
 from wgpu_shade import Renderer, Scene  # noqa: E402
 
@@ -90,10 +94,14 @@ def merged(n: int) -> dict:
 def _frames(r: Renderer, scene: Scene, k: int) -> list[dict[str, float]]:
     out = []
     for _ in range(k):
-        t = time.perf_counter()
+        t, main, cpu = time.perf_counter(), time.thread_time(), time.process_time()
         img = r.render(scene)
         ms = dict(img.info["ms"])
         ms["wall"] = 1e3 * (time.perf_counter() - t)
+        # CPU time: this thread's (Python, wgpu-py) and the process's (with lavapipe's
+        # threads): less swayed by other processes than wall time on a busy machine
+        ms["cpu_main"] = 1e3 * (time.thread_time() - main)
+        ms["cpu_all"] = 1e3 * (time.process_time() - cpu)
         out.append(ms)
     return out
 
@@ -138,18 +146,31 @@ def _plot(scaling: dict[int, dict], path: Path) -> None:
     fig.savefig(path)
 
 
+def _before(tree: Path, argv: list[str]) -> dict[int, dict]:
+    """The same run with ``tree``'s package, in a new process (before, then this tree)."""
+    out = Path(os.environ.get("TMPDIR", "/tmp")) / f"meshes-before-{os.getpid()}.json"
+    env = {**os.environ, "WGPU_SHADE_BENCH_TREE": str(tree), "PYTHONPATH": str(tree)}
+    subprocess.run([sys.executable, __file__, *argv, "--json", str(out)], env=env, check=True,
+                   cwd=tree, timeout=1800)
+    data = json.loads(out.read_text())
+    out.unlink()
+    return {int(k): v for k, v in data.items()}
+
+
 def _table(scaling: dict[int, dict]) -> list[str]:
-    parts = ("parse", "prepare", "encode", "gpu_and_readback", "total")
+    parts = ("parse", "prepare", "encode", "gpu_and_readback", "total", "cpu_main", "cpu_all")
     head = " | ".join(f"{p} (ms)" for p in parts)
-    lines = [f"| cubes | form | {head} | separate / merged |",
-             "|---:|---|" + "---:|" * (len(parts) + 1)]
+    lines = [f"| cubes | form | {head} | separate / merged: total | cpu_all |",
+             "|---:|---|" + "---:|" * (len(parts) + 2)]
     for n in sorted(scaling):
-        ratio = scaling[n]["separate"]["total"] / scaling[n]["merged"]["total"]
+        sep, one = scaling[n]["separate"], scaling[n]["merged"]
+        ratios = (f"**{sep['total'] / one['total']:.2f}** | "
+                  + (f"{sep['cpu_all'] / one['cpu_all']:.2f}" if "cpu_all" in sep else ""))
         for form in ("separate", "merged"):
             row = scaling[n][form]
-            cells = " | ".join(f"{row[p]:.1f}" for p in parts)
+            cells = " | ".join(f"{row[p]:.1f}" if p in row else "" for p in parts)
             lines.append(f"| {n} | {form} | {cells} | "
-                         + (f"**{ratio:.2f}**" if form == "separate" else "") + " |")
+                         + (ratios if form == "separate" else " | ") + " |")
     return lines
 
 
@@ -160,16 +181,30 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--counts", type=int, nargs="+", default=list(COUNTS))
     ap.add_argument("--quick", action="store_true", help="1 block of 2 frames, writes nothing")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--before", type=Path, help="another checkout, timed first in its own "
+                                                "process")
+    ap.add_argument("--json", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.quick:
         args.blocks, args.frames = 1, 2
     load0 = os.getloadavg()[0]
+    before = None
+    if args.before:
+        own = ["--blocks", str(args.blocks), "--frames", str(args.frames), "--counts",
+               *map(str, args.counts)]
+        before = _before(args.before.resolve(), own)
     r = Renderer()
     scaling = {}
     for n in args.counts:
         scaling[n] = measure(r, n, args.blocks, args.frames)
         print(n, {k: round(v["total"], 1) for k, v in scaling[n].items()}, flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(scaling))
+        return
     table = _table(scaling)
+    if before is not None:
+        table = ["After (this tree):", "", *table, "", f"Before ({args.before}, its own "
+                 "process just before):", "", *_table(before)]
     print("\n".join(table))
     load = (f"load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
             f"({os.cpu_count()} CPUs)")
@@ -188,7 +223,9 @@ def main(argv: list[str] | None = None) -> None:
         f"{args.blocks} blocks of {args.frames} frames alternating between the two forms; "
         "medians. `parse` is `Scene.parse` of the scene's dict (pydantic), timed apart from "
         "the frame; `prepare`, `encode`, `gpu_and_readback` and `total` are "
-        "`Image.info['ms']` of `Renderer.render` given the parsed Scene. Target: 1000 "
+        "`Image.info['ms']` of `Renderer.render` given the parsed Scene; `cpu_main` is the "
+        "rendering thread's CPU time (Python, wgpu-py), `cpu_all` the process's (lavapipe's "
+        "threads too): on a busy machine these move less than wall time. Target: 1000 "
         f"separate cubes at most {TARGET}x the merged mesh.\n\n"
         + "\n".join(table) + "\n\n![scaling over the mesh count](meshes.png)\n")
 
