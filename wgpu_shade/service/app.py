@@ -52,6 +52,7 @@ def create_app(config: ServiceConfig | None = None,
 
     from .. import __version__
     from .auth import BearerAuth
+    from .explorer import add_explorer
     from .metrics import Metrics
     from .routes import State, add_routes
     from .worker import RenderWorker
@@ -81,6 +82,7 @@ def create_app(config: ServiceConfig | None = None,
     app.state.worker, app.state.metrics, app.state.config = worker, metrics, cfg
     app.state.token = token
     add_routes(app)
+    add_explorer(app)  # the page at /, /figures, /reference
     if token is not None:
         def refused(path: str) -> None:
             if path == "/render":

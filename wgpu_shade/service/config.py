@@ -39,6 +39,11 @@ class ServiceConfig:
     file_cache_bytes: int = 128 << 20  # loaded glTF files, and mesh files split by material
     max_pipelines: int = 256  # compiled render pipelines
     target_cache_bytes: int = 512 << 20  # render targets (8 sizes at most) and their readback
+    # POST /reference (the explorer's error button): the float64 reference is numpy on the CPU,
+    # ~100x slower than the device, so it gets its own, stricter budget (one at a time)
+    reference_max_pixels: int = 512 * 256  # render.width * render.height
+    reference_max_triangles: int = 40_000  # triangles drawn (the reference's time grows with them)
+    reference_timeout_s: float = 20.0  # from the body being read to the reference being done
 
     def __post_init__(self) -> None:
         for f in fields(self):
