@@ -18,6 +18,8 @@ from typing import Any
 
 TOKEN_ENV = "WGPU_SHADE_TOKEN"
 OPEN_PATHS = frozenset({"/healthz", "/readyz"})  # probes: they render nothing and cost nothing
+# the explorer's page (static HTML, no data): its requests carry the token (explorer.py)
+OPEN_PATHS = OPEN_PATHS | {"/"}
 TOKEN_BYTES = 32  # of a token serve makes (secrets.token_urlsafe: 43 characters)
 
 Scope = MutableMapping[str, Any]
