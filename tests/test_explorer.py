@@ -304,3 +304,33 @@ def test_with_a_token_the_page_sends_it(tmp_path, browser):
                                    ".includes('needs a token')", timeout=30_000)
         finally:
             page.close()
+
+
+OBJ = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n"
+
+
+def test_paste_and_upload_a_scene(server, browser, renderer, tmp_path):
+    """A pasted scene renders as written; an uploaded one goes with the files it names."""
+    tab = Page(browser, f"{server.url}/?figure={FIGURE}")
+    try:
+        tab.page.fill("#paste", json.dumps(SMALL))
+        tab.page.click("#use-paste")
+        tab.page.wait_for_function("() => window.explorer.info.height === 256")  # 256²
+        tab.idle()
+        scene = _with({"width": 256, "height": 256})
+        assert_same(tab.image(), renderer.render(scene).color)
+        (tmp_path / "tri.obj").write_text(OBJ)
+        up = {"render": {"width": 40, "height": 40}, "lights": [{"position": [0, 0, 1, 0]}],
+              "meshes": [{"file": "tri.obj"}]}
+        (tmp_path / "mine.json").write_text(json.dumps(up))
+        tab.page.select_option("#size", "0")  # as written
+        tab.page.set_input_files("#upload", [str(tmp_path / "mine.json"),
+                                             str(tmp_path / "tri.obj")])
+        tab.page.wait_for_function("() => window.explorer.info.width === 40")
+        tab.idle()
+        expected = renderer.render(Scene.parse(up, base_dir=tmp_path)).color
+        assert_same(tab.image(), expected)
+        assert "multipart/form-data" in tab.renders[-1].headers.get("content-type", "")
+        assert not tab.errors, tab.errors
+    finally:
+        tab.close()
