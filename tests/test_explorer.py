@@ -257,14 +257,19 @@ def test_reference_endpoint_and_its_limits(server, renderer):
         assert r.status_code == 400
 
 
-def test_reference_timeout_is_a_504(tmp_path):
-    """A reference longer than reference_timeout_s (a 128² sphere takes ~0.3 s) is a 504
-    naming the limit; the service still renders afterwards."""
+def test_reference_timeout_is_a_504_and_one_runs_at_a_time(tmp_path):
+    """A reference longer than reference_timeout_s (a 128², 5120-triangle sphere takes about a
+    second) is a 504 naming the limit; it runs on to its end on its own thread, and meanwhile
+    another /reference is a 503 with Retry-After while /render goes on."""
+    slow = _with({"width": 128, "height": 128},
+                 meshes=[{"primitive": "sphere", "subdivisions": 4, "material": "m"}])
     with cli_server(tmp_path, "--reference-timeout-s", "0.05") as srv, srv.client() as c:
         t = time.perf_counter()
-        r = c.post("/reference", json=_with({"width": 128, "height": 128}))
+        r = c.post("/reference", json=slow)
         assert (r.status_code, r.json().get("limit")) == (504, "reference_timeout_s"), r.text
         assert time.perf_counter() - t < 5
+        r = c.post("/reference", json=SMALL)
+        assert r.status_code == 503 and r.headers["retry-after"], r.text
         assert c.post("/render", json=SMALL).status_code == 200
 
 
@@ -331,6 +336,33 @@ def test_paste_and_upload_a_scene(server, browser, renderer, tmp_path):
         expected = renderer.render(Scene.parse(up, base_dir=tmp_path)).color
         assert_same(tab.image(), expected)
         assert "multipart/form-data" in tab.renders[-1].headers.get("content-type", "")
+        assert not tab.errors, tab.errors
+    finally:
+        tab.close()
+
+
+def test_an_obsolete_render_is_aborted(server, browser, renderer):
+    """A move while the previous render is still in flight aborts that request (the browser
+    reports it failed: net::ERR_ABORTED) and only the newer image is shown."""
+    heavy = {"render": {"width": 256, "height": 256}, "lights": [{"position": [1, 1, 2, 0]}],
+             "materials": {"m": {"specular": [0.6, 0.6, 0.6], "shininess": 20}},
+             "meshes": [{"primitive": "sphere", "subdivisions": 7, "material": "m"}]}  # 327,680
+    tab = Page(browser, f"{server.url}/?figure={FIGURE}")
+    failed: list[str] = []
+    tab.page.on("requestfailed", lambda r: r.url.endswith("/render") and failed.append(
+        r.failure or ""))
+    try:
+        tab.page.fill("#paste", json.dumps(heavy))
+        tab.page.click("#use-paste")
+        tab.idle()
+        seq = tab.page.evaluate("() => window.explorer.seq")
+        tab.set_value("materials.m.shininess", 50)
+        tab.page.wait_for_function(f"() => window.explorer.seq > {seq}")  # its fetch started
+        tab.set_value("materials.m.shininess", 80)
+        tab.idle()
+        assert failed and all("ABORTED" in f for f in failed), failed
+        heavy["materials"]["m"]["shininess"] = 80.0
+        assert_same(tab.image(), renderer.render(heavy).color)
         assert not tab.errors, tab.errors
     finally:
         tab.close()

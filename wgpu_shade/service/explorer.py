@@ -31,7 +31,7 @@ from ..gallery import GALLERY_DIR, error_lsb
 from ..scene import Fog, Light, LightModel, Material, RenderSettings
 from .errors import ApiError, check_limit
 from .intake import prepare, read_body, read_multipart
-from .routes import ERRORS, _state, _submit, _wait
+from .routes import ERRORS, MULTIPART, _state, _submit, _wait
 
 PAGE = Path(__file__).resolve().parent / "static" / "explorer.html"
 DIFF_MAX_GAIN = 64  # the difference image is scaled so its max is white, by at most this
@@ -205,7 +205,8 @@ async def reference(request: Request) -> JSONResponse:
 REFERENCE_DOC = {
     "responses": {200: {"description": "max, RMSE and the difference image (JSON)"}, **ERRORS},
     "openapi_extra": {"requestBody": {"required": True, "content": {
-        "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}}}}}}
+        "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}},
+        "multipart/form-data": {"schema": MULTIPART}}}}}
 
 
 def add_explorer(app: FastAPI) -> None:
