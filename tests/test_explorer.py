@@ -287,6 +287,12 @@ def test_figures_lists_the_gallery_and_serves_only_its_files(server):
         assert doc["defaults"]["material"]["shininess"] == 0.0
         for bad in ("gallery.json", "..%2Fgallery%2Fgallery.json", "SOURCES.md"):
             assert c.get(f"/figures/files/{bad}").status_code == 404
+        # the spectral figures' 81-sample spectra pass the service's list-size precheck
+        spectral = next(f for f in doc["figures"] if f["id"] == "spectral_metamers_81")
+        scene = {**spectral["scene"], "render": {**spectral["scene"]["render"],
+                                                 "width": 24, "height": 16}}
+        r = c.post("/render", json=scene)
+        assert r.status_code == 200, r.text
 
 
 def test_with_a_token_the_page_sends_it(tmp_path, browser):

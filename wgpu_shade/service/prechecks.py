@@ -36,7 +36,11 @@ _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
 ARRAYS = {"vertices": ("f", (3,), "<f4"), "normals": ("f", (3,), "<f4"), "uvs": ("f", (2,), "<f4"),
            "colors": ("f", (3, 4), "<f4"), "faces": ("i", (3,), "<u4")}
 _BIG_LISTS = {"lights": "max_lights", "meshes": "max_meshes"}
-_MAX_ITEMS = 64  # any other list or object (the schema needs 4×4 at most)
+_MAX_ITEMS = 64  # any other list or object (the schema needs 4×4 at most)...
+# ...but for the sampled curves: spectra (values, wavelengths; the gallery's have 81 samples)
+# and intensity diagrams (angles_deg, intensity)
+_SAMPLED = ("values", "wavelengths", "angles_deg", "intensity")
+_MAX_SAMPLES = 1024
 log = logging.getLogger("wgpu_shade.service")
 
 
@@ -190,6 +194,14 @@ def _check_distributions(data: dict, uploads: Collection[str]) -> None:
             raise invalid(f"{path}: {name!r} is not an IES file (.ies)")
 
 
+def _max_items(path: str) -> int:
+    if path == "materials":
+        return MAX_MATERIALS - 1
+    tail = path.rsplit(".", 1)[-1]
+    return _MAX_SAMPLES if tail in _SAMPLED or tail.endswith("_spectrum") \
+        or tail == "spectrum" else _MAX_ITEMS
+
+
 def _check_tree(data: dict, cfg: ServiceConfig) -> None:
     """Sizes of lists and objects, and magnitudes of numbers, before the schema sees them
     (iterative: no recursion limit)."""
@@ -206,7 +218,7 @@ def _check_tree(data: dict, cfg: ServiceConfig) -> None:
         items = v.items() if isinstance(v, dict) else enumerate(v)
         if path in _BIG_LISTS:
             check_limit(cfg, _BIG_LISTS[path], len(v), f"len({path})")
-        elif len(v) > (MAX_MATERIALS - 1 if path == "materials" else _MAX_ITEMS):
+        elif len(v) > _max_items(path):
             raise invalid(f"{path or '<scene>'}: {len(v)} items is more than this field takes")
         stack.extend((x, f"{path}.{k}" if path else str(k)) for k, x in items)
 
