@@ -19,8 +19,12 @@ scrape reports all of them.  Error replies are ``{"error": kind, "detail": ...}`
 FastAPI's and Starlette's own (a bad query value, 404, 405) included; ``/openapi.json`` states
 what the service takes (``routes.service_schemas``: no ``base_dir``, no file names in a JSON
 body, the configured limits).  Bound to a non-loopback address, ``serve`` requires a bearer
-token on every path but ``/healthz`` and ``/readyz`` (``auth``: ``--token``,
+token on every path but ``/healthz``, ``/readyz`` and ``/`` (``auth``: ``--token``,
 ``WGPU_SHADE_TOKEN``, or a random one it prints; ``--no-auth`` to serve openly).
+
+``/`` is the explorer (``explorer``): one offline page that edits a gallery figure or an
+uploaded scene and re-renders it through /render, with ``/figures`` and ``/reference`` (the
+float64 reference's difference image, under its own budgets).
 
 FastAPI, uvicorn and prometheus_client are imported only when an app is made (``app``), so the
 rest of the package (and ``wgpu-shade render``) does not need them.  The front end uses only

@@ -2,7 +2,8 @@
 before; bound to any other address it needs a bearer token, ``serve --token`` or
 ``WGPU_SHADE_TOKEN``, or a random one that ``serve`` makes and prints, unless ``--no-auth`` is
 given.  A token given on loopback turns the check on there too.  With a token, every path but
-the probes (``/healthz``, ``/readyz``) answers 401 without ``Authorization: Bearer <token>``;
+the probes (``/healthz``, ``/readyz``) and the explorer's static page (``/``) answers 401
+without ``Authorization: Bearer <token>``;
 the comparison takes the same time whatever the token sent (digests, ``hmac.compare_digest``)."""
 
 from __future__ import annotations

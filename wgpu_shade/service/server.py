@@ -34,9 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="do not log each request")
     auth = p.add_mutually_exclusive_group()
     auth.add_argument("--token", help=f"require 'Authorization: Bearer TOKEN' on every path but "
-                      f"/healthz and /readyz, on any address (env {TOKEN_ENV}, which keeps it "
-                      "out of the process list); without one a non-loopback --host gets a "
-                      "random token, printed at start")
+                      f"/healthz, /readyz and the explorer's page /, on any address (env "
+                      f"{TOKEN_ENV}, which keeps it out of the process list); without one a "
+                      "non-loopback --host gets a random token, printed at start")
     auth.add_argument("--no-auth", action="store_true",
                       help=f"serve without a token on any address (ignores {TOKEN_ENV})")
     for f in fields(ServiceConfig):
