@@ -183,7 +183,8 @@ async def _gpu_and_reference(request: Request, slot: ReferenceSlot, t0: float) -
         fut = slot.pool.submit(_run_reference, job.scene, stack.pop_all(), slot)
     remaining = max(0.0, t0 + cfg.reference_timeout_s - time.perf_counter())
     try:
-        ref = await asyncio.wait_for(asyncio.wrap_future(fut), remaining)
+        # shielded: a timeout must not cancel a job still queued, or the slot stays taken
+        ref = await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(fut)), remaining)
     except asyncio.TimeoutError:
         raise ApiError(504, "timeout", "the reference did not finish within "
                        "reference_timeout_s", limit="reference_timeout_s") from None
