@@ -2,7 +2,8 @@
 before; bound to any other address it needs a bearer token, ``serve --token`` or
 ``WGPU_SHADE_TOKEN``, or a random one that ``serve`` makes and prints, unless ``--no-auth`` is
 given.  A token given on loopback turns the check on there too.  With a token, every path but
-the probes (``/healthz``, ``/readyz``) answers 401 without ``Authorization: Bearer <token>``;
+the probes (``/healthz``, ``/readyz``) and the explorer's static page (``/``) answers 401
+without ``Authorization: Bearer <token>``;
 the comparison takes the same time whatever the token sent (digests, ``hmac.compare_digest``)."""
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from typing import Any
 
 TOKEN_ENV = "WGPU_SHADE_TOKEN"
 OPEN_PATHS = frozenset({"/healthz", "/readyz"})  # probes: they render nothing and cost nothing
+# the explorer's page (static HTML, no data): its requests carry the token (explorer.py)
+OPEN_PATHS = OPEN_PATHS | {"/"}
 TOKEN_BYTES = 32  # of a token serve makes (secrets.token_urlsafe: 43 characters)
 
 Scope = MutableMapping[str, Any]
