@@ -29,6 +29,12 @@ override CLAMP_COLOR: bool = false;     // clamp lit colours to [0, 1] as fixed-
 override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient and diffuse
 override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N wavelength bins; 0: rgb
 override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
+// Uniform reads the scene makes needless are left out (rgb mode): on lavapipe each read a light
+// costs a fragment about as much as an add and a multiply, and these keep the arithmetic as it
+// is, so the image is the same bit for bit.  (Leaving out a zero light ambient term is not: the
+// compiler then fuses another product into an fma, 1 ulp apart; measured and dropped.)
+override HAS_EMISSION: bool = true;         // any material with an emission (rgb != 0): 0 + x = x
+override SPECULAR_IS_DIFFUSE: bool = false; // every light's specular rgb is its diffuse rgb
 
 // ---- the spectral tables -------------------------------------------------------------------
 
@@ -125,22 +131,30 @@ fn att_gl(k: vec3<real>, d: real) -> real {  // 1 / (c1 + c2 d + c3 d^2), k = (c
     return real(1.0) / max(k.x + (k.y + k.z * d) * d, REAL_TINY);
 }
 
+// Light.attenuation_form is form (or, when the scene's lights use that form only, need not be
+// read: a uniform read less per light and fragment).
+fn is_form(light: Light, form: u32) -> bool {
+    if (ATTENUATION_FORMS == (1u << form)) {
+        return true;
+    }
+    return light.attenuation_form == form;
+}
+
 fn attenuation(light: Light, d: real) -> real {
-    let form = light.attenuation_form;
     if (uses_form(ATT_INVERSE_SQUARE)) {
-        if (form == ATT_INVERSE_SQUARE) {
+        if (is_form(light, ATT_INVERSE_SQUARE)) {
             return att_inverse_square(d);
         }
     }
     let k = vec3<real>(light.attenuation);
     if (uses_form(ATT_RANGE_WINDOW)) {
-        if (form == ATT_RANGE_WINDOW) {  // k.x is the range
+        if (is_form(light, ATT_RANGE_WINDOW)) {  // k.x is the range
             return att_range_window(d, k.x);
         }
     }
     let a = att_gl(k, d);
     if (uses_form(ATT_CLAMPED)) {
-        if (form == ATT_CLAMPED) {  // the lecture's min(1 / (c1 + c2 d + c3 d^2), 1)
+        if (is_form(light, ATT_CLAMPED)) {  // the lecture's min(1 / (c1 + c2 d + c3 d^2), 1)
             return min(a, real(1.0));
         }
     }
@@ -299,9 +313,19 @@ struct Sum {
     modulated: vec3<real>,
 }
 
+fn light_specular_rgb(light: Light) -> vec3<real> {
+    if (SPECULAR_IS_DIFFUSE) {
+        return vec3<real>(light.diffuse.rgb);  // the same numbers: one read, not two
+    }
+    return vec3<real>(light.specular.rgb);
+}
+
 fn light_rgb(s: Surface, m: Material) -> Sum {
     let ambient = s.ka * vec3<real>(frame.global_ambient.rgb);
-    var c = vec3<real>(m.emission.rgb) + ambient;
+    var c = ambient;
+    if (HAS_EMISSION) {
+        c = vec3<real>(m.emission.rgb) + ambient;
+    }
     var modulated = vec3<real>(0.0);
     if (TEXTURED) {
         modulated = ambient;
@@ -315,7 +339,7 @@ fn light_rgb(s: Surface, m: Material) -> Sum {
                     + r.diffuse * s.kd * vec3<real>(light.diffuse.rgb);
         var term = diffuse;
         if (USE_SPECULAR) {
-            term += r.specular * s.ks * vec3<real>(light.specular.rgb);
+            term += r.specular * s.ks * light_specular_rgb(light);
         }
         c += inc.scale * term;
         if (TEXTURED) {
