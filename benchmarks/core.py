@@ -1,14 +1,22 @@
-"""Core frame-time benchmark: wgpu-shade against a minimal hand-written wgpu pipeline (the floor).
+"""Core frame-time benchmark: wgpu-shade against minimal hand-written wgpu pipelines (the
+floors) and against pygfx (the peer), all in one process, in alternating blocks of frames.
 
-Each case renders 512x512 under 4 point lights with Blinn-Phong: an icosphere of 20,480
+The headline rows render ``benchmarks/floor_minimal.py``'s scene (512x512, icosphere(5) =
+20,480 triangles, 4 point lights, per-fragment Phong with GL attenuation min(..., 1), render +
+readback; cull none and back) with: ``floor_minimal`` itself, wgpu-shade (this checkout and, with
+``--before REV``, an older commit's package in the same process), and pygfx (settings:
+``benchmarks/peer_pygfx.py``).
+
+The case rows render 512x512 under 4 point lights with Blinn-Phong: an icosphere of 20,480
 triangles and the spot and teapot meshes, for shading flat / gouraud / phong and msaa 1 / 4.
 "ours" is the wall time of ``Renderer.render`` (scene parse + render + readback into numpy).
-The floor does per-fragment Blinn-Phong on the same vertex/normal/index buffers with one
-fixed-size uniform, one pipeline and one draw, reusing every object across frames; it is timed in
-the same process, in blocks alternating with ours, and every ratio is ours / floor.
+The floor does per-fragment Blinn-Phong on the same triangles, as lean as floor_minimal: one
+interleaved vertex buffer, the scene's lights and material written into the shader as
+constants, one uniform (the matrices) written once, one pipeline, one draw, readback by
+``queue.read_texture``; every ratio is ours / floor.
 
-    PYTHONPATH=. python benchmarks/core.py              # full run, writes docs/benchmarks/
-    PYTHONPATH=. python benchmarks/core.py --quick      # smoke run, writes nothing
+    PYTHONPATH=. python benchmarks/core.py --before a914f8e   # full run, writes docs/benchmarks/
+    PYTHONPATH=. python benchmarks/core.py --quick            # smoke run, writes nothing
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ import csv
 import gc
 import statistics
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,10 +40,12 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks import floor_minimal, peer_pygfx  # noqa: E402
 from benchmarks.common import (  # noqa: E402
     adapter_name,
     add_run_args,
     check_run_args,
+    load_average,
     median_parts,
     pct,
     run_header,
@@ -90,15 +101,11 @@ def scene_dict(mesh: dict, shading: str, msaa: int, output: str) -> dict:
 
 
 # -- the floor ------------------------------------------------------------------------------
+# Per-fragment Blinn-Phong with GL attenuation: the scene's lights (eye space) and material are
+# written into the shader as constants (floor_minimal does the same with its material), so the
+# fragment stage reads no uniform but the interpolated position and normal.
 FLOOR_WGSL = """
-struct PointLight { position: vec4<f32>, ambient: vec4<f32>, diffuse: vec4<f32>,
-                    specular: vec4<f32>, attenuation: vec4<f32> }
-struct U {
-    projection: mat4x4<f32>, modelview: mat4x4<f32>, normal_matrix: mat4x4<f32>,
-    global_ambient: vec4<f32>, emission: vec4<f32>, ka: vec4<f32>, kd: vec4<f32>,
-    ks: vec4<f32>,  // w: shininess
-    lights: array<PointLight, 4>,
-}
+struct U { projection: mat4x4<f32>, modelview: mat4x4<f32>, normal_matrix: mat4x4<f32> }
 @group(0) @binding(0) var<uniform> u: U;
 
 struct VOut { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32>,
@@ -110,73 +117,86 @@ fn vs(@location(0) pos: vec3<f32>, @location(1) nrm: vec3<f32>) -> VOut {
     return VOut(u.projection * eye, eye.xyz, (u.normal_matrix * vec4<f32>(nrm, 0.0)).xyz);
 }
 
+fn light(n: vec3<f32>, v: vec3<f32>, p: vec3<f32>, pos: vec3<f32>, la: vec3<f32>,
+         ld: vec3<f32>, ls: vec3<f32>, k: vec3<f32>) -> vec3<f32> {
+    let d = pos - p;
+    let dist = length(d);
+    let l = d / dist;
+    let att = 1.0 / (k.x + (k.y + k.z * dist) * dist);
+    let ndl = dot(n, l);
+    let spec = select(0.0, pow(max(dot(n, normalize(l + v)), 0.0), SHININESS), ndl > 0.0);
+    return att * (KA * la + max(ndl, 0.0) * KD * ld + spec * KS * ls);
+}
+
 @fragment
 fn fs(f: VOut) -> @location(0) vec4<f32> {
     let n = normalize(f.n);
     let v = normalize(-f.p);
-    var c = u.emission.rgb + u.ka.rgb * u.global_ambient.rgb;
-    for (var i = 0; i < 4; i++) {
-        let lt = u.lights[i];
-        let d = lt.position.xyz - f.p;
-        let dist = length(d);
-        let l = d / dist;
-        let k = lt.attenuation;
-        let att = 1.0 / (k.x + (k.y + k.z * dist) * dist);
-        let ndl = dot(n, l);
-        let spec = select(0.0, pow(max(dot(n, normalize(l + v)), 0.0), u.ks.w), ndl > 0.0);
-        c += att * (u.ka.rgb * lt.ambient.rgb + max(ndl, 0.0) * u.kd.rgb * lt.diffuse.rgb
-                    + spec * u.ks.rgb * lt.specular.rgb);
-    }
-    return vec4<f32>(c, u.kd.a);
+    var c = KE + KA * GLOBAL_AMBIENT;
+LIGHTS
+    return vec4<f32>(c, ALPHA);
 }
 """
 
 
+def _v3(x) -> str:
+    return "vec3<f32>({:.9g}, {:.9g}, {:.9g})".format(*(float(c) for c in x[:3]))
+
+
+def floor_wgsl(scene: Scene) -> str:
+    """The floor's shader for a validated scene (one mesh, positional lights)."""
+    view = transforms.view_matrix(scene.camera)
+    mat = scene.material_of(scene.meshes[0].material)
+    consts = {"KE": _v3(mat.emission), "KA": _v3(mat.ambient), "KD": _v3(mat.diffuse),
+              "KS": _v3(mat.specular), "SHININESS": f"{float(mat.shininess):.9g}",
+              "GLOBAL_AMBIENT": _v3(scene.light_model.ambient),
+              "ALPHA": f"{float(mat.diffuse[3]):.9g}"}
+    calls = []
+    for i, lt in enumerate(scene.lights):
+        pos = view @ np.asarray(lt.position, np.float64)
+        att = (lt.constant_attenuation, lt.linear_attenuation, lt.quadratic_attenuation)
+        calls.append(f"    c += light(n, v, f.p, {_v3(pos[:3] / pos[3])}, {_v3(lt.ambient)}, "
+                     f"{_v3(scene.light_diffuse(i))}, {_v3(scene.light_specular(i))}, "
+                     f"{_v3(att)});")
+    src = FLOOR_WGSL.replace("LIGHTS", "\n".join(calls))
+    for k, v in consts.items():
+        src = src.replace(k, v)
+    return src
+
+
 def floor_uniform(scene: Scene) -> bytes:
-    """The floor's uniform block for a validated scene (one mesh, 4 positional lights)."""
+    """The floor's matrices (projection, modelview, normal matrix) for a validated scene."""
     view = transforms.view_matrix(scene.camera)
     proj = transforms.projection_matrix(scene.camera, scene.render.width / scene.render.height)
-    mesh = scene.meshes[0]
-    mv = view @ mesh.transform.to_matrix()
+    mv = view @ scene.meshes[0].transform.to_matrix()
     nm = np.eye(4)
     nm[:3, :3] = transforms.normal_matrix(mv)
-    mat = scene.material_of(mesh.material)
-    parts = [proj.T, mv.T, nm.T, scene.light_model.ambient, mat.emission, mat.ambient,
-             mat.diffuse, (*mat.specular[:3], mat.shininess)]
-    for i, light in enumerate(scene.lights):
-        att = (light.constant_attenuation, light.linear_attenuation,
-               light.quadratic_attenuation, 0.0)
-        parts += [view @ np.asarray(light.position, np.float64), light.ambient,
-                  scene.light_diffuse(i), scene.light_specular(i), att]
-    return np.concatenate([np.ravel(p) for p in parts]).astype(np.float32).tobytes()
+    return np.concatenate([np.ravel(p.T) for p in (proj, mv, nm)]).astype(np.float32).tobytes()
 
 
 class Floor:
-    """One pipeline, one uniform, one indexed draw; every object reused across frames."""
+    """One pipeline, one uniform written once, one interleaved vertex buffer, one indexed draw;
+    every object reused across frames; readback by queue.read_texture (as floor_minimal)."""
 
     def __init__(self, device: wgpu.GPUDevice, scene: Scene, samples: int):
-        assert len(scene.lights) == 4 and len(scene.meshes) == 1
+        assert len(scene.meshes) == 1 and all(lt.position[3] != 0 for lt in scene.lights)
         md = geometry.build(scene.meshes[0], scene.base_dir)
         U, T = wgpu.BufferUsage, wgpu.TextureUsage
         self.device, self.samples = device, samples
         self.w, self.h = scene.render.width, scene.render.height
-        self.uniform_data = floor_uniform(scene)
-
-        def buf(a: np.ndarray, dtype: type, usage: int) -> wgpu.GPUBuffer:
-            return device.create_buffer_with_data(data=np.ascontiguousarray(a, dtype).tobytes(),
-                                                  usage=usage)
-
-        self.pos = buf(md.positions, np.float32, U.VERTEX)
-        self.nrm = buf(md.normals, np.float32, U.VERTEX)
-        self.idx = buf(md.faces, np.uint32, U.INDEX)
+        interleaved = np.hstack([md.positions, md.normals]).astype(np.float32)
+        self.vb = device.create_buffer_with_data(data=interleaved.tobytes(), usage=U.VERTEX)
+        self.idx = device.create_buffer_with_data(data=md.faces.astype(np.uint32).tobytes(),
+                                                  usage=U.INDEX)
         self.count = md.faces.size
-        self.ubuf = device.create_buffer(size=len(self.uniform_data), usage=U.UNIFORM | U.COPY_DST)
-        module = device.create_shader_module(code=FLOOR_WGSL)
-        f32x3 = [{"array_stride": 12, "attributes": [
-            {"format": "float32x3", "offset": 0, "shader_location": loc}]} for loc in (0, 1)]
+        self.ubuf = device.create_buffer_with_data(data=floor_uniform(scene), usage=U.UNIFORM)
+        module = device.create_shader_module(code=floor_wgsl(scene))
+        layout = [{"array_stride": 24, "attributes": [
+            {"format": "float32x3", "offset": 0, "shader_location": 0},
+            {"format": "float32x3", "offset": 12, "shader_location": 1}]}]
         self.pipeline = device.create_render_pipeline(
             layout="auto",
-            vertex={"module": module, "entry_point": "vs", "buffers": f32x3},
+            vertex={"module": module, "entry_point": "vs", "buffers": layout},
             primitive={"topology": "triangle-list", "cull_mode": "none"},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True,
                            "depth_compare": "less"},
@@ -199,13 +219,9 @@ class Floor:
         self.depth_view = device.create_texture(size=size, format="depth32float",
                                                 usage=T.RENDER_ATTACHMENT,
                                                 sample_count=samples).create_view()
-        self.row = -(-self.w * 4 // 256) * 256
-        self.read = device.create_buffer(size=self.row * self.h, usage=U.COPY_DST | U.MAP_READ)
 
     def frame(self) -> tuple[np.ndarray, dict[str, float]]:
         t0 = time.perf_counter()
-        q = self.device.queue
-        q.write_buffer(self.ubuf, 0, self.uniform_data)
         enc = self.device.create_command_encoder()
         ms = self.samples > 1
         rp = enc.begin_render_pass(
@@ -217,24 +233,18 @@ class Floor:
                                       "depth_load_op": "clear", "depth_store_op": "store"})
         rp.set_pipeline(self.pipeline)
         rp.set_bind_group(0, self.bind)
-        rp.set_vertex_buffer(0, self.pos)
-        rp.set_vertex_buffer(1, self.nrm)
+        rp.set_vertex_buffer(0, self.vb)
         rp.set_index_buffer(self.idx, "uint32")
         rp.draw_indexed(self.count)
         rp.end()
-        enc.copy_texture_to_buffer(
-            {"texture": self.color},
-            {"buffer": self.read, "bytes_per_row": self.row, "rows_per_image": self.h},
-            (self.w, self.h, 1))
-        q.submit([enc.finish()])
+        self.device.queue.submit([enc.finish()])
         t1 = time.perf_counter()
-        self.read.map_sync(wgpu.MapMode.READ)
-        data = np.frombuffer(self.read.read_mapped(copy=False), np.uint8)
-        img = data.reshape(self.h, self.row)[:, : self.w * 4].copy()  # own memory, not the map
-        self.read.unmap()
+        data = self.device.queue.read_texture(
+            {"texture": self.color, "origin": (0, 0, 0)},
+            {"bytes_per_row": self.w * 4, "rows_per_image": self.h}, (self.w, self.h, 1))
+        img = np.frombuffer(data, np.uint8).reshape(self.h, self.w, 4)
         t2 = time.perf_counter()
-        return img.reshape(self.h, self.w, 4), {"encode": 1e3 * (t1 - t0),
-                                                "gpu_and_readback": 1e3 * (t2 - t1)}
+        return img, {"encode": 1e3 * (t1 - t0), "gpu_and_readback": 1e3 * (t2 - t1)}
 
 
 # -- measurement ----------------------------------------------------------------------------
@@ -316,6 +326,92 @@ def run_case(renderer: Renderer, floor: Floor, spec: dict, case: Case, frames: i
                median_parts(parts["ours"]), median_parts(parts["floor"]), diff)
 
 
+# -- the headline: floor_minimal's scene; ours, ours before, pygfx ---------------------------
+@dataclass
+class Headline:
+    name: str
+    baseline: str  # the floor's name: the column every ratio divides by
+    wall: dict[str, list[float]]  # contender -> ms per frame
+    cpu: dict[str, list[float]]  # contender -> process CPU ms per frame
+
+    def med(self, who: str, cpu: bool = False) -> float:
+        return statistics.median((self.cpu if cpu else self.wall)[who])
+
+    def ratio(self, who: str, cpu: bool = False) -> float:
+        return self.med(who, cpu) / self.med(self.baseline, cpu)
+
+
+def interleaved(fns: dict[str, Callable[[], object]], frames: int, warmup: int,
+                block: int) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Wall and CPU ms per frame of each function, in blocks of ``block`` frames, the order of
+    the functions reversed every other round."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    wall: dict[str, list[float]] = {k: [] for k in fns}
+    cpu: dict[str, list[float]] = {k: [] for k in fns}
+    items, done, k = list(fns.items()), 0, 0
+    while done < frames:
+        n = min(block, frames - done)
+        for name, fn in items if k % 2 == 0 else items[::-1]:
+            gc.collect()
+            for _ in range(n):
+                c, t = time.process_time(), time.perf_counter()
+                fn()
+                wall[name].append(1e3 * (time.perf_counter() - t))
+                cpu[name].append(1e3 * (time.process_time() - c))
+        done, k = done + n, k + 1
+    return wall, cpu
+
+
+def headline(renderer: Renderer, before, frames: int, warmup: int, block: int,
+             pygfx: bool = True) -> list[Headline]:
+    """floor_minimal's scene (cull none, back) and the core icosphere Phong case, each with its
+    floor, ours, ours before (when given) and pygfx (when installed and ``pygfx``)."""
+    rows = []
+    specs = [(f"floor_minimal scene, cull {c}", "floor_minimal", floor_minimal.scene(c),
+              floor_minimal.FloorMinimal(renderer.device, c).frame) for c in ("none", "back")]
+    core = scene_dict(mesh_specs()["icosphere"], "phong", 1, "linear")
+    specs.append(("core icosphere(5), Blinn–Phong", "core floor", core,
+                  Floor(renderer.device, Scene.parse(core), 1).frame))
+    for name, baseline, scene, floor in specs:
+        fns: dict[str, Callable[[], object]] = {
+            baseline: floor, "ours": lambda scene=scene: renderer.render(scene)}
+        if before is not None:
+            fns["ours before"] = lambda scene=scene: before.render(scene)
+        if pygfx and peer_pygfx.available():
+            fns["pygfx"] = peer_pygfx.frame_for(scene)
+        wall, cpu = interleaved(fns, frames, warmup, block)
+        row = Headline(name, baseline, wall, cpu)
+        print(f"{name:38s} " + "  ".join(f"{k} {row.med(k):.2f} ms" for k in fns),
+              file=sys.stderr)
+        rows.append(row)
+    return rows
+
+
+HEADLINE_WHO = ("ours before", "ours", "pygfx")
+
+
+def headline_markdown(rows: list[Headline]) -> list[str]:
+    out = ["| scene | floor | floor ms | " + " | ".join(f"{w} ms" for w in HEADLINE_WHO)
+           + " | ours / floor | ours / floor (CPU) | before / floor | pygfx / ours |",
+           "|---|---|---:|" + "---:|" * (len(HEADLINE_WHO) + 4)]
+    for r in rows:
+        cells = [r.name, r.baseline, f"{r.med(r.baseline):.2f}"]
+        cells += [f"{r.med(w):.2f}" if w in r.wall else "–" for w in HEADLINE_WHO]
+        cells += [f"**{r.ratio('ours'):.2f}×**", f"{r.ratio('ours', True):.2f}×",
+                  f"{r.ratio('ours before'):.2f}×" if "ours before" in r.wall else "–",
+                  f"{r.med('pygfx') / r.med('ours'):.2f}×" if "pygfx" in r.wall else "–"]
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+def headline_csv(rows: list[Headline]) -> list[dict[str, object]]:
+    return [{"scene": r.name, "contender": who, "wall_median_ms": f"{r.med(who):.3f}",
+             "cpu_median_ms": f"{r.med(who, True):.3f}", "ratio_to_floor": f"{r.ratio(who):.3f}",
+             "frames": len(r.wall[who])} for r in rows for who in r.wall]
+
+
 # -- output ---------------------------------------------------------------------------------
 def summary(r: Row) -> dict[str, object]:
     """One CSV row: the case, then wall / CPU statistics in ms, then the breakdowns."""
@@ -368,9 +464,24 @@ COLUMNS = [  # markdown header, cell
 LEFT = {"mesh", "shading", "out"}
 
 
-def markdown(rows: list[Row], meta: dict[str, str]) -> str:
+HEADLINE_NOTE = (
+    "ms per frame (medians, wall time; CPU: process CPU time, all threads, less sensitive to "
+    "the other processes on the machine), one process, contenders in alternating blocks. "
+    "*floor_minimal*: `benchmarks/floor_minimal.py` (the hand-written pipeline of the issue). "
+    "*core floor*: this benchmark's floor (below). *ours before*: the `--before` commit's "
+    "package, imported beside this one. *pygfx*: {pygfx}."
+)
+
+
+def markdown(rows: list[Row], meta: dict[str, str], heads: list[Headline] | None = None) -> str:
     out = ["# Core benchmark: frame time against a minimal wgpu pipeline", ""]
     out += [f"- {k}: {v}" for k, v in meta.items()]
+    if heads:
+        pg = peer_pygfx.settings() if peer_pygfx.available() else "not installed"
+        out += ["", "## Headline: the floor, ours before and after, the peer", "",
+                HEADLINE_NOTE.format(pygfx=pg), ""]
+        out += headline_markdown(heads)
+        out += ["", "## Every case against the core floor", ""]
     out += ["", NOTE, ""]
     out.append("| " + " | ".join(h for h, _ in COLUMNS) + " |")
     out.append("|" + "|".join("---" if h in LEFT else "---:" for h, _ in COLUMNS) + "|")
@@ -390,10 +501,43 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_run_args(ap, frames=40)
     ap.add_argument("--block", type=int, default=5, help="frames per alternating block")
+    ap.add_argument("--before", default=None,
+                    help="also time this commit's package on the headline rows (e.g. a914f8e)")
+    ap.add_argument("--no-pygfx", action="store_true", help="leave out the pygfx peer")
+    ap.add_argument("--headline-only", action="store_true", help="only the headline rows")
     args = ap.parse_args(argv)
     out_dir = check_run_args(ap, args, quick_frames=5)
 
     renderer = Renderer()
+    load0 = load_average()
+    with tempfile.TemporaryDirectory() as tmp:
+        before = None
+        if args.before:
+            from benchmarks.before_after import import_commit
+            before = import_commit(args.before, Path(tmp)).Renderer()
+        heads = headline(renderer, before, args.frames, args.warmup, args.block,
+                         pygfx=not args.no_pygfx)
+    rows = [] if args.headline_only else case_rows(renderer, args)
+    meta = run_header(adapter_name(renderer.info), load=(load0, load_average()),
+                      frames=f"{args.frames} timed + {args.warmup} warm-up per case, "
+                             f"alternating blocks of {args.block}",
+                      **({"before": args.before} if args.before else {}))
+    md = markdown(rows, meta, heads)
+    print(md)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "core.md").write_text(md)
+        for name, table in (("core.csv", [summary(r) for r in rows]),
+                            ("core_headline.csv", headline_csv(heads))):
+            if table:
+                with open(out_dir / name, "w", newline="") as fh:
+                    w = csv.DictWriter(fh, fieldnames=list(table[0]))
+                    w.writeheader()
+                    w.writerows(table)
+        print(f"wrote {out_dir / 'core.md'} and its csv files", file=sys.stderr)
+
+
+def case_rows(renderer: Renderer, args: argparse.Namespace) -> list[Row]:
     specs = mesh_specs()
     cases = [Case(m, s, a) for m in specs for s in ("flat", "gouraud", "phong") for a in (1, 4)]
     cases.append(Case("icosphere", "phong", 1, "srgb"))  # the standard profile's default output
@@ -410,21 +554,7 @@ def main(argv: list[str] | None = None) -> None:
               f"ours {statistics.median(row.ours):7.2f} ms  floor "
               f"{statistics.median(row.floor):7.2f} ms  {row.ratio:.2f}x", file=sys.stderr)
         rows.append(row)
-
-    meta = run_header(adapter_name(renderer.info),
-                      frames=f"{args.frames} timed + {args.warmup} warm-up per case, "
-                             f"alternating blocks of {args.block}")
-    md = markdown(rows, meta)
-    print(md)
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "core.md").write_text(md)
-        table = [summary(r) for r in rows]
-        with open(out_dir / "core.csv", "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(table[0]))
-            w.writeheader()
-            w.writerows(table)
-        print(f"wrote {out_dir / 'core.md'} and {out_dir / 'core.csv'}", file=sys.stderr)
+    return rows
 
 
 if __name__ == "__main__":
