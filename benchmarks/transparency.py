@@ -12,8 +12,14 @@ so that other load on the machine affects all alike, and every ratio is to the o
 median measured in the same rounds.  Errors compare the 8-bit linear output with the reference's
 (``wgpu_shade.reference.render_reference``, exact compositing).
 
+The peer table (``--peer``, or ``--peer-only`` for it alone) times ``layers(16)`` at 512x512
+with ``weighted`` and ``exact`` against pygfx's ``alpha_mode="weighted_blend"`` on the same quads
+(``benchmarks/peer_pygfx.py``: same triangles, camera, light and colours), in one process, in
+alternating blocks; it goes to ``transparency_peer.md`` / ``.csv``.
+
     PYTHONPATH=. python benchmarks/transparency.py            # full run, writes docs/benchmarks/
     PYTHONPATH=. python benchmarks/transparency.py --quick    # smoke run, writes nothing
+    PYTHONPATH=. python benchmarks/transparency.py --peer-only --before a914f8e
 """
 
 from __future__ import annotations
@@ -361,13 +367,71 @@ def markdown(runs: list[SceneRun], meta: dict[str, str]) -> str:
     return "\n".join(out) + "\n"
 
 
+# -- the peer: pygfx's weighted_blend on layers(16) -----------------------------------------
+PEER_LAYERS = 16
+PEER_TARGETS = {"weighted": 1 / 3, "exact": 0.7}  # at most this fraction of pygfx's time
+
+
+def peer_table(frames: int, warmup: int, before_rev: str | None = None) -> str:
+    """ours weighted / exact (and the --before commit's) against pygfx weighted_blend."""
+    import tempfile
+
+    from benchmarks import peer_pygfx
+    from benchmarks.core import interleaved
+
+    renderer = Renderer()
+    scenes = {m: layers(PEER_LAYERS, ALPHA, SIZE, m) for m in ("weighted", "exact")}
+    fns = {f"ours {m}": (lambda s=s: renderer.render(s)) for m, s in scenes.items()}
+    with tempfile.TemporaryDirectory() as tmp:
+        if before_rev:
+            from benchmarks.before_after import import_commit
+            old = import_commit(before_rev, Path(tmp)).Renderer()
+            fns.update({f"before {m}": (lambda s=s: old.render(s)) for m, s in scenes.items()})
+        fns["pygfx weighted_blend"] = peer_pygfx.frame_for(scenes["weighted"], "weighted_blend")
+        load0 = load_average()
+        wall, cpu = interleaved(fns, frames, warmup, 5)
+        load1 = load_average()
+    med = {k: statistics.median(v) for k, v in wall.items()}
+    cmed = {k: statistics.median(v) for k, v in cpu.items()}
+    peer, cpeer = med["pygfx weighted_blend"], cmed["pygfx weighted_blend"]
+    meta = run_header(adapter_name(renderer.info), load=(load0, load1),
+                      frames=f"{frames} timed + {warmup} warm-up each, alternating blocks of 5",
+                      **({"before": before_rev} if before_rev else {}))
+    out = [f"# Transparency against pygfx: layers({PEER_LAYERS}) at {SIZE}×{SIZE}", ""]
+    out += [f"- {k}: {v}" for k, v in meta.items()]
+    out += ["", f"pygfx: {peer_pygfx.settings()}; every material alpha_mode=\"weighted_blend\". "
+            "Ours: `Renderer.render` (scene dict in, numpy image out). Medians; *CPU*: process "
+            "CPU time (all threads), less sensitive to the other processes on the machine.", "",
+            "| contender | ms | CPU ms | / pygfx | / pygfx (CPU) | target |",
+            "|---|---:|---:|---:|---:|---|"]
+    for k in fns:
+        mode = k.split()[-1]
+        target = (f"≤ {PEER_TARGETS[mode]:.2f}×: "
+                  + ("met" if med[k] / peer <= PEER_TARGETS[mode] else "not met")
+                  if k.startswith("ours") else "")
+        out.append(f"| {k} | {med[k]:.2f} | {cmed[k]:.2f} | {med[k] / peer:.2f}× | "
+                   f"{cmed[k] / cpeer:.2f}× | {target} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_run_args(ap, frames=20, what="mode")
     ap.add_argument("--layers", type=int, nargs="+", default=list(LAYERS),
                     help="scenes to run (quads per scene)")
+    ap.add_argument("--peer", action="store_true", help="also the pygfx table")
+    ap.add_argument("--peer-only", action="store_true", help="only the pygfx table")
+    ap.add_argument("--before", default=None, help="the peer table: also this commit's package")
     args = ap.parse_args(argv)
     out_dir = check_run_args(ap, args, quick_frames=3)
+    if args.peer or args.peer_only:
+        md = peer_table(max(args.frames, 5), args.warmup, args.before)
+        print(md)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            (out_dir / "transparency_peer.md").write_text(md)
+        if args.peer_only:
+            return
 
     t0 = time.perf_counter()
     load_start = load_average()
