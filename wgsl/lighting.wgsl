@@ -29,12 +29,20 @@ override CLAMP_COLOR: bool = false;     // clamp lit colours to [0, 1] as fixed-
 override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient and diffuse
 override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N wavelength bins; 0: rgb
 override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
-// Uniform reads the scene makes needless are left out (rgb mode): on lavapipe each read a light
-// costs a fragment about as much as an add and a multiply, and these keep the arithmetic as it
-// is, so the image is the same bit for bit.  (Leaving out a zero light ambient term is not: the
-// compiler then fuses another product into an fma, 1 ulp apart; measured and dropped.)
+// Uniform reads the scene makes needless are left out: on lavapipe each read a light costs a
+// fragment about as much as an add and a multiply.  The arithmetic stays as it is, so the image
+// is the same bit for bit.  (Leaving a zero light ambient term out altogether is not: the
+// compiler then contracts the sum differently, 1 ulp apart; so the term stays, read once for
+// all lights when they share it, see SHARED_LIGHT.)
 override HAS_EMISSION: bool = true;         // any material with an emission (rgb != 0): 0 + x = x
 override SPECULAR_IS_DIFFUSE: bool = false; // every light's specular rgb is its diffuse rgb
+// Light fields every light of the scene has alike (bits SHARED_*): read from lights[0], one
+// read for all lights (the compiler merges reads of one address), the same numbers.
+override SHARED_LIGHT: u32 = 0u;
+const SHARED_AMBIENT: u32 = 1u;
+const SHARED_DIFFUSE: u32 = 2u;
+const SHARED_SPECULAR: u32 = 4u;
+const SHARED_ATTENUATION: u32 = 8u;  // attenuation and attenuation_form
 
 // ---- the spectral tables -------------------------------------------------------------------
 
@@ -69,6 +77,29 @@ fn material_spectra_base() -> u32 {
 
 fn bin_weight(b: u32) -> vec3<real> {
     return vec3<real>(real(tables[3u * b]), real(tables[3u * b + 1u]), real(tables[3u * b + 2u]));
+}
+
+fn shares(field: u32) -> bool {
+    return (SHARED_LIGHT & field) != 0u;
+}
+
+// lights[i], the fields all lights share read from lights[0]
+fn light_at(i: u32) -> Light {
+    var light = lights[i];
+    if (shares(SHARED_AMBIENT)) {
+        light.ambient = lights[0].ambient;
+    }
+    if (shares(SHARED_DIFFUSE)) {
+        light.diffuse = lights[0].diffuse;
+    }
+    if (shares(SHARED_SPECULAR)) {
+        light.specular = lights[0].specular;
+    }
+    if (shares(SHARED_ATTENUATION)) {
+        light.attenuation = lights[0].attenuation;
+        light.attenuation_form = lights[0].attenuation_form;
+    }
+    return light;
 }
 
 // ---- arithmetic ----------------------------------------------------------------------------
@@ -206,7 +237,7 @@ fn distribution(i: u32, cos_a: real) -> real {
 // (either kind) and an intensity diagram then scale it.  The HAS_* switches leave out the tests
 // for kinds of light the scene has none of.
 fn incident_light(i: u32, p: vec3<real>, on_surface: real) -> Incident {
-    let light = lights[i];
+    let light = light_at(i);
     var positional = HAS_POSITIONAL;
     if (HAS_POSITIONAL && HAS_DIRECTIONAL) {
         positional = (light.flags & LIGHT_POSITIONAL) != 0u;
@@ -331,7 +362,7 @@ fn light_rgb(s: Surface, m: Material) -> Sum {
         modulated = ambient;
     }
     for (var i = 0u; i < N_LIGHTS; i++) {
-        let light = lights[i];
+        let light = light_at(i);
         let inc = incident_light(i, s.p, s.on_surface);
         let r = reflect_light(s.n, inc.direction, s.v, s.shininess);
         // the diffuse part: the terms proportional to the surface colour

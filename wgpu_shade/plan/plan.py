@@ -214,6 +214,21 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
     return {k: float(v) for k, v in constants.items()}
 
 
+# Light fields a shader may read once for all lights (lighting.wgsl SHARED_*), by packed column
+SHARED_FIELDS = {1: ("ambient",), 2: ("diffuse",), 4: ("specular",),
+                 8: ("attenuation", "attenuation_form")}
+
+
+def shared_light_fields(lights: np.ndarray) -> int:
+    """SHARED_LIGHT: bit k for each field every packed light row has alike."""
+    bits = 0
+    for bit, names in SHARED_FIELDS.items():
+        if all(np.array_equal(lights[n], np.broadcast_to(lights[n][:1], lights[n].shape))
+               for n in names):
+            bits |= bit
+    return bits
+
+
 def make_plan(scene: Scene) -> Plan:
     r = scene.render
     view = transforms.view_matrix(scene.camera)
@@ -223,5 +238,8 @@ def make_plan(scene: Scene) -> Plan:
     lights, forms = pack_lights(scene, view)
     mats = scene_materials(scene)
     mat_arr = pack_materials(mats)
-    return Plan(shader_constants(scene, forms), pack_frame(scene, proj), lights, mat_arr,
+    constants = shader_constants(scene, forms)
+    if r.specialize:  # (the ubershader reads every light's own)
+        constants["SHARED_LIGHT"] = float(shared_light_fields(lights))
+    return Plan(constants, pack_frame(scene, proj), lights, mat_arr,
                 {m: i for i, m in enumerate(mats)}, view, proj, spectral.gpu_tables(scene, mats))
