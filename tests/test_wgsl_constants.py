@@ -97,3 +97,35 @@ def test_every_attenuation_form_in_one_scene(renderer):
     a = renderer.render(_one_light_per_form()).color.astype(int)
     b = renderer.render(_one_light_per_form(specialize=False)).color.astype(int)
     assert np.abs(a - b).max() <= 1 and a.max() > 60
+
+
+def _shared_fields_scene(specialize: bool = True, hdr: bool = True) -> dict:
+    """Three point lights alike but for their positions (ambient, colours, attenuation), one
+    with specular = diffuse, an emissive material: the reads SHARED_LIGHT, SPECULAR_IS_DIFFUSE
+    and HAS_EMISSION leave out."""
+    lights = [{"position": [1.5 * np.cos(k), 1.5 * np.sin(k), 1.5, 1], "ambient": [0.1, 0.05, 0],
+               "diffuse": [0.6, 0.5, 0.4], "specular": [0.6, 0.5, 0.4],
+               "constant_attenuation": 0.8, "linear_attenuation": 0.1,
+               "attenuation": "clamped"} for k in range(3)]
+    return {"render": {"width": 48, "height": 48, "specialize": specialize, "hdr": hdr,
+                       "specular": "phong"},
+            "camera": {"eye": [0, 0, 4]}, "light_model": {"local_viewer": True},
+            "lights": lights,
+            "meshes": [{"primitive": "sphere", "subdivisions": 2,
+                        "material": {"diffuse": [0.9, 0.7, 0.5], "specular": [0.4, 0.4, 0.4],
+                                     "emission": [0.05, 0, 0.02], "shininess": 20}}]}
+
+
+def test_reads_left_out_keep_the_image_bit_for_bit(renderer):
+    """The specialised shader reads shared light fields once, the ubershader each light's own:
+    the float colours are the same bits, and the constants say what was shared."""
+    plan = make_plan(Scene.parse(_shared_fields_scene()))
+    assert plan.constants["SHARED_LIGHT"] == 1 | 2 | 4 | 8
+    assert plan.constants["SPECULAR_IS_DIFFUSE"] == 1 and plan.constants["HAS_EMISSION"] == 1
+    varied = _shared_fields_scene()
+    varied["lights"][1]["diffuse"] = [0.2, 0.5, 0.4]
+    assert make_plan(Scene.parse(varied)).constants["SHARED_LIGHT"] == 1 | 4 | 8  # not diffuse
+    a = renderer.render(_shared_fields_scene()).hdr
+    b = renderer.render(_shared_fields_scene(specialize=False)).hdr
+    assert np.array_equal(a, b) and a.max() > 0.3
+    assert make_plan(Scene.parse(_shared_fields_scene(False))).constants.get("SHARED_LIGHT", 0) == 0
