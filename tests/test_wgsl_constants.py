@@ -100,9 +100,8 @@ def test_every_attenuation_form_in_one_scene(renderer):
 
 
 def _shared_fields_scene(specialize: bool = True, hdr: bool = True) -> dict:
-    """Three point lights alike but for their positions (ambient, colours, attenuation), one
-    with specular = diffuse, an emissive material: the reads SHARED_LIGHT, SPECULAR_IS_DIFFUSE
-    and HAS_EMISSION leave out."""
+    """Three point lights alike but for their positions (ambient, colours, attenuation), an
+    emissive material: the reads SHARED_LIGHT and HAS_EMISSION leave out."""
     lights = [{"position": [1.5 * np.cos(k), 1.5 * np.sin(k), 1.5, 1], "ambient": [0.1, 0.05, 0],
                "diffuse": [0.6, 0.5, 0.4], "specular": [0.6, 0.5, 0.4],
                "constant_attenuation": 0.8, "linear_attenuation": 0.1,
@@ -121,7 +120,7 @@ def test_reads_left_out_keep_the_image_bit_for_bit(renderer):
     the float colours are the same bits, and the constants say what was shared."""
     plan = make_plan(Scene.parse(_shared_fields_scene()))
     assert plan.constants["SHARED_LIGHT"] == 1 | 2 | 4 | 8
-    assert plan.constants["SPECULAR_IS_DIFFUSE"] == 1 and plan.constants["HAS_EMISSION"] == 1
+    assert plan.constants["HAS_EMISSION"] == 1
     varied = _shared_fields_scene()
     varied["lights"][1]["diffuse"] = [0.2, 0.5, 0.4]
     assert make_plan(Scene.parse(varied)).constants["SHARED_LIGHT"] == 1 | 4 | 8  # not diffuse

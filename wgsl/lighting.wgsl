@@ -35,9 +35,12 @@ override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
 // compiler then contracts the sum differently, 1 ulp apart; so the term stays, read once for
 // all lights when they share it, see SHARED_LIGHT.)
 override HAS_EMISSION: bool = true;         // any material with an emission (rgb != 0): 0 + x = x
-override SPECULAR_IS_DIFFUSE: bool = false; // every light's specular rgb is its diffuse rgb
 // Light fields every light of the scene has alike (bits SHARED_*): read from lights[0], one
-// read for all lights (the compiler merges reads of one address), the same numbers.
+// read for all lights (the compiler merges reads of one address), the same numbers.  These
+// depend on values, not only on what kinds of light there are: a scene whose lights stop sharing
+// a field compiles one more pipeline (then cached).  A light's specular colour read from its
+// diffuse one where equal was measured too (3 reads less) and dropped: colour edits of a one-
+// light scene would then compile a pipeline.
 override SHARED_LIGHT: u32 = 0u;
 const SHARED_AMBIENT: u32 = 1u;
 const SHARED_DIFFUSE: u32 = 2u;
@@ -344,13 +347,6 @@ struct Sum {
     modulated: vec3<real>,
 }
 
-fn light_specular_rgb(light: Light) -> vec3<real> {
-    if (SPECULAR_IS_DIFFUSE) {
-        return vec3<real>(light.diffuse.rgb);  // the same numbers: one read, not two
-    }
-    return vec3<real>(light.specular.rgb);
-}
-
 fn light_rgb(s: Surface, m: Material) -> Sum {
     let ambient = s.ka * vec3<real>(frame.global_ambient.rgb);
     var c = ambient;
@@ -370,7 +366,7 @@ fn light_rgb(s: Surface, m: Material) -> Sum {
                     + r.diffuse * s.kd * vec3<real>(light.diffuse.rgb);
         var term = diffuse;
         if (USE_SPECULAR) {
-            term += r.specular * s.ks * light_specular_rgb(light);
+            term += r.specular * s.ks * vec3<real>(light.specular.rgb);
         }
         c += inc.scale * term;
         if (TEXTURED) {

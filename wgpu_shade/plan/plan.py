@@ -197,9 +197,6 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
         "REVERSED_Z": scene.reversed_z,
         # uniform reads the scene makes needless: left out (lighting.wgsl)
         "HAS_EMISSION": any(any(m.emission[:3]) for m in scene_materials(scene)),
-        "SPECULAR_IS_DIFFUSE": all(tuple(scene.light_specular(i)[:3])
-                                   == tuple(scene.light_diffuse(i)[:3])
-                                   for i in range(len(lights))),
     }
     # spectral colour and intensity diagrams: set only where used (rgb variants keep their names)
     if r.spectral_bins:
@@ -209,8 +206,7 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
     if not r.specialize:  # the ubershader: every switch on, the per-light data decides
         constants.update(HAS_POSITIONAL=True, HAS_DIRECTIONAL=True, HAS_SPOT=True,
                          HAS_SMOOTH_CONE=True, ATTENUATION_FORMS=ALL_ATTENUATION_FORMS,
-                         USE_SPECULAR=True, HAS_EMISSION=True,
-                         SPECULAR_IS_DIFFUSE=False)
+                         USE_SPECULAR=True, HAS_EMISSION=True)
     return {k: float(v) for k, v in constants.items()}
 
 
