@@ -394,14 +394,17 @@ HEADLINE_WHO = ("ours before", "ours", "pygfx")
 
 def headline_markdown(rows: list[Headline]) -> list[str]:
     out = ["| scene | floor | floor ms | " + " | ".join(f"{w} ms" for w in HEADLINE_WHO)
-           + " | ours / floor | ours / floor (CPU) | before / floor | pygfx / ours |",
-           "|---|---|---:|" + "---:|" * (len(HEADLINE_WHO) + 4)]
+           + " | ours / floor | ours / floor (CPU) | before / floor | before / floor (CPU)"
+           " | pygfx / ours | pygfx / ours (CPU) |",
+           "|---|---|---:|" + "---:|" * (len(HEADLINE_WHO) + 6)]
     for r in rows:
         cells = [r.name, r.baseline, f"{r.med(r.baseline):.2f}"]
         cells += [f"{r.med(w):.2f}" if w in r.wall else "–" for w in HEADLINE_WHO]
-        cells += [f"**{r.ratio('ours'):.2f}×**", f"{r.ratio('ours', True):.2f}×",
-                  f"{r.ratio('ours before'):.2f}×" if "ours before" in r.wall else "–",
-                  f"{r.med('pygfx') / r.med('ours'):.2f}×" if "pygfx" in r.wall else "–"]
+        cells += [f"**{r.ratio('ours'):.2f}×**", f"{r.ratio('ours', True):.2f}×"]
+        cells += ([f"{r.ratio('ours before', c):.2f}×" for c in (False, True)]
+                  if "ours before" in r.wall else ["–", "–"])
+        cells += ([f"{r.med('pygfx', c) / r.med('ours', c):.2f}×" for c in (False, True)]
+                  if "pygfx" in r.wall else ["–", "–"])
         out.append("| " + " | ".join(cells) + " |")
     return out
 

@@ -406,8 +406,9 @@ def peer_table(frames: int, warmup: int, before_rev: str | None = None) -> str:
             "|---|---:|---:|---:|---:|---|"]
     for k in fns:
         mode = k.split()[-1]
-        target = (f"≤ {PEER_TARGETS[mode]:.2f}×: "
-                  + ("met" if med[k] / peer <= PEER_TARGETS[mode] else "not met")
+        goal = PEER_TARGETS[mode]
+        target = (f"≤ {goal:.2f}×: wall {'met' if med[k] / peer <= goal else 'not met'}, "
+                  f"CPU {'met' if cmed[k] / cpeer <= goal else 'not met'}"
                   if k.startswith("ours") else "")
         out.append(f"| {k} | {med[k]:.2f} | {cmed[k]:.2f} | {med[k] / peer:.2f}× | "
                    f"{cmed[k] / cpeer:.2f}× | {target} |")
