@@ -215,6 +215,8 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
         "FOG_MODE": _FOG[scene.fog_mode],
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
         "REVERSED_Z": scene.reversed_z,
+        # uniform reads the scene makes needless: left out (lighting.wgsl)
+        "HAS_EMISSION": any(any(m.emission[:3]) for m in scene_materials(scene)),
     }
     # spectral colour and intensity diagrams: set only where used (rgb variants keep their names)
     if r.spectral_bins:
@@ -224,8 +226,23 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
     if not r.specialize:  # the ubershader: every switch on, the per-light data decides
         constants.update(HAS_POSITIONAL=True, HAS_DIRECTIONAL=True, HAS_SPOT=True,
                          HAS_SMOOTH_CONE=True, ATTENUATION_FORMS=ALL_ATTENUATION_FORMS,
-                         USE_SPECULAR=True)
+                         USE_SPECULAR=True, HAS_EMISSION=True)
     return {k: float(v) for k, v in constants.items()}
+
+
+# Light fields a shader may read once for all lights (lighting.wgsl SHARED_*), by packed column
+SHARED_FIELDS = {1: ("ambient",), 2: ("diffuse",), 4: ("specular",),
+                 8: ("attenuation", "attenuation_form")}
+
+
+def shared_light_fields(lights: np.ndarray) -> int:
+    """SHARED_LIGHT: bit k for each field every packed light row has alike."""
+    bits = 0
+    for bit, names in SHARED_FIELDS.items():
+        if all(np.array_equal(lights[n], np.broadcast_to(lights[n][:1], lights[n].shape))
+               for n in names):
+            bits |= bit
+    return bits
 
 
 def make_plan(scene: Scene) -> Plan:
@@ -237,5 +254,8 @@ def make_plan(scene: Scene) -> Plan:
     lights, forms = pack_lights(scene, view)
     mats = scene_materials(scene)
     mat_arr = pack_materials(mats)
-    return Plan(shader_constants(scene, forms), pack_frame(scene, proj), lights, mat_arr,
+    constants = shader_constants(scene, forms)
+    if r.specialize:  # (the ubershader reads every light's own)
+        constants["SHARED_LIGHT"] = float(shared_light_fields(lights))
+    return Plan(constants, pack_frame(scene, proj), lights, mat_arr,
                 {m: i for i, m in enumerate(mats)}, view, proj, spectral.gpu_tables(scene, mats))
