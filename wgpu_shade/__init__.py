@@ -16,9 +16,11 @@ from .api import (
 )
 from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSettings, Scene, SceneError
 
+from . import tune  # noqa: E402, I001  (a callable package: wgpu_shade.tune(scene, max_rmse=1))
+
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
     "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
-    "render", "render_reference",
+    "render", "render_reference", "tune",
 ]
 __version__ = "0.1.0"
