@@ -5,6 +5,7 @@ through wgpu-py, measured against an exact float64 reference renderer.
 The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -> ``gpu`` (or
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
+from . import tune  # a callable package: wgpu_shade.tune(scene, max_rmse=1.0)
 from .api import (
     ForkedDeviceError,
     Image,
@@ -15,8 +16,6 @@ from .api import (
     render_reference,
 )
 from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSettings, Scene, SceneError
-
-from . import tune  # noqa: E402, I001  (a callable package: wgpu_shade.tune(scene, max_rmse=1))
 
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",

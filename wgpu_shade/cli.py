@@ -14,6 +14,7 @@ from . import gallery, service
 from .api import NoAdapterError
 from .encode import FORMATS, FormatError, format_for
 from .scene import Scene, SceneError
+from .tune import cli as tune_cli
 
 
 def default_scene() -> Scene:
@@ -110,7 +111,13 @@ def main(argv: list[str] | None = None) -> int:
     g = sub.add_parser("gallery", help="render the example gallery (examples/gallery/) to PNGs "
                                        "and an offline index.html")
     gallery.add_arguments(g)
+    tune_cli.add_arguments(sub.add_parser(
+        "tune", help="the cheapest settings within an error budget (or the most accurate "
+                     "within a frame time), measured on the scene against the float64 "
+                     "reference"))
     args = p.parse_args(argv)
+    if args.command == "tune":
+        return tune_cli.run(args)
     if args.command == "serve":
         return service.main(args)
     if args.command == "gallery":

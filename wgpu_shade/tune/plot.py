@@ -34,7 +34,7 @@ def pareto_plot(result: TuneResult, path: str | Path) -> Path:
     metric = result.budget.metric
     ok = [c for c in result.candidates if c.ok and not math.isnan(c.metric(metric))]
     pts = [(c.ms, max(c.metric(metric), ERROR_FLOOR)) for c in ok]
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = plt.subplots(figsize=(8, 6))
     ax.set_xscale("log")
     ax.set_yscale("log")
     inside = [p for p, c in zip(pts, ok, strict=True) if c.within]
@@ -51,12 +51,18 @@ def pareto_plot(result: TuneResult, path: str | Path) -> Path:
         c = result.chosen
         ax.scatter([c.ms], [max(c.metric(metric), ERROR_FLOOR)], s=220, marker="*",
                    color="gold", edgecolors="black", zorder=5, label="chosen: " + c.label())
-    ax.set_xlabel(f"frame time at {result.full_size[0]}x{result.full_size[1]} (ms, median)")
+    from matplotlib.ticker import FuncFormatter
+
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:g}"))
+        axis.set_minor_formatter(FuncFormatter(_minor))
+    ax.set_xlabel(f"{result.clock} time per frame at {result.full_size[0]}x"
+                  f"{result.full_size[1]} (ms, median)")
     ax.set_ylabel(NAMES[metric] + f" at {result.tune_size[0]}x{result.tune_size[1]}")
     ax.set_title(f"wgpu-shade tune: {len(result.candidates)} candidates, "
                  f"budget {result.budget.describe()}", fontsize=10)
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -73,3 +79,9 @@ def _budget_lines(ax, result: TuneResult, metric: str) -> None:
     if result.budget.time_budget_ms is not None:
         ax.axvline(result.budget.time_budget_ms, color="tab:purple", ls="--", lw=1,
                    label=f"time budget: {result.budget.time_budget_ms:g} ms")
+
+
+def _minor(v: float, _pos) -> str:
+    """Minor log ticks at 2 and 5 of each decade, as plain numbers."""
+    m = round(v / 10 ** math.floor(math.log10(v) + 1e-9))
+    return f"{v:g}" if m in (2, 5) else ""

@@ -139,14 +139,14 @@ class Search:
             t = self.attempt(top, "most faithful")
             if t is not None and t.within:
                 cur, c, found = top, t, True
-        if found:
-            self.prune(cur, c)
-        best = self.best_within()
-        if best is None:
-            return None
-        self.revert(best)
-        self.runoff()
-        return self.best_within()
+        if found:  # the walk's choice, pruned, then put back where changing did not pay
+            c = self.revert(self.prune(cur, c))
+        else:  # no walk reached the budget; a sweep candidate may have
+            c = self.best_within()
+            if c is None:
+                return None
+        self.runoff(c)
+        return self.best_within(prefer=c)
 
     def walk(self, k: Knob, cur: dict, c: Candidate) -> tuple[dict, Candidate, bool]:
         """Along knob ``k`` towards its more faithful values: stop at the first within the
@@ -162,7 +162,7 @@ class Search:
                 best = t
         return best.values, best, False
 
-    def prune(self, cur: dict, c: Candidate) -> None:
+    def prune(self, cur: dict, c: Candidate) -> Candidate:
         """Lower the most expensive knobs first to less faithful values or ones the sweep
         measured cheaper, keeping each change that stays within the budget and is faster."""
         changed = True
@@ -174,9 +174,10 @@ class Search:
                 lower = [v for v in row if row[v] < here or k.rank(v) < k.rank(cur[k.name])]
                 for v in sorted(lower, key=row.get):
                     t = self.attempt({**cur, k.name: v}, f"prune {k.name}")
-                    if t is not None and t.within and t.ms < c.ms:
+                    if t is not None and t.within and t.ms < c.ms * (1 - TIE):
                         cur, c, changed = t.values, t, True
                         break
+        return c
 
     def revert(self, c: Candidate) -> Candidate:
         """Put knobs back to the scene's own values where that stays within the budget and
@@ -190,11 +191,12 @@ class Search:
                 c = t
         return c
 
-    def runoff(self) -> None:
-        """Time the fastest few within the budget again, interleaved, before choosing: their
-        first frames were measured minutes apart, under whatever else the machine ran."""
-        ok = sorted((c for c in self.tried if c.within), key=lambda c: c.ms)
-        close = [c for c in ok if c.ms <= ok[0].ms * (1 + RUNOFF)][:RUNOFF_SIZE] if ok else []
+    def runoff(self, pick: Candidate) -> None:
+        """Time ``pick`` and the fastest few within the budget again, interleaved, before
+        choosing: their first frames were measured apart, under whatever else the machine
+        ran."""
+        ok = sorted((c for c in self.tried if c.within and c is not pick), key=lambda c: c.ms)
+        close = [pick, *[c for c in ok if c.ms <= pick.ms * (1 + RUNOFF)][:RUNOFF_SIZE - 1]]
         if len(close) > 1:
             self.m.retime(close, 2 * self.m.frames)
             self.m.log("  [runoff] " + "; ".join(f"{c.label()}: {c.ms:.2f} ms" for c in close))
@@ -203,16 +205,20 @@ class Search:
         for c in close:
             c.within = self.budget.fits(c)
 
-    def best_within(self) -> Candidate | None:
-        """The fastest within the budget; of those as fast (within TIE), the one that changes
-        fewest of the scene's own values, then the most accurate."""
+    def best_within(self, prefer: Candidate | None = None) -> Candidate | None:
+        """The fastest within the budget.  Times within TIE of each other count as equal:
+        then ``prefer`` (the search's own pick), else the one changing fewest of the scene's
+        own values, then the least faithful (cheaper by design), then the most accurate."""
         ok = [c for c in self.tried if c.within]
         if not ok:
             return None
-        own = {k.name: own_value(self.m.scene, k) for k in self.m.knobs}
         fastest = min(c.ms for c in ok)
+        if prefer is not None and prefer.within and prefer.ms <= fastest * (1 + TIE):
+            return prefer
+        own = {k.name: own_value(self.m.scene, k) for k in self.m.knobs}
         return min((c for c in ok if c.ms <= fastest * (1 + TIE)),
                    key=lambda c: (sum(c.values[k] != v for k, v in own.items()),
+                                  sum(k.rank(c.values[k.name]) for k in self.m.knobs),
                                   self.budget.excess(c)))
 
     # -- within a time budget: the most accurate ---------------------------------------------
