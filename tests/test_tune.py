@@ -95,11 +95,12 @@ def test_shiny_coarse_sphere_needs_phong_or_finer_tessellation(renderer):
 
 def test_cyclic_transparency_refuses_sorted_and_weighted(renderer):
     scene = cyclic(96, "sorted")  # three quads with no back-to-front order
-    r = wgpu_shade.tune(scene, max_rmse=1.0, knobs=["transparency"], renderer=renderer,
-                        **QUIET)
+    r = wgpu_shade.tune(scene, max_rmse=1.0, max_flip=0.02, knobs=["transparency"],
+                        frames=3, renderer=renderer, **QUIET)
+    assert " FLIP " in r.table().splitlines()[0] and r.chosen.flip <= 0.02
     for mode in ("sorted", "weighted"):
         (c,) = by_values(r, transparency=mode)
-        assert c.ok and not c.within and c.rmse_lsb > 1.0, r.text()
+        assert c.ok and not c.within and c.rmse_lsb > 1.0 and c.flip > 0.02, r.text()
     mode = r.settings["render.transparency"]
     assert mode == "exact" or mode.startswith("peel:"), r.text()
     if mode.startswith("peel:"):  # the smallest N that fits
