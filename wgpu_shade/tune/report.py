@@ -79,9 +79,8 @@ class TuneResult:
         lines = [f"budget: {self.budget.describe()}",
                  f"knobs varied: {', '.join(k.name for k in self.knobs)}",
                  f"errors against the float64 reference at the most faithful settings, "
-                 f"measured at {w}x{h}; times at {fw}x{fh} (median of "
-                 f"{len(self.candidates[0].frames_ms) if self.candidates else 0} frames; "
-                 f"the search compares {self.clock} time)"]
+                 f"measured at {w}x{h}; times at {fw}x{fh} (the median of each candidate's "
+                 f"timed frames; the search compares {self.clock} time)"]
         if self.chosen is not None:
             lines.append(f"chosen: {_choice(self.settings)} ({self.chosen.ms:.2f} ms, max "
                          f"{self.chosen.max_lsb}, RMSE {self.chosen.rmse_lsb:.2f}"
