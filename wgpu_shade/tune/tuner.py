@@ -12,14 +12,15 @@ from pathlib import Path
 from ..api import Renderer
 from ..scene import Scene
 from . import knobs as knob_defs
-from .measure import Measurer, flip_evaluator
+from .measure import Candidate, Measurer, flip_evaluator
 from .report import TuneError, TuneResult
-from .search import Budget, Search
+from .search import TIE, Budget, Search
 
 # the run's limits, each a keyword of tune() and a --flag of `wgpu-shade tune`
 TUNE_SIZE = 128  # errors are measured with the longer side at most this (the reference's cost)
 FRAMES = 5  # timed frames per candidate (after one warm-up); their median is its time
 MAX_CANDIDATES = 60  # candidates measured at most; the search stops there and says so
+FULL_RECHECK = 8  # candidates faster than the choice judged again at the full size
 LIMITS = {"tune_size": (16, 16384), "frames": (1, 100), "max_candidates": (1, 10_000),
           "truth_subdivisions": (1, 8), "truth_bins": (4, 405)}
 
@@ -85,19 +86,27 @@ def _search(m: Measurer, budget: Budget, limit: int, prior: list | None = None) 
     return r
 
 
+def _at(c: Candidate, e: dict) -> Candidate:
+    """``c`` with the errors ``e`` (measured at another size)."""
+    return Candidate(c.values, c.settings, ms=c.ms, max_lsb=e["max_lsb"], rmse_lsb=e["rmse_lsb"],
+                     flip=e["flip"])
+
+
 def _check_full(m: Measurer, budget: Budget, limit: int, r: TuneResult) -> TuneResult:
-    """The choice at the full size; if it is over the budget there, tune at the full size."""
+    """The choice at the full size; if it is over the budget there, tune at the full size.
+    If it holds, the faster candidates the reduced size refused are judged at the full size
+    too (GPU renders only: the full-size truth is rendered already): an edge's aliasing weighs
+    more in a smaller image, so the reduced size refuses some that the full size accepts."""
     r.full_check = m.check_full(r.chosen)
-    checked = type(r.chosen)(r.chosen.values, r.chosen.settings, ms=r.chosen.ms,
-                             max_lsb=r.full_check["max_lsb"], rmse_lsb=r.full_check["rmse_lsb"],
-                             flip=r.full_check["flip"])
-    if budget.excess(checked) <= 0:
+    if budget.excess(_at(r.chosen, r.full_check)) <= 0:
         r.notes.append(f"tuned at {m.tune_size[0]}x{m.tune_size[1]}; the choice holds at the "
                        f"full size {m.full[0]}x{m.full[1]}")
+        if budget.time_budget_ms is None:  # the reverse question wants accuracy, not speed
+            _relax(m, budget, r)
         return r
     note = (f"the choice made at {m.tune_size[0]}x{m.tune_size[1]} ({r.chosen.label()}) has "
-            f"RMSE {checked.rmse_lsb:.2f}, max {checked.max_lsb} at the full size: over the "
-            f"budget, so tuned again at {m.full[0]}x{m.full[1]}")
+            f"RMSE {r.full_check['rmse_lsb']:.2f}, max {r.full_check['max_lsb']} at the full "
+            f"size: over the budget, so tuned again at {m.full[0]}x{m.full[1]}")
     m.log(note)
     for c in r.candidates:
         c.stage = f"{c.stage} @{m.tune_size[0]}"
@@ -105,3 +114,20 @@ def _check_full(m: Measurer, budget: Budget, limit: int, r: TuneResult) -> TuneR
     again = _search(m, budget, limit, prior=r.candidates)
     again.notes.insert(0, note)
     return again
+
+
+def _relax(m: Measurer, budget: Budget, r: TuneResult) -> None:
+    """The fastest of the up to FULL_RECHECK candidates faster than the choice that meet the
+    budget at the full size replaces it."""
+    faster = sorted((c for c in r.candidates if c.ok and not c.within
+                     and c.ms < r.chosen.ms * (1 - TIE)), key=lambda c: c.ms)
+    for c in faster[:FULL_RECHECK]:
+        e = m.check_full(c)
+        if budget.fits(_at(c, e)):
+            r.notes.append(f"{c.label()} ({c.ms:.2f} ms) was over the budget at "
+                           f"{m.tune_size[0]}x{m.tune_size[1]} but is within at the full size "
+                           f"(max {e['max_lsb']}, RMSE {e['rmse_lsb']:.2f}): chosen instead of "
+                           f"{r.chosen.label()} ({r.chosen.ms:.2f} ms)")
+            c.within, c.stage = True, c.stage + " + within at full size"
+            r.chosen, r.full_check = c, e
+            return
