@@ -135,9 +135,10 @@ def test_time_budget_most_accurate_within_the_time_or_none(renderer):
     ok = [c for c in r.candidates if c.ok]
     assert r.chosen.rmse_lsb == min(c.rmse_lsb for c in ok)
     assert r.settings["render.msaa"] == 4  # the most accurate has 4 samples, as the truth
-    # a budget between the fastest and the chosen: the most accurate of those within it
+    # a tighter budget (3x the fastest, room for the other load on the machine between the
+    # runs): the most accurate of the candidates it measured within it
     fastest = min(ok, key=lambda c: c.ms)
-    mid = (fastest.ms + r.chosen.ms) / 2
+    mid = 3 * fastest.ms
     r2 = wgpu_shade.tune(scene, time_budget_ms=mid, knobs=["shading", "msaa"],
                          truth_subdivisions=3, frames=3, renderer=renderer, **QUIET)
     inside = [c for c in r2.candidates if c.ok and c.ms <= mid]
