@@ -5,6 +5,7 @@ through wgpu-py, measured against an exact float64 reference renderer.
 The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -> ``gpu`` (or
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
+from . import tune  # a callable package: wgpu_shade.tune(scene, max_rmse=1.0)
 from .api import (
     ForkedDeviceError,
     Image,
@@ -19,6 +20,6 @@ from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSetting
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
     "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
-    "render", "render_reference",
+    "render", "render_reference", "tune",
 ]
 __version__ = "0.1.0"

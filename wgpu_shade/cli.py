@@ -117,7 +117,18 @@ def main(argv: list[str] | None = None) -> int:
         from . import gallery
 
         gallery.add_arguments(g)
+    t = sub.add_parser("tune", help="the cheapest settings within an error budget (or the most "
+                       "accurate within a frame time), measured on the scene against the "
+                       "float64 reference")
+    if command == "tune":
+        from .tune import cli as tune_cli
+
+        tune_cli.add_arguments(t)
     args = p.parse_args(argv)
+    if args.command == "tune":
+        from .tune import cli as tune_cli
+
+        return tune_cli.run(args)
     if args.command == "serve":
         from . import service
 
