@@ -29,9 +29,9 @@ if str(ROOT) not in sys.path:
 from benchmarks.common import adapter_name, load_average, run_header  # noqa: E402
 from benchmarks.core import mesh_specs, scene_dict  # noqa: E402
 from wgpu_shade import Renderer, Scene, render_reference  # noqa: E402
-from wgpu_shade.tune import TuneError, apply_to_dict, tune  # noqa: E402
-from wgpu_shade.tune.knobs import applicable  # noqa: E402
-from wgpu_shade.tune.measure import errors  # noqa: E402
+from wgpu_shade.tuning import TuneError, apply_to_dict, tune  # noqa: E402
+from wgpu_shade.tuning.knobs import applicable  # noqa: E402
+from wgpu_shade.tuning.measure import errors  # noqa: E402
 
 BUDGETS = ({"max_rmse": 1.0}, {"max_rmse": 3.0})
 

@@ -16,7 +16,7 @@ import wgpu_shade
 from tests.oit_scenes import cyclic
 from wgpu_shade import Scene, render_reference
 from wgpu_shade.cli import main
-from wgpu_shade.tune import (
+from wgpu_shade.tuning import (
     Budget,
     Candidate,
     TuneError,
@@ -26,8 +26,8 @@ from wgpu_shade.tune import (
     most_demanding,
     parse_budget,
 )
-from wgpu_shade.tune.knobs import shading
-from wgpu_shade.tune.plot import pareto_plot
+from wgpu_shade.tuning.knobs import shading
+from wgpu_shade.tuning.plot import pareto_plot
 
 QUIET = {"log": lambda _msg: None}
 

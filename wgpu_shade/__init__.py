@@ -5,7 +5,6 @@ through wgpu-py, measured against an exact float64 reference renderer.
 The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -> ``gpu`` (or
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
-from . import tune  # a callable package: wgpu_shade.tune(scene, max_rmse=1.0)
 from .api import (
     ForkedDeviceError,
     Image,
@@ -23,3 +22,12 @@ __all__ = [
     "render", "render_reference", "tune",
 ]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    # the tuner (wgpu_shade.tuning) is imported on first use, so a render's start does not pay
+    if name == "tune":
+        from .tuning import tune
+
+        return tune
+    raise AttributeError(f"module 'wgpu_shade' has no attribute {name!r}")

@@ -121,12 +121,12 @@ def main(argv: list[str] | None = None) -> int:
                        "accurate within a frame time), measured on the scene against the "
                        "float64 reference")
     if command == "tune":
-        from .tune import cli as tune_cli
+        from .tuning import cli as tune_cli
 
         tune_cli.add_arguments(t)
     args = p.parse_args(argv)
     if args.command == "tune":
-        from .tune import cli as tune_cli
+        from .tuning import cli as tune_cli
 
         return tune_cli.run(args)
     if args.command == "serve":

@@ -6,15 +6,10 @@ knobs.py), measured on the scene itself (measure.py), searched with pruning (sea
     import wgpu_shade
     result = wgpu_shade.tune("scene.json", max_rmse=1.0)
     result.settings          # {"render.shading": "gouraud", "render.msaa": 4, ...}
-    scene = result.apply()   # or apply_settings(other_scene, result.settings)
-
-``wgpu_shade.tune`` is this package, and calling it calls :func:`tune`."""
+    scene = result.apply()   # or wgpu_shade.tuning.apply_settings(other, result.settings)
+"""
 
 from __future__ import annotations
-
-import sys
-import types
-from typing import Any
 
 from .knobs import KNOB_NAMES, Knob, apply_settings, apply_to_dict, most_demanding
 from .measure import Candidate
@@ -43,15 +38,6 @@ def parse_budget(text: str) -> dict[str, float]:
         raise ValueError("--tune: give a budget, e.g. max-rmse=1")
     return out
 
-
-class _CallableModule(types.ModuleType):
-    """``wgpu_shade.tune(scene, ...)`` and ``wgpu_shade.tune.apply_settings`` both work."""
-
-    def __call__(self, *args: Any, **kwargs: Any) -> TuneResult:
-        return tune(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
 
 __all__ = ["FRAMES", "KNOB_NAMES", "MAX_CANDIDATES", "TUNE_SIZE", "Budget", "Candidate", "Knob",
            "TuneError", "TuneResult", "apply_settings", "apply_to_dict", "most_demanding",
