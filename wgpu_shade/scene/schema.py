@@ -83,24 +83,40 @@ BLACK = (0.0, 0.0, 0.0, 1.0)
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # each field's docstring is its schema description (the docs' scene reference shows them)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 class Camera(_Model):
     """gluLookAt + gluPerspective, or glOrtho (``left/right/bottom/top`` or a view ``height``)."""
 
     projection: Literal["perspective", "orthographic"] = "perspective"
+    """perspective (gluPerspective: eye, center, up, fovy, near, far) or orthographic (glOrtho: a
+    view height, or left/right/bottom/top)."""
     eye: Vec3 = (0.0, 0.0, 5.0)
+    """Camera position in world coordinates (gluLookAt's eye)."""
     center: Vec3 = (0.0, 0.0, 0.0)
+    """The point looked at (gluLookAt's center); must differ from eye."""
     up: Vec3 = (0.0, 1.0, 0.0)
+    """Up direction (gluLookAt's up); not parallel to center − eye."""
     fovy: Annotated[float, Field(gt=0, lt=180)] = 45.0
+    """Perspective: vertical field of view in degrees; the horizontal one follows from width /
+    height."""
     near: Finite = 0.1
+    """Near clipping distance in front of the eye (> 0 for perspective; < far)."""
     far: Finite = 100.0
+    """Far clipping distance in front of the eye (> near)."""
     height: Annotated[float, Field(gt=0)] = 2.0
+    """Orthographic: height of the view volume in world units (its width follows from width /
+    height); ignored when left/right/bottom/top are given."""
     left: Finite | None = None
+    """Orthographic: glOrtho's left (left, right, bottom and top go together)."""
     right: Finite | None = None
+    """Orthographic: glOrtho's right."""
     bottom: Finite | None = None
+    """Orthographic: glOrtho's bottom."""
     top: Finite | None = None
+    """Orthographic: glOrtho's top."""
 
     @model_validator(mode="after")
     def _check(self) -> Camera:
@@ -144,10 +160,15 @@ class Spectrum(_Model):
     the luminance of D65); for reflectances the reflectance itself."""
 
     values: Annotated[tuple[NonNeg, ...], Listed] | None = None
+    """Samples: evenly spaced over 380–780 nm, or at ``wavelengths``; at least 2, each >= 0."""
     wavelengths: Annotated[tuple[Finite, ...], Listed] | None = None
+    """Where ``values`` are sampled (nm, increasing, within 300–900); one per value."""
     named: Literal["D65", "E"] | None = None
+    """A built-in spectrum: D65 (daylight, white) or E (equal energy)."""
     peak_nm: Annotated[Finite, Field(ge=300, le=900)] | None = None
+    """Gaussian band: centre wavelength in nm (with ``fwhm_nm``)."""
     fwhm_nm: Annotated[Finite, Field(gt=0, le=1000)] | None = None
+    """Gaussian band: full width at half maximum in nm (with ``peak_nm``)."""
 
     @model_validator(mode="after")
     def _check(self) -> Spectrum:
@@ -200,8 +221,12 @@ class Distribution(_Model):
     averaged over the azimuth).  It multiplies the light by I(θ) / max I (see photometry.py)."""
 
     angles_deg: Annotated[tuple[Finite, ...], Listed] | None = None
+    """Angles from ``spot_direction`` in degrees, increasing, within 0..180 (with ``intensity``)."""
     intensity: Annotated[tuple[NonNeg, ...], Listed] | None = None
+    """Intensity at each angle (>= 0, any unit, not all 0): only I(θ) / max I is used."""
     ies: str | None = None
+    """An IES LM-63 file (TILT=NONE, photometric type C) instead of the table; relative to the
+    scene file."""
 
     @model_validator(mode="after")
     def _check(self) -> Distribution:
@@ -243,24 +268,47 @@ class Material(_Model):
     ``opaque`` ignores alpha (drawn with alpha 1)."""
 
     ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
+    """k_a: reflectance for ambient light (RGB or RGBA)."""
     diffuse: RGBA = (0.8, 0.8, 0.8, 1.0)
+    """k_d: Lambert reflectance, k_d·I·(N·L); its alpha is the fragment's alpha unless ``alpha``
+    or ``absorption`` is given."""
     specular: RGBA = (0.0, 0.0, 0.0, 1.0)
+    """k_s: specular colour, k_s·I·(N·H)^n (Blinn–Phong) or k_s·I·(R·V)^n (Phong)."""
     emission: RGBA = (0.0, 0.0, 0.0, 1.0)
+    """Light the surface emits itself, added unlit and untextured."""
     shininess: Annotated[NonNeg, Field(description="Phong exponent n, >= 0")] = 0.0
     alpha: Unit | None = None
+    """Opacity in [0, 1], overriding the diffuse alpha (alpha < 1 goes through
+    render.transparency)."""
     absorption: NonNeg | None = None
+    """Beer–Lambert absorption coefficient σ (with ``thickness`` t): α from σt by
+    ``alpha_model``; not together with ``alpha``."""
     thickness: NonNeg = 1.0
+    """Beer–Lambert slab thickness t."""
     alpha_model: Literal["exponential", "linear"] = "exponential"
+    """How α follows from σt: exponential α = 1 − e^(−σt), or the lecture's linearisation α =
+    min(σt, 1)."""
     # spectra (render.color = spectral:N): reflectances replace the RGB of ambient / diffuse /
     # specular; the emission spectrum is coloured by ``emission`` as a light's is (see Light)
     ambient_spectrum: SpectrumField | None = None
+    """Spectral reflectance replacing ``ambient`` with render.color = spectral:N (see Spectrum)."""
     diffuse_spectrum: SpectrumField | None = None
+    """Spectral reflectance replacing ``diffuse``'s RGB (alpha stays the diffuse alpha)."""
     specular_spectrum: SpectrumField | None = None
+    """Spectral reflectance replacing ``specular``."""
     emission_spectrum: SpectrumField | None = None
+    """Emitted spectrum, coloured by ``emission`` as a light's spectrum is by its colours."""
     diffuse_texture: Annotated[str, Field(min_length=1)] | None = None
+    """Image file (PNG, JPEG, ...) whose colour multiplies k_a and k_d and whose alpha the
+    fragment's alpha; sRGB-decoded, mipmapped, trilinear, repeat wrap; relative to the scene
+    file."""
     alpha_texture: Annotated[str, Field(min_length=1)] | None = None
+    """Image file (MTL map_d) whose alpha channel, else its grey, is one more alpha factor."""
     alpha_mode: AlphaMode = "blend"
+    """glTF's: blend composites alpha < 1; mask discards fragments below ``alpha_cutoff`` and
+    draws the rest opaque; opaque ignores alpha."""
     alpha_cutoff: Unit = 0.5
+    """The mask test's threshold (alpha_mode mask)."""
 
     @model_validator(mode="after")
     def _check(self) -> Material:
@@ -309,22 +357,50 @@ class Light(_Model):
     """
 
     position: Vec4 = (0.0, 0.0, 1.0, 0.0)
+    """Homogeneous position (x, y, z, w): w = 0 is a directional light whose xyz points towards
+    the light; w = 1 a point or spot light at xyz."""
     ambient: RGBA = (0.0, 0.0, 0.0, 1.0)
+    """I_a: this light's ambient contribution (times k_a, attenuated and spot-weighted like the
+    rest)."""
     diffuse: RGBA | None = None
+    """I_d: diffuse intensity (RGB or RGBA); left out it depends on the profile (see the table's
+    defaults)."""
     specular: RGBA | None = None
+    """I_s: specular intensity; left out it depends on the profile."""
     spot_direction: Vec3 = (0.0, 0.0, -1.0)
+    """Spot axis L' (and the axis of ``distribution``), in the light's space; need not be unit
+    length."""
     spot_exponent: NonNeg = 0.0
+    """OpenGL spot exponent p: (−L·L')^p inside the cone."""
     spot_cutoff: Annotated[Finite, Field(ge=0, le=180)] = 180.0
+    """OpenGL spot cone half-angle in degrees: 0..90, or 180 for no spot (a point light)."""
     constant_attenuation: NonNeg = 1.0
+    """c1 of 1/(c1 + c2·d + c3·d²) (attenuation gl or clamped)."""
     linear_attenuation: NonNeg = 0.0
+    """c2 of 1/(c1 + c2·d + c3·d²)."""
     quadratic_attenuation: NonNeg = 0.0
+    """c3 of 1/(c1 + c2·d + c3·d²)."""
     attenuation: AttenuationForm = "gl"
+    """Distance law of a positional light: gl 1/(c1 + c2·d + c3·d²); clamped min(that, 1), the
+    lecture's; inverse_square 1/d²; range_window max(min(1 − (d/range)⁴, 1), 0)/d² (glTF, needs
+    ``range``)."""
     range: Annotated[Finite, Field(gt=0)] | None = None
+    """Where range_window attenuation reaches 0 (only with attenuation range_window)."""
     spot_inner_angle: Annotated[Finite, Field(ge=0, lt=90)] = 0.0
+    """Smooth cone (glTF): full intensity inside this half-angle in degrees (<
+    ``spot_outer_angle``)."""
     spot_outer_angle: Annotated[Finite, Field(gt=0, le=90)] | None = None
+    """Smooth cone (glTF): zero outside this half-angle in degrees, t² falloff between; replaces
+    spot_exponent / spot_cutoff."""
     space: Literal["world", "camera"] = "world"
+    """world: placed in the world, moving with the scene (glLight after gluLookAt); camera: a
+    headlight in eye coordinates."""
     spectrum: SpectrumField | None = None
+    """Spectral power for render.color = spectral:N (relative, scaled to D65's luminance; default
+    D65, white); the colours filter it."""
     distribution: Distribution | None = None
+    """An intensity diagram (table or IES file) about ``spot_direction``, multiplying the spot
+    term."""
 
     @model_validator(mode="after")
     def _check(self) -> Light:
@@ -367,9 +443,15 @@ class Light(_Model):
 
 
 class LightModel(_Model):
+    """glLightModel: the global ambient light, the viewer and two-sided lighting."""
+
     ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
+    """Global ambient light I_a (glLightModel's LIGHT_MODEL_AMBIENT), times each material's k_a."""
     local_viewer: bool | None = None
+    """Specular view vector from the surface point to the eye (true) or the constant (0, 0, 1) of
+    an infinite viewer (false); left out it depends on the profile."""
     two_side: bool = False
+    """Light back faces with the flipped normal and the back material (glLightModel's TWO_SIDE)."""
 
 
 class Fog(_Model):
@@ -379,14 +461,24 @@ class Fog(_Model):
     front of the camera (OpenGL's |z_e|); so z_f < z_b for a fog that thickens with distance."""
 
     mode: Literal["none", "linear", "exp", "exp2", "depth_cue"] = "linear"
+    """linear f = (end − z)/(end − start); exp f = e^(−density·z); exp2 f = e^(−(density·z)²);
+    depth_cue the lecture's s (see Fog); none: off. The colour is f·I + (1 − f)·color."""
     color: RGBA = (0.0, 0.0, 0.0, 0.0)
+    """Fog colour (the lecture's I_dc)."""
     start: NonNeg = 0.0
+    """Linear fog: eye depth where fog starts."""
     end: NonNeg = 1.0
+    """Linear fog: eye depth where fog is complete."""
     density: NonNeg = 1.0
+    """exp / exp2 fog density."""
     s_b: Unit = 0.0
+    """Depth cue: the factor s held beyond z_b (the back)."""
     s_f: Unit = 1.0
+    """Depth cue: the factor s held in front of z_f (the front)."""
     z_b: NonNeg = 10.0
+    """Depth cue: back depth (eye-space distance)."""
     z_f: NonNeg = 0.0
+    """Depth cue: front depth (eye-space distance)."""
 
 
 class Transform(_Model):
@@ -394,9 +486,14 @@ class Transform(_Model):
     ``rotate`` is glRotate's [angle in degrees, x, y, z]."""
 
     matrix: Annotated[tuple[Vec4, Vec4, Vec4, Vec4], Listed] | None = None
+    """A 4×4 model matrix, row-major, acting on column vectors (OpenGL's convention); replaces
+    translate / rotate / scale."""
     translate: Vec3 = (0.0, 0.0, 0.0)
+    """Translation, applied last: M = T · R · S."""
     rotate: Vec4 = (0.0, 0.0, 0.0, 1.0)
+    """glRotate's [angle in degrees, axis x, y, z], about the origin."""
     scale: Vec3 | Finite = (1.0, 1.0, 1.0)
+    """Scale factors (x, y, z), or one number for all three; non-zero."""
 
     def to_matrix(self) -> np.ndarray:
         return transforms.compose(self)
@@ -475,8 +572,8 @@ PolygonIds = Annotated[np.ndarray, BeforeValidator(_polygon_ids),
 
 class Mesh(_Model):
     """One of: ``primitive`` (sphere: icosphere of ``subdivisions`` 0..8 and ``radius``; cube of
-    edge ``size``; plane in z = 0 facing +z, edge ``size``, ``subdivisions`` cells a side; torus of
-    ``radius`` / ``tube_radius``, ``subdivisions`` scales its sections), inline arrays
+    edge ``size``; plane in z = 0 facing +z, edge ``size``, 2^``subdivisions`` cells a side; torus
+    of ``radius`` / ``tube_radius``, ``subdivisions`` scales its sections), inline arrays
     (``vertices``, ``faces``, optional ``normals``, ``colors`` and ``uvs``) or a ``file`` (OBJ,
     PLY, STL, GLB, ... through trimesh; relative paths are relative to the scene file).
 
@@ -506,26 +603,55 @@ class Mesh(_Model):
     """
 
     primitive: Literal["sphere", "cube", "plane", "torus"] | None = None
+    """A built-in shape, centred at the origin: sphere (icosphere of ``radius``), cube (edge
+    ``size``, faces on the axes), plane (z = 0 facing +z, edge ``size``) or torus (ring of
+    ``radius`` about +z in the xy plane, tube ``tube_radius``)."""
     subdivisions: Annotated[int, Field(ge=0, le=8)] | None = None
+    """Primitive detail n: sphere 20·4^n triangles (default 3); plane 2^n cells a side (default:
+    one cell, two triangles; at most 2^8 = 256); torus 6·2^n quads around the ring × 3·2^n around
+    the tube, n capped at 5 (default 3); the cube ignores it."""
     radius: Annotated[float, Field(gt=0)] = 1.0
+    """Sphere radius; torus ring radius (centre of the tube)."""
     tube_radius: Annotated[float, Field(gt=0)] = 0.35
+    """Torus tube radius."""
     size: Annotated[float, Field(gt=0)] = 2.0
-    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+    """Cube edge length; plane edge length (the plane spans ±size/2 in x and y)."""
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True,
+                              use_attribute_docstrings=True)
 
     vertices: _rows("vertices", (3,)) | None = None
+    """Inline positions, one row (x, y, z) per vertex (with ``faces``)."""
     faces: _rows("faces", (3,), integer=True) | None = None
+    """Inline triangles: rows of 3 vertex indices, counter-clockwise seen from the front."""
     normals: _rows("normals", (3,)) | None = None
+    """Inline vertex normals, one per vertex (else made by ``normal_mode``)."""
     colors: _rows("colors", (3, 4)) | None = None
+    """Inline vertex colours (RGB or RGBA), replacing the material's ambient and diffuse
+    (glColorMaterial AMBIENT_AND_DIFFUSE)."""
     uvs: _rows("uvs", (2,)) | None = None
+    """Inline texture coordinates (u, v) per vertex; (0, 0) is the image's lower-left corner."""
     file: str | None = None
+    """A mesh file: OBJ (+ MTL), glTF / GLB, PLY, STL, ... via trimesh; relative to the scene
+    file; an OBJ with materials is split into one mesh per material."""
     file_lights: bool = True
+    """Whether a glTF file's KHR_lights_punctual lights join the scene's lights."""
     polygons: PolygonIds | None = None
+    """One integer per inline face: faces with the same number are one polygon, counted once by
+    face_sum normals."""
     normal_mode: Literal["auto", "face_sum", "area", "angle"] = "auto"
+    """auto keeps given normals, else face_sum; face_sum the lecture's ΣN_i/|ΣN_i| over unit face
+    (polygon) normals; area and angle weight face normals by area or corner angle."""
     material: str | Material | None = None
+    """The name of a scene material, or a Material inline (default: a default Material); for a
+    mesh file it overrides every part's."""
     back_material: str | Material | None = None
+    """Material of back faces when two-sided lighting is on (default: ``material``)."""
     transform: Transform = Transform()
+    """The model transform (matrix, or translate · rotate · scale)."""
     cull: Literal["none", "back", "front"] | None = None
+    """Overrides render.cull for this mesh (glTF doubleSided sets it)."""
     two_side: bool | None = None
+    """Overrides light_model.two_side for this mesh."""
 
     @model_validator(mode="after")
     def _check(self) -> Mesh:
@@ -598,10 +724,18 @@ class Transparency(str):
 
 
 class RenderSettings(_Model):
+    """How the frame is rendered: image size, shading, specular model, profile, depth, culling,
+    transparency and colour.  Fields left out as null take the ``profile``'s defaults."""
+
     width: Annotated[int, Field(ge=1, le=16384)] = 512
+    """Image width in pixels."""
     height: Annotated[int, Field(ge=1, le=16384)] = 512
+    """Image height in pixels."""
     background: RGBA | None = None
+    """Clear colour (RGB or RGBA); left out it depends on the profile."""
     shading: Literal["flat", "gouraud", "phong"] = "phong"
+    """Where the lighting runs: flat once per triangle, gouraud per vertex (colours
+    interpolated), phong per fragment (normals interpolated)."""
     interpolation: Literal["perspective", "screen"] = Field(
         "perspective", description="how every varying (colour, normal, position, texture "
         "coordinates, fog depth) is interpolated across a triangle: perspective-correct (GL "
@@ -609,17 +743,28 @@ class RenderSettings(_Model):
         "@interpolate(linear)); a triangle with a corner behind the eye has no screen-space "
         "image, so there screen depends on the clipper")
     specular: Literal["phong", "blinn"] = "blinn"
+    """Specular model: phong (R·V)^n or blinn (N·H)^n."""
     msaa: Literal[1, 4] = 1
+    """Samples per pixel: 1 or 4 (transparency modes other than sorted need 1)."""
     output: Literal["linear", "srgb"] | None = None
+    """Encoding of the 8-bit image: linear or srgb; left out it depends on the profile."""
     profile: Literal["standard", "gl"] = "standard"
+    """standard, or gl (OpenGL 2.1 to the letter: its defaults, clamping and flat-shading rule);
+    decides the defaults of the fields left out."""
     hdr: bool = Field(False, description="also return float32 colour (linear, unclamped)")
     depth: bool = Field(False, description="also return the depth buffer")
     clamp_color: bool | None = None
+    """Clamp lit colours to [0, 1] where fixed-function OpenGL does (per vertex before
+    interpolation); left out it depends on the profile."""
     cull: Literal["none", "back", "front"] = "none"
+    """Face culling: none, back or front."""
     front_face: Literal["ccw", "cw"] = "ccw"
+    """Which winding is the front: ccw or cw (seen in the window)."""
     depth_test: Literal["less", "less-equal", "greater", "greater-equal", "equal",
                         "not-equal", "always", "never"] = "less"
+    """Depth comparison (less: nearer passes), whatever reversed_z does."""
     depth_write: bool = True
+    """Whether opaque meshes write depth."""
     specialize: bool = Field(
         True, description="false: an ubershader, every feature-presence switch on (light kinds, "
         "attenuation forms, specular); behaviour switches (fog mode, two-sided, viewer, "
@@ -632,8 +777,13 @@ class RenderSettings(_Model):
                             PlainSerializer(str, return_type=str)] | None = Field(
         None, description="none | sorted | weighted | peel:N | exact (default: exact; gl: none)")
     oit_weight: Literal["alpha", "eq7", "eq8", "eq9", "eq10"] = "eq7"
+    """Weighted transparency's weight: alpha alone, or McGuire & Bavoil's equations 7–10 on eye
+    depth."""
     oit_precision: Literal["f16", "f32"] = "f16"
+    """Weighted transparency's accumulation targets: f16 (rgba16float) or f32."""
     oit_max_fragments: Annotated[int, Field(ge=1)] = 1 << 24
+    """Exact transparency: most fragments kept (the node pool grows to this; beyond it
+    info['oit_fragments_lost'] counts the dropped)."""
     color: Annotated[str, AfterValidator(_color_mode)] = Field(
         "rgb", description=f"rgb | spectral:N (N wavelength bins over 377.5–782.5 nm, "
         f"{MIN_BINS}..{MAX_BINS}; {MAX_BINS}: 1 nm): lighting per wavelength, integrated with the "
@@ -657,13 +807,23 @@ class RenderSettings(_Model):
 
 
 class Scene(_Model):
+    """A whole scene: camera, render settings, lights, materials, meshes and fog.  Every field
+    may be left out; :meth:`parse` reads a dict, JSON text or a JSON file."""
+
     camera: Camera = Camera()
+    """The camera (view and projection)."""
     render: RenderSettings = RenderSettings()
+    """Image size, shading, profile and every other render setting."""
     light_model: LightModel = LightModel()
+    """Global ambient light, viewer and two-sided lighting."""
     lights: Annotated[list[Light], Field(max_length=MAX_LIGHTS)] = []
+    """The lights, up to 512 (light 0 first: the gl profile's defaults differ for it)."""
     materials: Annotated[dict[str, Material], Field(max_length=MAX_MATERIALS - 1)] = {}
+    """Named materials, referred to by meshes' ``material`` / ``back_material``."""
     meshes: list[Mesh] = []
+    """The meshes: primitives, inline arrays or files."""
     fog: Fog | None = None
+    """Fog or depth cue (none when left out)."""
     base_dir: str | None = Field(None, description="where relative mesh files are looked up")
 
     @model_validator(mode="after")
