@@ -808,7 +808,7 @@ class RenderSettings(_Model):
 
 class Scene(_Model):
     """A whole scene: camera, render settings, lights, materials, meshes and fog.  Every field
-    may be left out; :meth:`parse` reads a dict, JSON text or a JSON file."""
+    may be left out; ``Scene.parse`` reads a dict, JSON text or a JSON file."""
 
     camera: Camera = Camera()
     """The camera (view and projection)."""

@@ -1,0 +1,111 @@
+"""The lecture page from examples/gallery/gallery.json: each group's formula (its caption),
+the scene fields its figures set (linked to the scene reference) and the figures themselves.
+
+A figure's PNG is docs/gallery/<name>.png when that file exists (rendered with
+``python docs/gen/gallery_doc.py --write``), else it is rendered while the site is built, so
+a new gallery scene needs no docs edit."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import schema_doc  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+GALLERY = ROOT / "examples" / "gallery"
+IMAGES = ROOT / "docs" / "gallery"  # committed renders; the page links gallery/<name>.png
+PAGE = "lecture.md"
+
+
+def manifest() -> dict:
+    return json.loads((GALLERY / "gallery.json").read_text())
+
+
+def scene_json(entry: dict) -> dict:
+    """An entry's scene as the reader would write it: the file, the entry's render overrides
+    on top (as wgpu_shade.gallery does)."""
+    data = json.loads((GALLERY / entry["file"]).read_text())
+    if "render" in entry:
+        data["render"] = {**data.get("render", {}), **entry["render"]}
+    return data
+
+
+def name_of(entry: dict) -> str:
+    return entry.get("name", Path(entry["file"]).stem)
+
+
+def render_png(name: str) -> bytes:
+    """The figure rendered at its own size (as ``wgpu-shade gallery`` renders it)."""
+    import io
+
+    from PIL import Image as PILImage
+
+    from wgpu_shade import Renderer
+    from wgpu_shade.gallery import load
+
+    _, groups = load(GALLERY)
+    entry = next(e for g in groups for e in g.entries if e.name == name)
+    img = _renderer(Renderer).render(entry.scene)
+    buf = io.BytesIO()
+    PILImage.fromarray(img.color).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+_RENDERER: list = []
+
+
+def _renderer(cls):
+    if not _RENDERER:
+        _RENDERER.append(cls())
+    return _RENDERER[0]
+
+
+def group_markdown(group: dict, ms: dict) -> str:
+    lines = [f"## {group['title']} {{#{group['id']}}}", "", group["caption"], ""]
+    used: dict[tuple[str, str], None] = {}
+    for s in group["scenes"]:
+        used.update(dict.fromkeys(schema_doc.fields_used(scene_json(s), ms=ms)))
+    # the containers (Scene.lights, Scene.render, ...) say little: list the fields in them
+    leaves = [k for k in used if k[0] != "Scene"] or list(used)
+    links = ", ".join(f"[`{m.lower() if m != 'RenderSettings' else 'render'}.{f}`]"
+                      f"(scene/reference.md#{schema_doc.anchor(m, f)})" for m, f in leaves)
+    lines += [f"**Fields these figures set:** {links}", ""]
+    figs = []
+    for s in group["scenes"]:
+        n = name_of(s)
+        figs.append(f'<figure markdown="span">\n![{s["label"]}](gallery/{n}.png)\n'
+                    f'<figcaption>{s["label"]}</figcaption>\n</figure>')
+    lines += ['<div class="gallery" markdown>', *figs, "</div>", ""]
+    for s in group["scenes"]:
+        text = json.dumps(scene_json(s), indent=1, ensure_ascii=False)
+        lines += [f'??? example "{name_of(s)}: `examples/gallery/{s["file"]}`'
+                  f'{" with " + json.dumps(s["render"]) if "render" in s else ""}"', "",
+                  "    ```json", *("    " + t for t in text.splitlines()), "    ```", ""]
+    return "\n".join(lines)
+
+
+def lecture_markdown() -> str:
+    ms = schema_doc.models()
+    return "\n".join(group_markdown(g, ms) for g in manifest()["groups"])
+
+
+def figure_names() -> list[str]:
+    return [name_of(s) for g in manifest()["groups"] for s in g["scenes"]]
+
+
+def main(argv: list[str]) -> int:
+    if argv != ["--write"]:
+        print("usage: python docs/gen/gallery_doc.py --write   (renders docs/gallery/*.png)")
+        return 2
+    IMAGES.mkdir(exist_ok=True)
+    for n in figure_names():
+        (IMAGES / f"{n}.png").write_bytes(render_png(n))
+        print("wrote", IMAGES / f"{n}.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

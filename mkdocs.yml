@@ -1,0 +1,105 @@
+# The documentation site: `mkdocs build --strict` (CI: ci/docs.sh) writes site/, offline.
+# MkDocs + Material + mkdocstrings: the pages stay plain markdown files under docs/ that GitHub
+# shows as they are, the generated parts (scene reference, lecture figures, service reference)
+# come from small scripts under docs/gen/ (mkdocs-gen-files), and the API reference from the
+# docstrings (mkdocstrings, through griffe: no import-time side effects needed).
+site_name: wgpu-shade
+site_description: The classic real-time lighting model in WGSL through wgpu-py, measured against a float64 reference
+docs_dir: docs
+site_dir: site
+strict: true
+use_directory_urls: false  # site/ opens from the file system too: page.html, not page/
+
+theme:
+  name: material
+  font: false  # no web fonts: the site builds and reads offline
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.highlight
+
+exclude_docs: |
+  gen/
+
+plugins:
+  - search
+  - gen-files:
+      scripts:
+        - docs/gen/home.py
+        - docs/gen/scene_reference.py
+        - docs/gen/lecture.py
+        - docs/gen/service_reference.py
+        - docs/gen/figures.py
+        - docs/gen/cli_reference.py
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            heading_level: 2
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - md_in_html
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.details
+  - pymdownx.superfences
+  - pymdownx.highlight
+  - pymdownx.inlinehilite
+
+extra_css:
+  - assets/extra.css
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - First steps: guides/first-steps.md
+  - The lecture, idea by idea: lecture.md
+  - The scene:
+      - Shapes, sizes and axes: scene/geometry.md
+      - Scene reference: scene/reference.md
+  - Guides:
+      - Transparency: guides/transparency.md
+      - Spectral colour and intensity diagrams: guides/spectral.md
+      - Precision, depth and the extremes: guides/precision.md
+      - Textures and assets: guides/textures-assets.md
+      - The service: guides/service.md
+      - Batch and Ray: guides/batch.md
+      - Tuning: guides/tune.md
+      - Explorer: guides/explorer.md
+      - The pytest plugin: guides/pytest-plugin.md
+      - Performance: guides/performance.md
+  - Performance and accuracy:
+      - Overview and how it was measured: measurements.md
+      - Core frame against a hand-written floor: benchmarks/core.md
+      - Before and after the rebuild: benchmarks/before_after.md
+      - Speed against accuracy: benchmarks/tradeoff.md
+      - Transparency: benchmarks/transparency.md
+      - Spectral colour: benchmarks/spectral.md
+      - Service throughput: benchmarks/service.md
+  - Reference:
+      - Python API: reference/api.md
+      - batch: reference/batch.md
+      - tune: reference/tune.md
+      - Command line: reference/cli.md
+      - Service (OpenAPI): reference/service.md
+  - How it is built:
+      - Architecture: ARCHITECTURE.md
+      - Notes, tried and dropped: internals.md
