@@ -63,16 +63,53 @@ def _renderer(cls):
     return _RENDERER[0]
 
 
-def group_markdown(group: dict, ms: dict) -> str:
+# how a model's fields are written in a scene (lights[].spot_cutoff, materials.*.diffuse, ...)
+PATHS = {"Scene": "", "Camera": "camera.", "RenderSettings": "render.",
+         "LightModel": "light_model.", "Light": "lights[].", "Material": "materials.*.",
+         "Mesh": "meshes[].", "Fog": "fog.",
+         "Transform": "meshes[].transform.", "Spectrum": "spectrum.",
+         "Distribution": "lights[].distribution."}
+
+
+def _link(model: str, field: str) -> str:
+    label = PATHS.get(model, model.lower() + ".") + field
+    return f"[`{label}`](scene/reference.md#{schema_doc.anchor(model, field)})"
+
+
+# fields that stage a figure (where the camera is, the image size, which shape) rather than
+# show its idea: each group lists them apart
+STAGING = {("Camera", f) for f in ("eye", "center", "up", "fovy", "near", "far")} | {
+    ("RenderSettings", "width"), ("RenderSettings", "height"), ("RenderSettings", "background"),
+    ("Light", "position"), ("Mesh", "primitive"), ("Mesh", "radius"), ("Mesh", "size"),
+    ("Mesh", "tube_radius"), ("Mesh", "material"), ("Mesh", "transform")} | {
+    ("Transform", f) for f in ("matrix", "translate", "rotate", "scale")}
+
+
+def frequent(ms: dict) -> set[tuple[str, str]]:
+    """Fields that most gallery scenes set (the materials' colours, the global ambient, ...):
+    a group's own idea is in the fields few other scenes set."""
+    scenes = [s for g in manifest()["groups"] for s in g["scenes"]]
+    counts: dict[tuple[str, str], int] = {}
+    for s in scenes:
+        for k in schema_doc.fields_used(scene_json(s), ms=ms):
+            counts[k] = counts.get(k, 0) + 1
+    return {k for k, n in counts.items() if n > len(scenes) / 2}
+
+
+def group_markdown(group: dict, ms: dict, common: set) -> str:
     lines = [f"## {group['title']} {{#{group['id']}}}", "", group["caption"], ""]
     used: dict[tuple[str, str], None] = {}
     for s in group["scenes"]:
         used.update(dict.fromkeys(schema_doc.fields_used(scene_json(s), ms=ms)))
     # the containers (Scene.lights, Scene.render, ...) say little: list the fields in them
-    leaves = [k for k in used if k[0] != "Scene"] or list(used)
-    links = ", ".join(f"[`{m.lower() if m != 'RenderSettings' else 'render'}.{f}`]"
-                      f"(scene/reference.md#{schema_doc.anchor(m, f)})" for m, f in leaves)
-    lines += [f"**Fields these figures set:** {links}", ""]
+    leaves = [k for k in used if k[0] != "Scene"]
+    idea = ([k for k in leaves if k not in common]
+            or [k for k in leaves if k not in STAGING])  # an idea made of the common fields
+    rest = [k for k in leaves if k not in idea]
+    if idea:
+        lines += ["**Fields that control it:** " + ", ".join(_link(*k) for k in idea), ""]
+    if rest:
+        lines += ["*Also set (as in most figures):* " + ", ".join(_link(*k) for k in rest), ""]
     figs = []
     for s in group["scenes"]:
         n = name_of(s)
@@ -89,7 +126,8 @@ def group_markdown(group: dict, ms: dict) -> str:
 
 def lecture_markdown() -> str:
     ms = schema_doc.models()
-    return "\n".join(group_markdown(g, ms) for g in manifest()["groups"])
+    common = STAGING | frequent(ms)
+    return "\n".join(group_markdown(g, ms, common) for g in manifest()["groups"])
 
 
 def figure_names() -> list[str]:

@@ -64,7 +64,8 @@ def _type(p: dict[str, Any]) -> str:
 
 # pydantic writes ge / le instead of minimum / maximum where a validator precedes the bound
 _BOUNDS = (("minimum", "≥ {}"), ("ge", "≥ {}"), ("exclusiveMinimum", "> {}"), ("gt", "> {}"),
-           ("maximum", "≤ {}"), ("le", "≤ {}"), ("exclusiveMaximum", "< {}"), ("lt", "< {}"), ("minLength", "length ≥ {}"),
+           ("maximum", "≤ {}"), ("le", "≤ {}"), ("exclusiveMaximum", "< {}"), ("lt", "< {}"),
+           ("minLength", "length ≥ {}"),
            ("minItems", "≥ {} items"), ("maxItems", "≤ {} items"),
            ("maxProperties", "≤ {} entries"))
 
