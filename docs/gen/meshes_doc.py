@@ -40,7 +40,8 @@ def markdown() -> str:
             "|---|---:|---|---|---|---|"]
     for name, axes in AXES.items():
         n, b = measure(MESHES / name)
-        fmt = lambda v: "(" + ", ".join(f"{x:.2f}" for x in v) + ")"  # noqa: E731
+        b = np.where(np.abs(b) < 5e-3, 0.0, b)  # no −0.00
+        fmt = lambda v: "(" + ", ".join(f"{x + 0.0:.2f}" for x in v) + ")"  # noqa: E731
         rows.append(f"| `{name}` | {n:,} | {fmt(b[0])} | {fmt(b[1])} | {fmt(b[1] - b[0])} | "
                     f"{axes} |")
     return "\n".join(rows) + "\n"

@@ -13,4 +13,4 @@ import meshes_doc  # noqa: E402
 import schema_doc  # noqa: E402
 
 with mkdocs_gen_files.open(schema_doc.PAGE, "a") as f:
-    f.write("\n\n" + meshes_doc.markdown() + "\n" + schema_doc.reference_markdown())
+    f.write("\n\n" + schema_doc.reference_markdown() + "\n" + meshes_doc.markdown())

@@ -137,6 +137,9 @@ def model_table(name: str, m: dict[str, Any], per_profile: dict) -> str:
     for field, p in m.get("properties", {}).items():
         if (name, field) in per_profile:
             std, gl = per_profile[(name, field)]["standard"], per_profile[(name, field)]["gl"]
+        elif isinstance(p.get("default"), dict) and p["default"] and "$ref" in p:
+            ref = _ref_name(p["$ref"])
+            std = gl = f"[its fields' defaults](#{ref.lower()})"
         elif "default" in p:
             std = gl = _value(p["default"])
         else:

@@ -258,10 +258,10 @@ class Material(_Model):
     behind it, so α = 1 − e^(−σt) (``alpha_model`` = ``exponential``), or the lecture's
     linearisation α = min(σt, 1) (``linear``).
 
-    Textures (see wgpu_shade/textures.py): ``diffuse_texture`` is an image file (PNG, JPEG, ...;
-    relative to the scene file, for the service an uploaded file), sRGB-encoded, mipmapped and
-    sampled trilinearly with repeat wrapping at the mesh's texture coordinates.  Its colour
-    multiplies k_a and k_d (the surface's colour), its alpha the fragment's alpha;
+    Textures (see wgpu_shade/assets/textures.py): ``diffuse_texture`` is an image file (PNG,
+    JPEG, ...; relative to the scene file, for the service an uploaded file), sRGB-encoded,
+    mipmapped and sampled trilinearly with repeat wrapping at the mesh's texture coordinates.
+    Its colour multiplies k_a and k_d (the surface's colour), its alpha the fragment's alpha;
     ``alpha_texture`` (MTL ``map_d``) is one more alpha factor.  Emission and specular are not
     textured.  ``alpha_mode`` (glTF's): ``blend`` composites alpha < 1 (the transparency modes);
     ``mask`` discards fragments whose alpha is below ``alpha_cutoff`` and draws the rest opaque;
@@ -596,7 +596,7 @@ class Mesh(_Model):
     glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE).
 
     ``file_lights``: a glTF file's KHR_lights_punctual lights join the scene's lights
-    (see :mod:`wgpu_shade.gltf_lights`); false leaves them out.
+    (see :mod:`wgpu_shade.assets.gltf_lights`); false leaves them out.
 
     ``cull`` and ``two_side`` override ``render.cull`` and ``light_model.two_side`` for this
     mesh (glTF's ``doubleSided`` sets them: none + two-sided, or back-face culling).
