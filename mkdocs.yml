@@ -84,6 +84,7 @@ nav:
       - Batch and Ray: guides/batch.md
       - Tuning: guides/tune.md
       - Explorer: guides/explorer.md
+      - Startup and scenes of many meshes: guides/startup-and-many-meshes.md
       - The pytest plugin: guides/pytest-plugin.md
       - Performance: guides/performance.md
   - Performance and accuracy:
@@ -92,6 +93,10 @@ nav:
       - Before and after the rebuild: benchmarks/before_after.md
       - Speed against accuracy: benchmarks/tradeoff.md
       - Transparency: benchmarks/transparency.md
+      - Transparency against pygfx: benchmarks/transparency_peer.md
+      - Time to first image: benchmarks/startup.md
+      - Many meshes: benchmarks/meshes.md
+      - The tuner: benchmarks/tune.md
       - Spectral colour: benchmarks/spectral.md
       - Service throughput: benchmarks/service.md
   - Reference:
