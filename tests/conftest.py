@@ -4,28 +4,35 @@ what it leaves out.  There is no skip: without lavapipe the run stops with an er
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
-from wgpu_shade import NoAdapterError, Renderer, Scene
-from wgpu_shade.gpu import is_lavapipe
+from wgpu_shade import Renderer, Scene
 from wgpu_shade.reference import render_reference
 
-# Tests run on lavapipe, the platform; WGPU_SHADE_TEST_ADAPTER=gpu runs them on a real GPU.
+# The renderer and the "lavapipe not found" error are the plugin's (wgpu_shade/testing), the
+# one implementation.  Installed (pip install -e ., as ci/setup.sh does) it comes through its
+# pytest11 entry point, loaded before this file is imported; a checkout run without that install
+# (PYTHONPATH) loads it here.  Never both: pytest refuses a plugin registered twice.
+PLUGIN = "wgpu_shade.testing.pytest_plugin"
+pytest_plugins = ["pytester"] + ([] if PLUGIN in sys.modules else [PLUGIN])
+
+# Tests run on lavapipe, the platform; WGPU_SHADE_TEST_ADAPTER=gpu runs them on a real GPU (the
+# session renderer through the plugin's --wgpu-shade-adapter, subprocesses through this name).
 ADAPTER = os.environ.get("WGPU_SHADE_TEST_ADAPTER", "lavapipe")
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    if config.getoption("wgpu_shade_adapter") is None:
+        config.option.wgpu_shade_adapter = ADAPTER
+
+
 @pytest.fixture(scope="session")
-def renderer() -> Renderer:
-    try:
-        r = Renderer(adapter=ADAPTER)
-    except NoAdapterError as e:
-        pytest.exit(f"lavapipe not found, install mesa-vulkan-drivers ({e})", returncode=3)
-    if ADAPTER == "lavapipe":
-        assert is_lavapipe(r.info), f"expected lavapipe, got {r.info.get('device')}"
-    return r
+def renderer(wgpu_renderer: Renderer) -> Renderer:
+    return wgpu_renderer
 
 
 @dataclass
