@@ -2,7 +2,8 @@
 image loaded and non-blank, each within tolerance of its golden image and of the float64 reference.
 
 Goldens (tests/golden/*.png) are regenerated with ``python -m wgpu_shade.gallery --write-goldens``
-(on lavapipe).  Chromium is required: without it the test fails, it never skips.
+(on lavapipe), or by ``pytest tests/test_gallery.py --wgpu-shade-update`` (the plugin's flag).
+Chromium is required: without it the test fails, it never skips.
 """
 
 from __future__ import annotations
@@ -98,23 +99,14 @@ def test_no_image_is_blank(gallery):
         assert rgb.std() > BLANK_STD, f"{r.entry.name}: blank (std {rgb.std():.2f})"
 
 
-def psnr(a: np.ndarray, b: np.ndarray) -> float:
-    mse = np.mean((a.astype(float) - b.astype(float)) ** 2)
-    return float("inf") if mse == 0 else 10 * np.log10(255.0**2 / mse)
-
-
-def test_matches_goldens(gallery):
-    bad = []
-    for r in gallery[1]:
-        golden = GOLDEN_DIR / r.png.name
-        assert golden.is_file(), (f"missing {golden}: python -m wgpu_shade.gallery "
-                                  "--write-goldens")
-        got, want = np.asarray(Image.open(r.png)), np.asarray(Image.open(golden))
-        assert got.shape == want.shape, r.entry.name
-        mx = int(np.abs(got.astype(int) - want.astype(int)).max())
-        if mx > GOLDEN_MAX_LSB and psnr(got, want) < GOLDEN_MIN_PSNR:
-            bad.append(f"{r.entry.name}: max {mx} LSB, PSNR {psnr(got, want):.1f} dB")
-    assert not bad, "; ".join(bad)
+def test_matches_goldens(gallery, golden):
+    """Through the project's own pytest plugin (the ``golden`` fixture): goldens in tests/golden
+    beside this file; a failure writes <name>.actual.png and <name>.diff.png and states why."""
+    assert golden.directory == GOLDEN_DIR, "the plugin's golden folder is the gallery's"
+    bad = [out.message for r in gallery[1]
+           if not (out := golden.compare(r.png, r.entry.name, max_lsb=GOLDEN_MAX_LSB,
+                                         min_psnr=GOLDEN_MIN_PSNR)).ok]
+    assert not bad, "\n".join(bad)
 
 
 def test_matches_reference(gallery):
