@@ -82,7 +82,9 @@ def test_update_then_pass_then_changed_shininess_fails(project):
     run.stdout.fnmatch_lines(["wgpu-shade: wrote 1 golden image(s): *sphere.png"])
     written = gold.read_bytes()
 
-    project.runpytest().assert_outcomes(passed=1)
+    run = project.runpytest("--wgpu-shade-report", "ok-report")
+    run.assert_outcomes(passed=1)
+    assert "no golden failures" in (project.path / "ok-report" / "index.html").read_text()
 
     write_test(project, 4)
     run = project.runpytest()
@@ -100,6 +102,11 @@ def test_update_then_pass_then_changed_shininess_fails(project):
     assert int(np.abs(got.astype(int) - want.astype(int)).max()) == max_lsb
     heat = pixels(diff)
     assert heat.shape == (SIZE, SIZE, 3) and heat.max() == 255 and (heat.sum(-1) == 0).mean() > 0.5
+
+    run = project.runpytest("--wgpu-shade-update")  # the intended change: refreshed, then passes
+    run.stdout.fnmatch_lines(["wgpu-shade: wrote 1 golden image(s): *sphere.png"])
+    assert np.array_equal(np.asarray(Image.open(gold)), got)
+    project.runpytest().assert_outcomes(passed=1)
 
 
 def test_report_lists_the_failure_and_opens_in_chromium(project, tmp_path):
@@ -153,6 +160,11 @@ def test_missing_golden_names_the_flag_and_the_ini_folder(project):
     assert not want.exists() and not (project.path / "golden").exists()
     project.runpytest("--wgpu-shade-update").assert_outcomes(passed=1)
     assert want.is_file() and not (project.path / "golden").exists()
+    written = want.stat().st_mtime_ns, want.read_bytes()
+    run = project.runpytest("--wgpu-shade-update")  # unchanged pixels: the file is left alone
+    run.assert_outcomes(passed=1)
+    assert "wrote" not in run.stdout.str()
+    assert (want.stat().st_mtime_ns, want.read_bytes()) == written
     project.runpytest().assert_outcomes(passed=1)
 
 
