@@ -73,10 +73,24 @@ def _rgba(v: Any) -> Any:
     return v
 
 
+def _point(v: Any) -> Any:
+    """A position of three numbers is a point light: w = 1."""
+    v = _listed(v)
+    if isinstance(v, (list, tuple)) and len(v) == 3:
+        return [*v, 1.0]
+    if isinstance(v, (list, tuple)) and len(v) != 4:
+        raise ValueError(f"position needs [x, y, z] (a point) or [x, y, z, w]: w = 1 point, "
+                         f"w = 0 directional ({len(v)} numbers given)")
+    return v
+
+
 Listed = BeforeValidator(_listed)
 RGBA = Annotated[tuple[Finite, Finite, Finite, Finite], BeforeValidator(_rgba)]
 Vec3 = Annotated[tuple[Finite, Finite, Finite], Listed]
 Vec4 = Annotated[tuple[Finite, Finite, Finite, Finite], Listed]
+Position = Annotated[tuple[Finite, Finite, Finite, Finite], BeforeValidator(_point),
+                     Field(description="[x, y, z, w]: w = 1 a point, w = 0 a direction "
+                           "(towards the light); [x, y, z] is a point (w = 1)")]
 
 WHITE = (1.0, 1.0, 1.0, 1.0)
 BLACK = (0.0, 0.0, 0.0, 1.0)
@@ -288,7 +302,8 @@ ATTENUATION_FORMS: tuple[str, ...] = get_args(AttenuationForm)
 
 
 class Light(_Model):
-    """glLight. ``position`` w = 0 is a directional light (xyz points *towards* the light).
+    """glLight. ``position`` w = 0 is a directional light (xyz points *towards* the light);
+    three numbers ``[x, y, z]`` are a point light (w = 1).
 
     ``attenuation`` picks the distance law for positional lights:
     ``gl`` 1/(c1 + c2·d + c3·d²) with c1..c3 = constant/linear/quadratic_attenuation;
@@ -308,7 +323,7 @@ class Light(_Model):
     intensity diagram about ``spot_direction``, multiplying the spot term.
     """
 
-    position: Vec4 = (0.0, 0.0, 1.0, 0.0)
+    position: Position = (0.0, 0.0, 1.0, 0.0)
     ambient: RGBA = (0.0, 0.0, 0.0, 1.0)
     diffuse: RGBA | None = None
     specular: RGBA | None = None
@@ -784,7 +799,11 @@ def format_errors(e: ValidationError) -> str:
     for err in e.errors():
         path = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
         msg = err["msg"].removeprefix("Value error, ")
-        lines.append(f"{path or '<scene>'}: {msg} (got {_short(err.get('input'))})")
+        got = err.get("input")
+        # an object's own check names its fields and values in the message: the object itself
+        # (every field of it) would bury them
+        shown = "" if isinstance(got, dict) else f" (got {_short(got)})"
+        lines.append(f"{path or '<scene>'}: {msg}{shown}")
     return "invalid scene:\n  " + "\n  ".join(lines)
 
 
