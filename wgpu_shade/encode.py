@@ -2,9 +2,12 @@
 service's ``/render?format=`` all encode through :func:`encode`, so each can write every format.
 
 PNG: 8-bit files by Pillow; 16-bit (Pillow cannot write 16-bit colour) and the service's
-replies by pypng, from rows filtered here; ``.npy`` by numpy.  A format needs what it encodes:
-``png16`` and ``hdr`` the float colour (``render.hdr``), ``depth`` the depth image
-(``render.depth``)."""
+replies by pypng, from rows filtered here; ``.npy`` by numpy; JPEG and WebP (previews: RGB, the
+alpha composited over the scene's background) by Pillow; OpenEXR (linear RGBA in half or float,
+and a ``Z`` channel of eye-space depth when depth was rendered) by the ``openexr`` package (the
+``exr`` extra).  A format needs what it encodes: ``png16``, ``hdr`` and the EXRs the float colour
+(``render.hdr``), ``depth`` and ``eye_depth`` the depth image (``render.depth``); ``eye_depth``
+and an EXR's ``Z`` also the camera (an image knows the scene it was rendered from)."""
 
 from __future__ import annotations
 
@@ -12,18 +15,21 @@ import io
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 
 class Encodable(Protocol):
     """What is encoded: :class:`wgpu_shade.image.Image` (named structurally, since image.py
-    imports this module for ``Image.save``)."""
+    imports this module for ``Image.save``).  ``scene``: the (prepared) scene it was rendered
+    from, or None: its ``camera`` turns window depth into eye depth, its ``background`` is what
+    JPEG and WebP composite the alpha over."""
 
     color: np.ndarray
     hdr: np.ndarray | None
     depth: np.ndarray | None
+    scene: Any
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,11 @@ class Format:
     media_type: str
     suffix: str
     doc: str
+    aliases: tuple[str, ...] = ()  # other suffixes it writes (.jpeg)
+
+    @property
+    def suffixes(self) -> tuple[str, ...]:
+        return (self.suffix, *self.aliases)
 
 
 FORMATS: dict[str, Format] = {
@@ -39,9 +50,22 @@ FORMATS: dict[str, Format] = {
     "hdr": Format("application/x-npy", ".npy", "float32 RGBA .npy, linear, unclamped"),
     "depth": Format("application/x-npy", ".npy", "float32 .npy, window depth in [0, 1]"),
     "rgba8": Format("application/x-npy", ".npy", "uint8 RGBA .npy, the 8-bit colour"),
+    "eye_depth": Format("application/x-npy", ".npy", "float32 .npy, linear eye-space depth "
+                        "(distance in front of the camera, scene units; inf where nothing was "
+                        "drawn)"),
+    "exr": Format("image/x-exr", ".exr", "OpenEXR, linear RGBA half floats, unclamped (+ Z: "
+                  "eye-space depth, float, when depth was rendered)"),
+    "exr32": Format("image/x-exr", ".exr", "OpenEXR as exr, RGBA in 32-bit floats"),
+    "jpeg": Format("image/jpeg", ".jpg", "8-bit RGB JPEG (quality 90), alpha composited over "
+                   "the background: previews", (".jpeg",)),
+    "webp": Format("image/webp", ".webp", "8-bit RGB WebP (lossless), alpha composited over "
+                   "the background: previews"),
 }
-# what a bare suffix means (.npy: the float colour when the image has it, else rgba8)
-BY_SUFFIX = {".png": "png", ".npy": "hdr"}
+# what a file name means (.npy: the float colour when the image has it, else rgba8); the longer
+# names first: x.depth.npy is depth, x.eye_depth.npy eye depth
+BY_SUFFIX = {".eye_depth.npy": "eye_depth", ".depth.npy": "depth", ".png": "png", ".npy": "hdr",
+             ".exr": "exr", ".jpg": "jpeg", ".jpeg": "jpeg", ".webp": "webp"}
+JPEG_QUALITY = 90
 
 
 class FormatError(ValueError):
@@ -49,25 +73,40 @@ class FormatError(ValueError):
 
 
 def _allowed() -> str:
-    return ", ".join(f"{name} ({f.suffix})" for name, f in FORMATS.items())
+    return ", ".join(f"{name} ({'/'.join(f.suffixes)})" for name, f in FORMATS.items())
+
+
+def _by_name(name: str) -> str | None:
+    lower = name.lower()
+    return next((fmt for end, fmt in BY_SUFFIX.items() if lower.endswith(end)), None)
 
 
 def format_for(path: str | Path, fmt: str | None = None, has_hdr: bool = True) -> str:
     """The format to write ``path`` in: ``fmt`` if given (checked against the suffix), else the
-    suffix's (``.png`` -> png; ``.npy`` -> hdr, or rgba8 when ``has_hdr`` is false)."""
+    name's (``.png`` -> png; ``.depth.npy`` -> depth; ``.eye_depth.npy`` -> eye_depth; ``.npy``
+    -> hdr, or rgba8 when ``has_hdr`` is false; ``.exr``, ``.jpg``, ``.webp``)."""
+    name = Path(path).name
     suffix = Path(path).suffix.lower()
     if fmt is not None:
         if fmt not in FORMATS:
             raise FormatError(f"unknown format {fmt!r}: use one of {_allowed()}")
-        if suffix != FORMATS[fmt].suffix:
-            raise FormatError(f"format {fmt} writes {FORMATS[fmt].suffix} files, not "
-                              f"{Path(path).name!r}")
+        if suffix not in FORMATS[fmt].suffixes:
+            raise FormatError(f"format {fmt} writes {'/'.join(FORMATS[fmt].suffixes)} files, "
+                              f"not {name!r}")
         return fmt
-    if suffix not in BY_SUFFIX:
-        raise FormatError(f"cannot tell the format of {Path(path).name!r}: name a .png or .npy "
-                          f"file (formats: {_allowed()})")
-    fmt = BY_SUFFIX[suffix]
+    fmt = _by_name(name)
+    if fmt is None:
+        ends = sorted({e for e in BY_SUFFIX if e.count(".") == 1})
+        raise FormatError(f"cannot tell the format of {name!r}: name a {', '.join(ends)} file "
+                          f"(formats: {_allowed()})")
     return fmt if fmt != "hdr" or has_hdr else "rgba8"
+
+
+def needs(fmt: str) -> set[str]:
+    """What a render must also return for ``fmt``: {"hdr"}, {"depth"} or nothing."""
+    if fmt in ("png16", "hdr", "exr", "exr32"):
+        return {"hdr"}
+    return {"depth"} if fmt in ("depth", "eye_depth") else set()
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -137,6 +176,75 @@ def png8_pillow(rgba: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
+def eye_depth(depth: np.ndarray, camera: Any) -> np.ndarray:
+    """Window depth (OpenGL's, 0 at near, 1 at far) -> the eye-space distance in front of the
+    camera (float32, scene units), inf where nothing was drawn (depth 1).  Perspective: window
+    depth is f(z − n) / (z (f − n)), so z = f n / (f − d (f − n)); orthographic: linear."""
+    d = np.asarray(depth, np.float64)
+    n, f = float(camera.near), float(camera.far)
+    if camera.projection == "orthographic":
+        z = n + d * (f - n)
+    else:
+        with np.errstate(divide="ignore"):
+            z = f * n / (f - d * (f - n))
+    return np.where(d >= 1.0, np.inf, z).astype(np.float32)
+
+
+def _camera(img: Encodable, fmt: str) -> Any:
+    scene = getattr(img, "scene", None)
+    if scene is None:
+        raise FormatError(f"format {fmt} needs the camera the image was rendered with (an "
+                          f"image from Renderer.render or render_reference has it)")
+    return scene.camera
+
+
+def _background_8bit(img: Encodable, output: str) -> np.ndarray:
+    """The scene's background colour, encoded as the 8-bit colour is (opaque black without a
+    scene: the standard profile's)."""
+    scene = getattr(img, "scene", None)
+    bg = (0.0, 0.0, 0.0, 1.0) if scene is None else scene.background
+    return to_8bit(np.asarray(bg, np.float64), output)
+
+
+def composite_rgb(img: Encodable, output: str = "srgb") -> np.ndarray:
+    """(H, W, 3) uint8: the 8-bit colour over the background by its alpha (straight alpha,
+    in the stored encoding, as a viewer shows a PNG over a page)."""
+    c = np.asarray(img.color, np.float64)
+    a = c[..., 3:] / 255.0
+    bg = _background_8bit(img, output)[:3].astype(np.float64)
+    return np.floor(c[..., :3] * a + bg * (1.0 - a) + 0.5).astype(np.uint8)
+
+
+def pillow_rgb(rgb: np.ndarray, fmt: str) -> bytes:
+    from PIL import Image as PILImage
+
+    buf = io.BytesIO()
+    pil = PILImage.fromarray(np.asarray(rgb, np.uint8), "RGB")
+    if fmt == "jpeg":
+        pil.save(buf, format="JPEG", quality=JPEG_QUALITY)
+    else:
+        pil.save(buf, format="WEBP", lossless=True)
+    return buf.getvalue()
+
+
+def exr(img: Encodable, fmt: str) -> bytes:
+    """An OpenEXR file (ZIP-compressed scanlines): RGBA linear, half (exr) or float (exr32);
+    Z (float) the eye-space depth when the image has depth."""
+    try:
+        import OpenEXR
+    except ImportError:
+        raise FormatError("EXR files need the openexr package: pip install "
+                          "'wgpu-shade[exr]'") from None
+    dtype = np.float16 if fmt == "exr" else np.float32
+    channels = {"RGBA": np.ascontiguousarray(_needs(img.hdr, fmt, "hdr"), dtype)}
+    if img.depth is not None:
+        channels["Z"] = eye_depth(img.depth, _camera(img, fmt))
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    buf = io.BytesIO()
+    OpenEXR.File(header, channels).write(buf)
+    return buf.getvalue()
+
+
 def encode(img: Encodable, fmt: str, output: str = "srgb",
            compress_level: int | None = None) -> bytes:
     """``img`` as a file in format ``fmt`` (a :data:`FORMATS` name).  ``output`` is the scene's
@@ -156,4 +264,10 @@ def encode(img: Encodable, fmt: str, output: str = "srgb",
         return npy(_needs(img.depth, fmt, "depth"))
     if fmt == "rgba8":
         return npy(img.color)
+    if fmt == "eye_depth":
+        return npy(eye_depth(_needs(img.depth, fmt, "depth"), _camera(img, fmt)))
+    if fmt in ("exr", "exr32"):
+        return exr(img, fmt)
+    if fmt in ("jpeg", "webp"):
+        return pillow_rgb(composite_rgb(img, output), fmt)
     raise FormatError(f"unknown format {fmt!r}: use one of {_allowed()}")

@@ -10,7 +10,7 @@ gltf_lights, spectra.  File names are joined to the scene's folder by scene.path
 from __future__ import annotations
 
 from ..scene import Scene
-from . import spectra
+from . import framing, spectra
 from .gltf_lights import add_file_lights
 from .obj import expand_file_materials
 
@@ -18,8 +18,9 @@ from .obj import expand_file_materials
 def prepare(scene: Scene | dict | str, base_dir: str | None = None) -> Scene:
     """Parse ``scene`` and expand what its files hold: glTF lights (read before the glTF is
     split), a mesh file's materials (one mesh a material), then spectra reduced to RGB for
-    ``color = rgb``."""
-    return spectra.prepare(expand_file_materials(add_file_lights(Scene.parse(scene, base_dir))))
+    ``color = rgb``; a scene with neither camera nor lights gets framing's defaults."""
+    written = Scene.parse(scene, base_dir)
+    return framing.apply(written, spectra.prepare(expand_file_materials(add_file_lights(written))))
 
 
-__all__ = ["add_file_lights", "expand_file_materials", "prepare", "spectra"]
+__all__ = ["add_file_lights", "framing", "expand_file_materials", "prepare", "spectra"]

@@ -165,7 +165,7 @@ class Renderer:
         info = self._info(frame, self.pipelines_compiled - compiled)
         info["ms"] = {"prepare": 1e3 * (t1 - t0), "encode": 1e3 * (t2 - t1),
                       "gpu_and_readback": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
-        return Image(color, hdr, depth, info)
+        return Image(color, hdr, depth, info, frame.scene)
 
     def check(self, scene: Scene) -> None:
         """Device-dependent limits (the schema checks the rest)."""

@@ -72,4 +72,4 @@ def _image(frame: Frame, hdr_px: np.ndarray, layers: np.ndarray, t0: float) -> I
             "mask_margin": frame.mask_margin,
             "transparent_fragments": int(layers.sum()), "depth_complexity": layers,
             "ms": {"total": 1e3 * (time.perf_counter() - t0)}}
-    return Image(color, hdr_px, depth, info)
+    return Image(color, hdr_px, depth, info, scene)

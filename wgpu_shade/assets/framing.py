@@ -1,0 +1,84 @@
+"""Defaults for a scene that says neither where to look from nor what lights it (a mesh file
+dropped in as ``{"meshes": [{"file": "dragon.obj"}]}``): a camera fitted to the bounds of its
+meshes, and in the standard profile a headlight.
+
+The rule (:func:`wants`): only a scene with no ``camera`` key and no ``lights`` key gets them;
+giving either keeps the other's old default (camera at (0, 0, 5) looking at the origin; no
+lights), so every scene written before renders as it did.  ``"lights": []`` still means no
+lights; a glTF file's own lights count as lights (no headlight then); the gl profile keeps
+OpenGL's defaults (no light), though its camera is fitted too.
+
+The fitted camera (:func:`fitted_camera`): the bounding sphere of the meshes' world-space
+vertices (centre c = the middle of their box, radius r = half its diagonal) seen from the
+three-quarter direction (azimuth 45°, elevation 30°: d = (cos 30° sin 45°, sin 30°,
+cos 30° cos 45°)) at the distance where the sphere just fits the narrower of the two fields of
+view (fovy 45°; distance = r / sin(half angle)), looking at c with +y up; near = (distance − r)
+/ 2, far = 2 (distance + r).  The headlight (:data:`HEADLIGHT`) is the lecture's default light,
+white, directional along the view axis, in camera space: it moves with the camera."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene import Camera, Light, Scene
+from . import geometry
+
+FOVY = 45.0
+AZIMUTH, ELEVATION = 45.0, 30.0  # degrees: the three-quarter view
+HEADLIGHT = Light(position=(0.0, 0.0, 1.0, 0.0), space="camera")
+
+
+def wants(scene: Scene) -> tuple[bool, bool]:
+    """(fit the camera, add the headlight) for the scene as the user wrote it (before its files
+    add lights): only when it names neither a camera nor lights."""
+    given = scene.model_fields_set
+    bare = bool(scene.meshes) and "camera" not in given and "lights" not in given
+    return bare, bare and not scene.is_gl
+
+
+def bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
+    """(min, max) corners of every mesh's world-space vertices, or None without meshes."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for i, mesh in enumerate(scene.meshes):
+        if mesh.vertices is not None:
+            pos = np.asarray(mesh.vertices, np.float64)
+        else:
+            pos = geometry.build(mesh, scene.base_dir, f"meshes.{i}").positions
+        if not len(pos):
+            continue
+        world = pos @ mesh.transform.to_matrix()[:3, :3].T + mesh.transform.to_matrix()[:3, 3]
+        lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
+    return None if not np.all(np.isfinite(lo)) else (lo, hi)
+
+
+def fitted_camera(lo: np.ndarray, hi: np.ndarray, aspect: float) -> Camera:
+    """The three-quarter view of the box [lo, hi] (see the module docstring)."""
+    c = (lo + hi) / 2
+    r = float(np.linalg.norm(hi - lo)) / 2 or 1.0  # a single point: a unit sphere about it
+    half_y = math.radians(FOVY) / 2
+    half = min(half_y, math.atan(aspect * math.tan(half_y)))
+    dist = r / math.sin(half)
+    az, el = math.radians(AZIMUTH), math.radians(ELEVATION)
+    d = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
+    return Camera(eye=tuple((c + dist * d).tolist()), center=tuple(c.tolist()),
+                  up=(0.0, 1.0, 0.0), fovy=FOVY, near=(dist - r) / 2, far=2 * (dist + r))
+
+
+def defaults(written: Scene, prepared: Scene) -> dict:
+    """The fields :func:`apply` sets on ``prepared``: ``camera`` and ``lights``, where
+    :func:`wants` says so for ``written`` (the scene before preparation)."""
+    fit, light = wants(written)
+    out: dict = {}
+    if fit and (box := bounds(prepared)) is not None:
+        out["camera"] = fitted_camera(*box, prepared.render.width / prepared.render.height)
+    if light and not prepared.lights:  # a glTF file's lights light it already
+        out["lights"] = [HEADLIGHT]
+    return out
+
+
+def apply(written: Scene, prepared: Scene) -> Scene:
+    """``prepared`` with the fitted camera and the headlight, when ``written`` wants them."""
+    update = defaults(written, prepared)
+    return prepared.model_copy(update=update) if update else prepared
