@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import assets
-from .assets import cache, geometry
+from .assets import cache, framing, geometry
 from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
 from .reference import render_reference
@@ -35,6 +35,25 @@ def prepare(scene: Scene | dict | str | Path, base_dir: str | Path | None = None
     return assets.prepare(scene, None if base_dir is None else str(base_dir))
 
 
+def resolved(scene: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
+    """The scene as written, with every default that depends on something written out: the
+    fitted camera and the headlight of a scene that names neither camera nor lights, and the
+    per-profile defaults (output, background, clamping, reversed Z, transparency mode, light
+    colours, local viewer).  Mesh files stay file names.  ``wgpu-shade render --dump-scene``
+    prints it: a scene to start from that renders as the original does."""
+    written = Scene.parse(scene, None if base_dir is None else str(base_dir))
+    update = framing.added(written, assets.prepare(written))
+    s = written.model_copy(update=update)
+    r = s.render.model_copy(update={
+        "output": s.output, "background": s.background, "clamp_color": s.clamp_color,
+        "reversed_z": s.reversed_z, "transparency": s.transparency})
+    lights = [light.model_copy(update={"diffuse": s.light_diffuse(i),
+                                       "specular": s.light_specular(i)})
+              for i, light in enumerate(s.lights)]
+    model = s.light_model.model_copy(update={"local_viewer": s.local_viewer})
+    return s.model_copy(update={"render": r, "lights": lights, "light_model": model})
+
+
 def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = "mesh") -> int:
     """How many triangles ``mesh`` renders with: inline faces counted, sphere, plane and cube
     from their subdivisions, tori and mesh files built (relative to ``base_dir``).  Raises
@@ -60,5 +79,5 @@ def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
 
 
 __all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout", "Renderer", "Scene",
-           "SceneError", "configure_caches", "prepare", "render", "render_reference",
+           "SceneError", "configure_caches", "prepare", "render", "render_reference", "resolved",
            "triangle_count"]

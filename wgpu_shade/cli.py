@@ -1,18 +1,18 @@
-"""Command line: ``wgpu-shade render [SCENE.json] -o out.png [--format F] [--reference] [--info]``,
+"""Command line: ``wgpu-shade render [SCENE.json | MESH] -o out.png [--format F] [--reference]
+[--info] [--dump-scene]``,
 ``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra) and
 ``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from importlib import resources
 from pathlib import Path
 
-from . import gallery, service
+from . import gallery, render_cli, service
 from .api import NoAdapterError
-from .encode import FORMATS, FormatError, format_for
+from .encode import FORMATS, FormatError, needs
 from .scene import Scene, SceneError
 
 
@@ -26,15 +26,13 @@ def default_scene() -> Scene:
 def _scene(args: argparse.Namespace, fmt: str) -> Scene:
     """The scene file (or the built-in one) with the command line's overrides, and the float
     colour or depth that ``fmt`` needs."""
-    scene = Scene.parse(args.scene) if args.scene else default_scene()
+    scene = render_cli.source_scene(args.scene, default_scene())
     overrides = {k: v for k, v in (("width", args.width), ("height", args.height),
                                    ("shading", args.shading), ("msaa", args.msaa),
-                                   ("color", args.color),
+                                   ("color", args.color), ("transparency", args.transparency),
+                                   ("profile", args.profile), ("depth", args.depth),
                                    ("interpolation", args.interpolation)) if v}
-    if fmt in ("hdr", "png16"):
-        overrides["hdr"] = True
-    elif fmt == "depth":
-        overrides["depth"] = True
+    overrides.update({k: True for k in needs(fmt or "png")})
     if overrides:
         data = scene.model_dump(exclude_unset=True)
         data["render"] = {**data.get("render", {}), **overrides}
@@ -43,8 +41,13 @@ def _scene(args: argparse.Namespace, fmt: str) -> Scene:
 
 
 def _render(args: argparse.Namespace) -> int:
-    fmt = format_for(args.output, args.format)  # before rendering: a bad name fails at once
+    if args.dump_scene:
+        print(render_cli.dump(_scene(args, None)))
+        return 0
+    fmt = render_cli.check_output(args.output, args.format)  # before rendering
     scene = _scene(args, fmt)
+    for note in render_cli.notes(scene):
+        print(f"wgpu-shade: note: {note}", file=sys.stderr)
     if args.reference:
         from .api import render_reference
 
@@ -53,12 +56,9 @@ def _render(args: argparse.Namespace) -> int:
         from .api import Renderer
 
         img = Renderer().render(scene)
-    args.output.parent.mkdir(parents=True, exist_ok=True)
     img.save(args.output, fmt, scene.output)
     if args.info:
-        shown = {k: v for k, v in img.info.items() if k in ("adapter", "variant", "triangles",
-                                                             "pipelines_compiled", "ms")}
-        print(json.dumps(shown, indent=2))
+        print(render_cli.info(img))
     print(f"wrote {args.output} ({img.width}x{img.height})", file=sys.stderr)
     return 0
 
@@ -85,15 +85,24 @@ def main(argv: list[str] | None = None) -> int:
         return _bench(argv[1:])
     p = argparse.ArgumentParser(prog="wgpu-shade", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("render", help="render a scene (default: the built-in one) to PNG or .npy")
-    r.add_argument("scene", nargs="?", type=Path, help="scene JSON file")
+    r = sub.add_parser("render", help="render a scene (default: the built-in one) or a mesh "
+                                      "file to PNG, JPEG, WebP, OpenEXR or .npy")
+    r.add_argument("scene", nargs="?", type=Path,
+                   help="scene JSON file, or a mesh file (" + ", ".join(render_cli.MESH_SUFFIXES)
+                   + ") rendered with a fitted camera and a headlight")
     r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
-                   help="PNG, or .npy for float32 HDR colour (its folder is made if missing)")
+                   help=".png, .jpg, .webp, .exr, .npy (float colour), .depth.npy (window "
+                        "depth), .eye_depth.npy (eye-space depth); its folder is made if "
+                        "missing; checked before rendering")
     r.add_argument("--format", choices=list(FORMATS),
                    help="; ".join(f"{k}: {f.doc}" for k, f in FORMATS.items())
                    + " (default: from the -o suffix)")
     r.add_argument("--reference", action="store_true", help="use the float64 reference renderer")
-    r.add_argument("--info", action="store_true", help="print adapter, shader variant, timings")
+    r.add_argument("--info", action="store_true",
+                   help="print adapter, shader variant, transparency mode, triangles, timings")
+    r.add_argument("--dump-scene", action="store_true",
+                   help="print the resolved scene (defaults filled in, fitted camera and "
+                        "headlight included) as JSON, and render nothing")
     r.add_argument("--width", type=int)
     r.add_argument("--height", type=int)
     r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
@@ -102,6 +111,11 @@ def main(argv: list[str] | None = None) -> int:
                         "in screen space (the lecture's scan-line rule)")
     r.add_argument("--msaa", type=int, choices=[1, 4])
     r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..405; 405: 1 nm)")
+    r.add_argument("--transparency", metavar="MODE", help=render_cli.TRANSPARENCY_HELP)
+    r.add_argument("--profile", choices=["standard", "gl"],
+                   help="defaults: standard, or gl (OpenGL 2.1's: linear output, no blending)")
+    r.add_argument("--depth", action="store_true",
+                   help="also render depth: an .exr gets a Z channel (eye-space depth)")
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
     service.add_arguments(s)
     sub.add_parser("bench", add_help=False,

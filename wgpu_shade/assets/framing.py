@@ -78,6 +78,15 @@ def defaults(written: Scene, prepared: Scene) -> dict:
     return out
 
 
+def added(written: Scene, prepared: Scene) -> dict:
+    """What :func:`apply` added to ``prepared`` (its camera and headlight), for ``written``."""
+    fit, _ = wants(written)
+    out: dict = {"camera": prepared.camera} if fit else {}
+    if any(light is HEADLIGHT for light in prepared.lights):
+        out["lights"] = [HEADLIGHT]
+    return out
+
+
 def apply(written: Scene, prepared: Scene) -> Scene:
     """``prepared`` with the fitted camera and the headlight, when ``written`` wants them."""
     update = defaults(written, prepared)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..api import prepare, triangle_count
+from ..encode import needs
 from ..scene import MAX_MATERIALS, Scene, SceneError
 from ..scene.paths import scrub
 from .config import ServiceConfig
@@ -237,8 +238,8 @@ def precheck(data: Any, fmt: str, cfg: ServiceConfig, uploads: Collection[str] =
         w, h = render.get("width", 1), render.get("height", 1)
         if isinstance(w, int) and isinstance(h, int):
             check_limit(cfg, "max_pixels", w * h, "render.width * render.height")
-        if fmt in ("png16", "hdr", "depth"):
-            data["render"] = {**render, "depth" if fmt == "depth" else "hdr": True}
+        if needs(fmt):
+            data["render"] = {**render, **dict.fromkeys(needs(fmt), True)}
     return data
 
 

@@ -34,7 +34,8 @@ from .worker import DeviceUnavailable, Job, QueueFull, RenderFailed, RenderWorke
 
 log = logging.getLogger("wgpu_shade.service")
 
-Format = Literal["png", "png16", "hdr", "depth"]  # of wgpu_shade.encode.FORMATS
+Format = Literal["png", "png16", "hdr", "depth", "eye_depth", "exr", "exr32", "jpeg",
+                 "webp"]  # of wgpu_shade.encode.FORMATS
 FORMAT_DOC = "; ".join(f"{name}: {FORMATS[name].doc}" for name in get_args(Format))
 MEDIA = {name: FORMATS[name].media_type for name in get_args(Format)}
 PNG_LEVEL = 1  # zlib level of PNG replies: the encoding is on the request's clock

@@ -1,0 +1,84 @@
+"""``wgpu-shade render``'s first steps: a mesh file as the scene, the output path checked before
+anything renders, ``--dump-scene``, the notes printed when one setting changes another, and what
+``--info`` shows.  (cli.py registers the switches and calls these.)"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from .api import Image, resolved
+from .encode import FormatError, format_for
+from .scene import Scene
+
+# what `wgpu-shade render MESH -o out.png` takes as the scene itself (trimesh's loaders)
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf")
+INFO_KEYS = ("adapter", "variant", "transparency", "color", "lights", "triangles",
+             "pipelines_compiled", "ms")
+TRANSPARENCY_HELP = (
+    "how surfaces with alpha < 1 are drawn: exact (default; every fragment sorted per pixel), "
+    "sorted (by mesh, back to front; the default with --msaa 4), weighted (blended OIT), "
+    "peel:N (N depth-peeled layers), none (no blending: the material's alpha is written into "
+    "the PNG's alpha, which viewers show washed out over their page; the gl profile's default)")
+
+
+def is_mesh_file(path: Path | None) -> bool:
+    return path is not None and path.suffix.lower() in MESH_SUFFIXES
+
+
+def source_scene(path: Path | None, default: Scene) -> Scene:
+    """The scene file; a mesh file as a scene of that one mesh (no camera, no lights: it gets
+    the fitted camera and the headlight); or ``default``."""
+    if path is None:
+        return default
+    if is_mesh_file(path):
+        return Scene.parse({"meshes": [{"file": str(path)}]})
+    return Scene.parse(path)
+
+
+def check_output(path: Path, fmt: str | None) -> str:
+    """The format ``path`` is written in, checked before anything renders: a known name, and a
+    folder that exists (made here if missing) and can be written.  Raises FormatError with one
+    line naming what is supported or what is wrong with the folder."""
+    fmt = format_for(path, fmt)
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise FormatError(f"cannot write {path}: cannot make its folder {folder} "
+                          f"({e.strerror})") from None
+    if path.is_dir():
+        raise FormatError(f"cannot write {path}: it is a folder; name a file")
+    if not os.access(folder, os.W_OK):
+        raise FormatError(f"cannot write {path}: its folder {folder} is not writable")
+    return fmt
+
+
+def dump(scene: Scene) -> str:
+    """The resolved scene (:func:`wgpu_shade.api.resolved`) as JSON to start from."""
+    data = resolved(scene).model_dump(mode="json", exclude={"base_dir"}, exclude_none=True)
+    return json.dumps(data, indent=2)
+
+
+def notes(scene: Scene) -> list[str]:
+    """One line for each setting that another one changed, or a default the user may not
+    expect, for the scene about to render."""
+    out = []
+    given = scene.model_fields_set
+    r = scene.render
+    blended = any(scene.material_opacity(m) < 1 for m in scene.meshes)
+    if scene.meshes and "camera" not in given and "lights" not in given:
+        out.append("the scene names no camera and no lights: a camera fitted to its meshes"
+                   + ("" if scene.is_gl else " and a headlight") + " (--dump-scene shows them)")
+    if r.transparency is None and r.msaa != 1 and not scene.is_gl and blended:
+        out.append("msaa 4 switches transparency from 'exact' to 'sorted' (exact needs msaa 1; "
+                   "set --transparency to choose)")
+    if str(scene.transparency) == "none" and blended:
+        out.append("transparency 'none' writes the materials' alpha into the image, which "
+                   "viewers show washed out (use --transparency exact to composite)")
+    return out
+
+
+def info(img: Image) -> str:
+    return json.dumps({k: img.info[k] for k in INFO_KEYS if k in img.info}, indent=2)
