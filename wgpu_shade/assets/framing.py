@@ -8,13 +8,14 @@ lights), so every scene written before renders as it did.  ``"lights": []`` stil
 lights; a glTF file's own lights count as lights (no headlight then); the gl profile keeps
 OpenGL's defaults (no light), though its camera is fitted too.
 
-The fitted camera (:func:`fitted_camera`): the bounding sphere of the meshes' world-space
-vertices (centre c = the middle of their box, radius r = half its diagonal) seen from the
-three-quarter direction (azimuth 45°, elevation 30°: d = (cos 30° sin 45°, sin 30°,
-cos 30° cos 45°)) at the distance where the sphere just fits the narrower of the two fields of
-view (fovy 45°; distance = r / sin(half angle)), looking at c with +y up; near = (distance − r)
-/ 2, far = 2 (distance + r).  The headlight (:data:`HEADLIGHT`) is the lecture's default light,
-white, directional along the view axis, in camera space: it moves with the camera."""
+The fitted camera (:func:`fitted_camera`): it looks at the centre c of the box around the
+meshes' world-space vertices, with +y up and fovy 45°, from the three-quarter direction
+(azimuth 45°, elevation 30°: d = (cos 30° sin 45°, sin 30°, cos 30° cos 45°)), at the least
+distance along d from which all eight corners of the box lie within the middle 90 % of the
+frame (both ways, for the image's aspect ratio); near is half the distance to the nearest
+corner, far twice the distance to the farthest (measured along the view axis).
+The headlight (:data:`HEADLIGHT`) is the lecture's default light, white, directional along
+the view axis, in camera space: it moves with the camera."""
 
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from ..scene import Camera, Light, Scene
 from . import geometry
 
 FOVY = 45.0
+FILL = 0.9  # the box's corners within the middle 90 % of the frame's width and height
 AZIMUTH, ELEVATION = 45.0, 30.0  # degrees: the three-quarter view
 HEADLIGHT = Light(position=(0.0, 0.0, 1.0, 0.0), space="camera")
 
@@ -56,14 +58,22 @@ def bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
 def fitted_camera(lo: np.ndarray, hi: np.ndarray, aspect: float) -> Camera:
     """The three-quarter view of the box [lo, hi] (see the module docstring)."""
     c = (lo + hi) / 2
-    r = float(np.linalg.norm(hi - lo)) / 2 or 1.0  # a single point: a unit sphere about it
-    half_y = math.radians(FOVY) / 2
-    half = min(half_y, math.atan(aspect * math.tan(half_y)))
-    dist = r / math.sin(half)
     az, el = math.radians(AZIMUTH), math.radians(ELEVATION)
     d = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
+    right = np.cross(-d, (0.0, 1.0, 0.0))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -d)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])]) - c
+    x, y, z = np.abs(corners @ right), np.abs(corners @ up), corners @ d
+    tan_y = math.tan(math.radians(FOVY) / 2) * FILL
+    dist = float(np.max(z + np.maximum(x / (aspect * tan_y), y / tan_y)))
+    if dist <= float(np.max(z)):  # a box of no size: a unit distance
+        dist = float(np.max(z)) + 1.0
+    depth = dist - z  # each corner's distance in front of the eye
     return Camera(eye=tuple((c + dist * d).tolist()), center=tuple(c.tolist()),
-                  up=(0.0, 1.0, 0.0), fovy=FOVY, near=(dist - r) / 2, far=2 * (dist + r))
+                  up=(0.0, 1.0, 0.0), fovy=FOVY, near=float(depth.min()) / 2,
+                  far=2 * float(depth.max()))
 
 
 def defaults(written: Scene, prepared: Scene) -> dict:
