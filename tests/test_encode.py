@@ -13,7 +13,15 @@ from PIL import Image as PILImage
 
 from wgpu_shade import Image, Scene
 from wgpu_shade.cli import default_scene, main
-from wgpu_shade.encode import FORMATS, FormatError, encode, format_for, to_16bit
+from wgpu_shade.encode import (
+    FORMATS,
+    FormatError,
+    composite_rgb,
+    encode,
+    format_for,
+    needs,
+    to_16bit,
+)
 
 from .test_service import LIMITS, SMALL, ThreadServer
 
@@ -23,8 +31,12 @@ SCENE = {**SMALL, "render": {**SMALL["render"], "width": 24, "height": 16, "hdr"
 
 def decode(data: bytes, fmt: str) -> np.ndarray:
     """A file's samples, read by other libraries than the one that wrote it where possible."""
-    if fmt == "png":
+    if fmt in ("png", "jpeg", "webp"):
         return np.asarray(PILImage.open(io.BytesIO(data)))
+    if fmt in ("exr", "exr32"):  # the colour channels (tests/test_outputs.py reads Z)
+        from wgpu_shade.client import decode as decode_reply
+
+        return decode_reply(data, fmt)["hdr"].astype({"exr": np.float16}.get(fmt, np.float32))
     if fmt == "png16":
         w, h, rows, meta = pypng.Reader(bytes=data).asDirect()
         assert meta["bitdepth"] == 16 and meta["alpha"] and not meta["greyscale"]
@@ -33,8 +45,18 @@ def decode(data: bytes, fmt: str) -> np.ndarray:
 
 
 def expected(img: Image, fmt: str, output: str = "srgb") -> np.ndarray:
+    if fmt in ("jpeg", "webp"):  # JPEG is lossy: tests/test_outputs.py compares it by PSNR
+        return composite_rgb(img, output) if fmt == "webp" else None
     return {"png": img.color, "png16": to_16bit(img.hdr, output) if img.hdr is not None else None,
-            "hdr": img.hdr, "depth": img.depth, "rgba8": img.color}[fmt]
+            "hdr": img.hdr, "depth": img.depth, "rgba8": img.color, "eye_depth": img.eye_depth,
+            "exr": None if img.hdr is None else img.hdr.astype(np.float16),
+            "exr32": img.hdr}[fmt]
+
+
+def same(got: np.ndarray, want: np.ndarray | None, fmt: str) -> bool:
+    if fmt == "jpeg":
+        return got.ndim == 3 and got.shape[2] == 3
+    return got.dtype == want.dtype and np.array_equal(got, want)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +68,7 @@ def image(renderer) -> Image:
 def test_image_save_round_trips_every_format(image, tmp_path, fmt):
     path = image.save(tmp_path / f"x{FORMATS[fmt].suffix}", fmt)
     got, want = decode(path.read_bytes(), fmt), expected(image, fmt)
-    assert got.dtype == want.dtype and np.array_equal(got, want)
+    assert same(got, want, fmt)
 
 
 def test_png16_is_the_16bit_float_colour_and_rounds_to_the_8bit(renderer):
@@ -71,7 +93,7 @@ def test_suffix_picks_the_format(image, tmp_path):
 
 
 @pytest.mark.parametrize("name, fmt, says", [
-    ("x.jpg", None, "png (.png)"), ("x", None, "hdr (.npy)"), ("x.png", "tiff", "unknown format"),
+    ("x.tiff", None, "png (.png)"), ("x", None, "hdr (.npy)"), ("x.png", "tiff", "unknown format"),
     ("x.png", "hdr", "format hdr writes .npy files"), ("x.npy", "png16", "writes .png files")])
 def test_bad_names_are_clear_errors(image, tmp_path, name, fmt, says):
     with pytest.raises(FormatError) as e:
@@ -97,15 +119,15 @@ def test_cli_writes_every_format(renderer, tmp_path, fmt):
                  "--height", "30"]) == 0
     s = default_scene()
     want = renderer.render(s.model_copy(update={"render": s.render.model_copy(update={
-        "width": 40, "height": 30, "hdr": fmt in ("hdr", "png16"), "depth": fmt == "depth"})}))
+        "width": 40, "height": 30, "hdr": "hdr" in needs(fmt), "depth": "depth" in needs(fmt)})}))
     got = decode(out.read_bytes(), fmt)
-    assert np.array_equal(got, expected(want, fmt, s.output))
+    assert same(got, expected(want, fmt, s.output), fmt)
 
 
 def test_cli_bad_output_name_exits_2_naming_the_formats(tmp_path, capsys):
-    assert main(["render", "-o", str(tmp_path / "x.jpg")]) == 2
+    assert main(["render", "-o", str(tmp_path / "x.tiff")]) == 2
     err = capsys.readouterr().err
-    assert "x.jpg" in err and "png16 (.png)" in err and "Traceback" not in err
+    assert "x.tiff" in err and "png16 (.png)" in err and "Traceback" not in err
     assert main(["render", "-o", str(tmp_path / "x.png"), "--format", "depth"]) == 2
     assert "writes .npy files" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:  # argparse names the choices
