@@ -15,6 +15,7 @@ from PIL import Image as PILImage
 from scipy import ndimage
 
 from wgpu_shade import Scene, SceneError
+from wgpu_shade.assets import framing
 from wgpu_shade.assets.framing import HEADLIGHT
 from wgpu_shade.cli import main
 
@@ -128,3 +129,19 @@ def test_notes_and_info_say_what_was_chosen(tmp_path, capsys):
     assert "viewers show washed out" in capsys.readouterr().err
     assert main([*args, "--transparency", "exact"]) == 0
     assert "note:" not in capsys.readouterr().err  # nothing changed behind the user's back
+
+
+def test_file_boxes_are_kept_within_their_budget(tmp_path):
+    """The fitted camera needs each mesh file's box; it is kept (BOX_CACHE_ENTRIES files, by
+    name, modification time and size), and a file that changes is measured again."""
+    framing._file_box.cache_clear()
+    tri = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    for i in range(framing.BOX_CACHE_ENTRIES + 5):
+        path = tmp_path / f"t{i}.stl"
+        tri.copy().apply_scale(i + 1).export(path)
+        lo, hi = framing.bounds(Scene.parse({"meshes": [{"file": str(path)}]}))
+        assert np.allclose(hi, [i + 1, i + 1, 0])
+    assert framing._file_box.cache_info().currsize == framing.BOX_CACHE_ENTRIES
+    tri.copy().apply_scale(100).export(path)  # the last file, changed
+    assert np.allclose(framing.bounds(Scene.parse({"meshes": [{"file": str(path)}]}))[1],
+                       [100, 100, 0])

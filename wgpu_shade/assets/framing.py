@@ -8,8 +8,8 @@ lights), so every scene written before renders as it did.  ``"lights": []`` stil
 lights; a glTF file's own lights count as lights (no headlight then); the gl profile keeps
 OpenGL's defaults (no light), though its camera is fitted too.
 
-The fitted camera (:func:`fitted_camera`): it looks at the centre c of the box around the
-meshes' world-space vertices, with +y up and fovy 45°, from the three-quarter direction
+The fitted camera (:func:`fitted_camera`): it looks at the centre c of the world-space box
+around the meshes (:func:`bounds`), with +y up and fovy 45°, from the three-quarter direction
 (azimuth 45°, elevation 30°: d = (cos 30° sin 45°, sin 30°, cos 30° cos 45°)), at the least
 distance along d from which all eight corners of the box lie within the middle 90 % of the
 frame (both ways, for the image's aspect ratio); near is half the distance to the nearest
@@ -19,16 +19,20 @@ the view axis, in camera space: it moves with the camera."""
 
 from __future__ import annotations
 
+import functools
 import math
+from pathlib import Path
 
 import numpy as np
 
-from ..scene import Camera, Light, Scene
-from . import geometry
+from ..scene import Camera, Light, Mesh, Scene
+from ..scene.paths import resolve
+from . import geometry, meshfiles
 
 FOVY = 45.0
 FILL = 0.9  # the box's corners within the middle 90 % of the frame's width and height
 AZIMUTH, ELEVATION = 45.0, 30.0  # degrees: the three-quarter view
+BOX_CACHE_ENTRIES = 64  # mesh files whose boxes are kept (two 3-vectors each)
 HEADLIGHT = Light(position=(0.0, 0.0, 1.0, 0.0), space="camera")
 
 
@@ -41,18 +45,44 @@ def wants(scene: Scene) -> tuple[bool, bool]:
 
 
 def bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
-    """(min, max) corners of every mesh's world-space vertices, or None without meshes."""
+    """(min, max) corners of the world-space box around every mesh's model-space box (exact
+    for translations and scales; a rotated mesh's box is the box around its rotated box), or
+    None without meshes."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for i, mesh in enumerate(scene.meshes):
-        if mesh.vertices is not None:
-            pos = np.asarray(mesh.vertices, np.float64)
-        else:
-            pos = geometry.build(mesh, scene.base_dir, f"meshes.{i}").positions
-        if not len(pos):
+        box = _model_box(mesh, scene.base_dir, f"meshes.{i}")
+        if box is None:
             continue
-        world = pos @ mesh.transform.to_matrix()[:3, :3].T + mesh.transform.to_matrix()[:3, 3]
+        corners = np.array([[x, y, z, 1.0] for x in (box[0][0], box[1][0])
+                            for y in (box[0][1], box[1][1]) for z in (box[0][2], box[1][2])])
+        world = (corners @ mesh.transform.to_matrix().T)[:, :3]
         lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
     return None if not np.all(np.isfinite(lo)) else (lo, hi)
+
+
+def _box(pos: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    return (pos.min(0), pos.max(0)) if len(pos) else None
+
+
+@functools.lru_cache(maxsize=BOX_CACHE_ENTRIES)
+def _file_box(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """A mesh file's model-space box, from its parts as loaded (no normals made: for a large
+    file that is most of building it); kept by name, modification time and size."""
+    found = meshfiles.parts(meshfiles.load(Path(path)))
+    return _box(np.concatenate([np.asarray(p.vertices, np.float64) for p in found]))
+
+
+def _model_box(mesh: Mesh, base_dir: str | None, where: str):
+    if mesh.vertices is not None:
+        return _box(np.asarray(mesh.vertices, np.float64))
+    if mesh.file is not None:
+        path = resolve(mesh.file, base_dir, f"{where}.file")
+        try:
+            st = path.stat()
+            return _file_box(str(path), st.st_mtime_ns, st.st_size)
+        except Exception:  # let build say what is wrong with the file, as the renderers do
+            pass
+    return _box(geometry.build(mesh, base_dir, where).positions)
 
 
 def fitted_camera(lo: np.ndarray, hi: np.ndarray, aspect: float) -> Camera:
