@@ -88,9 +88,12 @@ Listed = BeforeValidator(_listed)
 RGBA = Annotated[tuple[Finite, Finite, Finite, Finite], BeforeValidator(_rgba)]
 Vec3 = Annotated[tuple[Finite, Finite, Finite], Listed]
 Vec4 = Annotated[tuple[Finite, Finite, Finite, Finite], Listed]
+_POSITION_DOC = ("[x, y, z, w]: w = 1 a point, w = 0 a direction (towards the light); "
+                 "[x, y, z] is a point (w = 1)")
 Position = Annotated[tuple[Finite, Finite, Finite, Finite], BeforeValidator(_point),
-                     Field(description="[x, y, z, w]: w = 1 a point, w = 0 a direction "
-                           "(towards the light); [x, y, z] is a point (w = 1)")]
+                     WithJsonSchema({"type": "array", "items": {"type": "number"},
+                                     "minItems": 3, "maxItems": 4,
+                                     "description": _POSITION_DOC})]
 
 WHITE = (1.0, 1.0, 1.0, 1.0)
 BLACK = (0.0, 0.0, 0.0, 1.0)
