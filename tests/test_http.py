@@ -152,11 +152,11 @@ def test_openapi_describes_what_the_service_takes(tmp_path):
 
 def test_every_error_reply_is_error_and_detail(tmp_path):
     with cli_server(tmp_path) as srv, srv.client() as c:
-        r = c.post("/render", json=SMALL, params={"format": "jpeg"})
+        r = c.post("/render", json=SMALL, params={"format": "tiff"})
         assert r.status_code == 422, r.text
         body = r.json()
         assert set(body) == {"error", "detail"} and body["error"] == "invalid_request", body
-        assert "format" in body["detail"] and "'jpeg'" in body["detail"]
+        assert "format" in body["detail"] and "'tiff'" in body["detail"]
         assert all(f in body["detail"] for f in ("png", "png16", "hdr", "depth"))
         assert failures(c)["invalid_request"] == 1
         r = c.get("/nowhere")

@@ -215,7 +215,7 @@ async def api_error(request: Request, e: ApiError) -> JSONResponse:
 
 
 async def invalid_parameters(request: Request, e: RequestValidationError) -> JSONResponse:
-    """FastAPI's own 422 (a query value: ``?format=jpeg``) as ``{"error", "detail"}``."""
+    """FastAPI's own 422 (a query value: ``?format=tiff``) as ``{"error", "detail"}``."""
     parts = []
     for err in e.errors():
         where, *names = [str(x) for x in err.get("loc", ())] or ["request"]
