@@ -5,6 +5,7 @@ through wgpu-py, measured against an exact float64 reference renderer.
 The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -> ``gpu`` (or
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
+from . import batch  # a callable module: wgpu_shade.batch(...)
 from .api import (
     ForkedDeviceError,
     Image,
@@ -19,6 +20,6 @@ from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSetting
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
     "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
-    "render", "render_reference",
+    "batch", "render", "render_reference",
 ]
 __version__ = "0.1.0"

@@ -1,6 +1,7 @@
 """Command line: ``wgpu-shade render [SCENE.json] -o out.png [--format F] [--reference] [--info]``,
-``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra) and
-``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``)."""
+``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra),
+``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``) and
+``wgpu-shade batch INPUTS... -o OUT_DIR [--set PATH=V1,V2]`` (many scenes, sweeps; ``batch``)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 from . import gallery, service
 from .api import NoAdapterError
+from .batch import cli as batch_cli
 from .encode import FORMATS, FormatError, format_for
 from .scene import Scene, SceneError
 
@@ -39,7 +41,22 @@ def _scene(args: argparse.Namespace, fmt: str) -> Scene:
         data = scene.model_dump(exclude_unset=True)
         data["render"] = {**data.get("render", {}), **overrides}
         scene = Scene.parse(data)
+    for text in args.sets:  # --set PATH=VALUE: the dotted paths of Scene.set
+        path, values = _assignment(text)
+        scene = scene.set(path, values[0])
     return scene
+
+
+def _assignment(text: str) -> tuple[str, list]:
+    from .scene.edit import PathError, parse_assignment
+
+    try:
+        path, values = parse_assignment(text)
+    except PathError as e:
+        raise SceneError(str(e)) from None
+    if len(values) != 1:
+        raise SceneError(f"--set {path}: render takes one value (batch sweeps several)")
+    return path, values
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -102,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
                         "in screen space (the lecture's scan-line rule)")
     r.add_argument("--msaa", type=int, choices=[1, 4])
     r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..405; 405: 1 nm)")
+    r.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE",
+                   help="set a dotted scene path to a JSON value, e.g. materials.m.shininess=10 "
+                        "(repeatable; after the options above)")
     s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
     service.add_arguments(s)
     sub.add_parser("bench", add_help=False,
@@ -110,7 +130,12 @@ def main(argv: list[str] | None = None) -> int:
     g = sub.add_parser("gallery", help="render the example gallery (examples/gallery/) to PNGs "
                                        "and an offline index.html")
     gallery.add_arguments(g)
+    b = sub.add_parser("batch", help="render many scenes and sweeps to a folder with a "
+                                     "manifest (local worker processes or Ray)")
+    batch_cli.add_arguments(b)
     args = p.parse_args(argv)
+    if args.command == "batch":
+        return batch_cli.main(args)
     if args.command == "serve":
         return service.main(args)
     if args.command == "gallery":

@@ -751,6 +751,19 @@ class Scene(_Model):
                              self.material_of(mesh.back_material or mesh.material)))
 
     # -- construction ---------------------------------------------------------------------
+    def set(self, path: str, value: Any) -> Scene:
+        """A new, validated Scene with the field at the dotted ``path`` (``render.shading``,
+        ``materials.m.shininess``, ``lights.0.position``) set to ``value``; this one is
+        unchanged.  A SceneError names the path's first unknown key (and the keys there) or the
+        invalid field."""
+        from .edit import PathError, assign
+
+        try:
+            data = assign(self.model_dump(exclude_unset=True), self.model_dump(), path, value)
+        except PathError as e:
+            raise SceneError(str(e)) from None
+        return Scene.parse(data)
+
     @classmethod
     def parse(cls, data: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
         """A Scene from a Scene, a dict, a JSON string or a JSON file path."""

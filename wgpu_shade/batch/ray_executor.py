@@ -1,0 +1,151 @@
+"""The Ray executor: Ray actors, each holding one Renderer, fed by the driver with at most
+``Limits.in_flight_per_worker`` tasks each.  Ray restarts an actor whose process dies (up to
+``max_restarts``); the driver resubmits the tasks it lost and counts their attempts, so a
+SIGKILL costs a retry, not an image.  Results (the encoded files) come back to the driver,
+which writes them.  Ray (the ``ray`` extra) is imported only when a batch uses it."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+from ..api import NoAdapterError
+from .executor import Limits, Outcome, Retries
+from .inputs import UsageError
+from .work import Task, render_task, worker_id
+
+DEFAULT_ACTORS = 2
+MAX_RESTARTS = 16  # of one actor, by Ray
+
+
+class RenderActor:
+    """One device in the cluster (made a Ray actor class by :func:`_actor_class`)."""
+
+    def __init__(self, adapter: str = "auto"):
+        from ..api import Renderer
+
+        self.adapter = adapter
+        self.renderer = Renderer(adapter)
+
+    def pid(self) -> int:
+        return os.getpid()
+
+    def render(self, task: Task):
+        result = render_task(self.renderer, task)
+        if result.internal:
+            from ..api import Renderer
+
+            self.renderer = Renderer(self.adapter)
+        return result
+
+
+def import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise UsageError("--executor ray needs Ray: pip install 'wgpu-shade[ray]'") from None
+    return ray
+
+
+def connect(address: str | None, num_cpus: int | None = None) -> Any:
+    """Ray, connected: to ``address`` ("auto": the cluster this machine belongs to), or a
+    local cluster started here when None (and Ray is not initialised yet)."""
+    ray = import_ray()
+    if not ray.is_initialized():
+        kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if address is None:
+            kw["num_cpus"] = num_cpus
+        ray.init(address=address, **kw)
+    return ray
+
+
+class RayExecutor:
+    def __init__(self, workers: int = DEFAULT_ACTORS, limits: Limits | None = None,
+                 address: str | None = None, gpus_per_worker: float = 0.0,
+                 cpus_per_worker: float = 1.0, adapter: str = "auto"):
+        if workers < 1:
+            raise ValueError(f"workers: {workers} (allowed range >= 1)")
+        if gpus_per_worker < 0 or cpus_per_worker < 0:
+            raise ValueError("gpus_per_worker / cpus_per_worker: allowed range >= 0")
+        self.workers, self.limits = workers, limits or Limits()
+        self.address, self.adapter = address, adapter
+        self.gpus, self.cpus = gpus_per_worker, cpus_per_worker
+        self.in_flight = workers * self.limits.in_flight_per_worker
+        self.max_seen_in_flight = 0
+        self.actors: list[Any] = []
+        self.driver = worker_id()
+
+    def pids(self) -> list[int]:
+        """The actors' process ids (asked of the actors: the fault test kills one)."""
+        ray = import_ray()
+        return ray.get([a.pid.remote() for a in self.actors], timeout=self.limits.worker_start_s)
+
+    def _start(self, ray: Any) -> None:
+        cls = ray.remote(max_restarts=MAX_RESTARTS, max_task_retries=0)(RenderActor)
+        self.actors = [cls.options(num_cpus=self.cpus, num_gpus=self.gpus).remote(self.adapter)
+                       for _ in range(self.workers)]
+        try:
+            ray.get([a.pid.remote() for a in self.actors], timeout=self.limits.worker_start_s)
+        except ray.exceptions.GetTimeoutError:
+            raise RuntimeError(f"Ray actors not ready within {self.limits.worker_start_s} s "
+                               "(does the cluster have the CPUs / GPUs asked for?)") from None
+        except ray.exceptions.RayActorError as e:
+            raise NoAdapterError(f"a Ray actor could not make its device: {e}") from None
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
+        ray = connect(self.address, None)
+        self._start(ray)
+        queue = Retries(tasks, self.limits.max_attempts)
+        try:
+            yield from self._loop(ray, queue)
+        finally:
+            for a in self.actors:
+                ray.kill(a)
+            self.actors = []
+
+    def _loop(self, ray: Any, queue: Retries) -> Iterator[Outcome]:
+        pending: dict[Any, tuple[int, Task, float]] = {}  # ref -> (actor, task, deadline)
+        load = [0] * len(self.actors)
+        per = self.limits.in_flight_per_worker
+        while True:
+            for i, actor in enumerate(self.actors):
+                while load[i] < per and (task := queue.next()) is not None:
+                    deadline = time.monotonic() + self.limits.hard_deadline_s(load[i] + 1)
+                    pending[actor.render.remote(task)] = (i, task, deadline)
+                    load[i] += 1
+            self.max_seen_in_flight = max(self.max_seen_in_flight, len(pending))
+            if not pending:
+                return
+            soonest = min(d for _, _, d in pending.values())
+            ready, _ = ray.wait(list(pending), num_returns=1,
+                                timeout=max(0.0, soonest - time.monotonic()))
+            for ref in ready:
+                i, task, _ = pending.pop(ref)
+                load[i] -= 1
+                out = self._get(ray, ref, task, queue)
+                if out is not None:
+                    yield out
+            yield from self._overdue(ray, pending, load, queue)
+
+    def _get(self, ray: Any, ref: Any, task: Task, queue: Retries) -> Outcome | None:
+        try:
+            return queue.outcome(task, ray.get(ref))
+        except (ray.exceptions.RayActorError, ray.exceptions.ActorUnavailableError) as e:
+            return queue.failed(task, f"the Ray actor died ({type(e).__name__})")
+
+    def _overdue(self, ray: Any, pending: dict, load: list[int],
+                 queue: Retries) -> Iterator[Outcome]:
+        """A task past its hard deadline: its actor is killed (Ray restarts it) and every task
+        it held is resubmitted (or failed, out of attempts)."""
+        now = time.monotonic()
+        hung = {i for i, _, d in pending.values() if d < now}
+        for i in hung:
+            ray.kill(self.actors[i], no_restart=False)
+        for ref in [r for r, (i, _, _) in pending.items() if i in hung]:
+            i, task, _ = pending.pop(ref)
+            load[i] -= 1
+            out = queue.failed(task, "no answer within the hard deadline")
+            if out is not None:
+                yield out

@@ -1,0 +1,205 @@
+"""The driver: expand the inputs and the sweep, skip what an earlier run finished (manifest row
+ok, file still matching its hash, same recipe), validate each scene here (a bad one is an error
+row), feed the rest to an executor, and write each result atomically with its manifest row."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..encode import FORMATS
+from ..scene import Scene, SceneError
+from ..scene.edit import PathError, assign
+from .executor import Executor, Limits, Outcome
+from .inputs import Source, UsageError, expand
+from .manifest import Manifest, remove_temporaries, sha256_file, write_atomic
+from .sweep import Item, items, parse_sets
+from .work import Task
+
+# what a format needs the render to keep (as cli.py's render does)
+FORMAT_NEEDS: dict[str, dict[str, Any]] = {"hdr": {"render.hdr": True},
+                                           "png16": {"render.hdr": True},
+                                           "depth": {"render.depth": True}}
+
+
+@dataclass
+class Summary:
+    """What a batch did: its items' manifest rows (in order), and counts."""
+
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    rendered: int = 0  # ok rows written by this run
+    skipped: int = 0  # ok rows an earlier run left, file and hash checked
+    failed: int = 0
+    seconds: float = 0.0
+    max_in_flight: int = 0
+    replaced: int = 0
+
+    @property
+    def ok(self) -> int:
+        return self.rendered + self.skipped
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.failed == 0 else 1
+
+    @property
+    def manifest(self) -> Path:
+        return self.out_dir / "manifest.jsonl"
+
+
+@dataclass
+class Plan:
+    """A batch before it runs: its items, the settings applied to every scene, its format."""
+
+    items: list[Item]
+    fmt: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+    transform: Callable[[Scene], Scene] | None = None
+
+    @property
+    def suffix(self) -> str:
+        return FORMATS[self.fmt].suffix
+
+    def recipe(self, item: Item) -> str:
+        """What the output depends on: the scene text, its values, the overrides, the format
+        (and a transform's ``key``); a row whose recipe differs is rendered again."""
+        spec = json.dumps([item.source.digest, item.values, self.overrides, self.fmt,
+                           getattr(self.transform, "key", None)], sort_keys=True, default=str)
+        return hashlib.sha256(spec.encode()).hexdigest()[:16]
+
+    def scene(self, item: Item) -> Scene:
+        """The item's validated scene (SceneError naming the field otherwise)."""
+        src: Source = item.source
+        try:
+            data = json.loads(src.text)
+        except json.JSONDecodeError as e:
+            raise SceneError(f"scene is not valid JSON: {e}") from None
+        if not isinstance(data, dict):
+            raise SceneError("a scene must be a JSON object")
+        scene = Scene.parse(data, src.base_dir)
+        changes = {**FORMAT_NEEDS.get(self.fmt, {}), **self.overrides, **item.values}
+        if changes:
+            given, full = scene.model_dump(exclude_unset=True), scene.model_dump()
+            try:
+                for path, value in changes.items():
+                    given = assign(given, full, path, value)
+            except PathError as e:
+                raise SceneError(str(e)) from None
+            scene = Scene.parse(given)
+        return self.transform(scene) if self.transform else scene
+
+
+def make_plan(inputs: Sequence[str | Path], sets: Sequence[str] = (),
+              overrides: dict[str, Any] | None = None, fmt: str = "png",
+              transform: Callable[[Scene], Scene] | None = None) -> Plan:
+    if fmt not in FORMATS:
+        raise UsageError(f"--format {fmt!r}: use one of {', '.join(FORMATS)}")
+    parsed = parse_sets(sets)
+    single = {p: v[0] for p, v in parsed if len(v) == 1}  # one value: a setting, not a sweep
+    sweep = [(p, v) for p, v in parsed if len(v) > 1]
+    its = items(expand(inputs), sweep)
+    if single:
+        its = [Item(i.source, {**i.values, **single}, i.name) for i in its]
+    return Plan(its, fmt, dict(overrides or {}), transform)
+
+
+def _row(plan: Plan, item: Item, **kw: Any) -> dict[str, Any]:
+    return {"name": item.name, "input": item.source.label, "values": item.values,
+            "output": item.name + plan.suffix, "format": plan.fmt, "status": "ok", "error": None,
+            "sha256": None, "bytes": None, "ms": None, "variant": None, "worker": None,
+            "attempts": 0, "recipe": plan.recipe(item), **kw}
+
+
+def _finished(row: dict | None, plan: Plan, item: Item, out_dir: Path) -> bool:
+    return (row is not None and row.get("status") == "ok"
+            and row.get("output") == item.name + plan.suffix
+            and row.get("recipe") == plan.recipe(item)
+            and sha256_file(out_dir / row["output"]) == row.get("sha256"))
+
+
+class _Driver:
+    def __init__(self, plan: Plan, out_dir: Path, limits: Limits, progress: bool):
+        self.plan, self.out_dir, self.limits = plan, out_dir, limits
+        self.manifest = Manifest(out_dir)
+        self.rows: dict[int, dict[str, Any]] = {}
+        self.summary = Summary(out_dir, [])
+        self.progress = progress
+        self.bar: Any = None
+
+    def todo(self) -> list[int]:
+        done = self.manifest.load()
+        keys = []
+        for k, item in enumerate(self.plan.items):
+            row = done.get(item.name)
+            if _finished(row, self.plan, item, self.out_dir):
+                self.rows[k] = row
+                self.summary.skipped += 1
+            else:
+                keys.append(k)
+        return keys
+
+    def tasks(self, keys: list[int]) -> Iterator[Task]:
+        """The valid scenes' tasks; an invalid scene's error row is written on the way."""
+        for k in keys:
+            item = self.plan.items[k]
+            try:
+                scene = self.plan.scene(item)
+            except SceneError as e:
+                self.record(k, _row(self.plan, item, status="error", error=str(e),
+                                    output=None))
+                continue
+            yield Task(k, scene, self.plan.fmt, self.limits.item_timeout_s)
+
+    def record(self, k: int, row: dict[str, Any]) -> None:
+        self.rows[k] = row
+        self.manifest.append(row)
+        if row["status"] == "ok":
+            self.summary.rendered += 1
+        else:
+            self.summary.failed += 1
+        if self.bar is not None:
+            self.bar.update(1)
+
+    def finish(self, o: Outcome) -> None:
+        item, r = self.plan.items[o.task.key], o.result
+        common = {"ms": round(r.ms, 3), "variant": r.variant, "worker": r.worker,
+                  "attempts": o.attempts}
+        if r.data is None:
+            self.record(o.task.key, _row(self.plan, item, status="error", error=r.error,
+                                         output=None, **common))
+            return
+        write_atomic(self.out_dir / (item.name + self.plan.suffix), r.data)
+        self.record(o.task.key, _row(self.plan, item, sha256=hashlib.sha256(r.data).hexdigest(),
+                                     bytes=len(r.data), **common))
+
+    def run(self, executor: Executor) -> Summary:
+        t0 = time.perf_counter()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        remove_temporaries(self.out_dir)
+        keys = self.todo()
+        if self.progress and keys:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=len(keys), unit="img", file=sys.stderr, desc="batch",
+                            dynamic_ncols=True)
+        try:
+            if keys:
+                for outcome in executor.run(self.tasks(keys)):
+                    self.finish(outcome)
+        finally:
+            if self.bar is not None:
+                self.bar.close()
+            self.manifest.compact([i.name for i in self.plan.items])
+        s = self.summary
+        s.rows = [self.rows[k] for k in sorted(self.rows)]
+        s.seconds = time.perf_counter() - t0
+        s.max_in_flight = executor.max_seen_in_flight
+        s.replaced = getattr(executor, "replaced", 0)
+        return s
