@@ -39,6 +39,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                       "random token, printed at start")
     auth.add_argument("--no-auth", action="store_true",
                       help=f"serve without a token on any address (ignores {TOKEN_ENV})")
+    ray = p.add_argument_group("Ray Serve (the ray extra)")
+    ray.add_argument("--ray", action="store_true",
+                     help="serve the same app as a Ray Serve deployment (see --replicas)")
+    ray.add_argument("--replicas", type=int, default=2,
+                     help="--ray: replicas, each with its own device (default 2)")
+    ray.add_argument("--ray-address", help="--ray: 'auto' or a cluster address (default: a "
+                     "local cluster on this machine)")
+    ray.add_argument("--gpus-per-replica", type=float, default=0.0,
+                     help="--ray: GPUs each replica asks Ray for")
     for f in fields(ServiceConfig):
         p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), metavar="N",
                        help=f"default {f.default} (env {ENV_PREFIX}{f.name.upper()})")
@@ -105,6 +114,14 @@ def main(args: argparse.Namespace) -> int:
              if getattr(args, f.name) is not None}
     config = replace(ServiceConfig.from_env(), **given)
     token = None if args.no_auth else args.token or os.environ.get(TOKEN_ENV) or None
+    if args.ray:
+        from .ray_serve import serve_ray
+
+        required = required_token(args.host, token, args.no_auth)
+        _announce(args.host, token, required)
+        serve_ray(args.host, args.port, args.replicas, config, required, args.ray_address,
+                  args.gpus_per_replica)
+        return 0
     serve(args.host, args.port, args.workers, config, args.log_level, args.access_log,
           token=token, no_auth=args.no_auth)
     return 0
