@@ -9,10 +9,12 @@ SIZE = 64
 BAD = "s06"  # render.shading: "bogus"
 
 
-def scene(shininess: float, shading: str, color: float) -> dict:
-    return {"render": {"width": SIZE, "height": SIZE, "shading": shading},
+def scene(shininess: float, shading: str, color: float, size: int = SIZE,
+          lights: int = 1) -> dict:
+    """A lit sphere; ``size`` and ``lights`` make it slower to render (the fault tests)."""
+    return {"render": {"width": size, "height": size, "shading": shading},
             "camera": {"eye": [0, 0, 4]},
-            "lights": [{"position": [1, 1, 2, 0]}],
+            "lights": [{"position": [1, 1, 2 + i, 0]} for i in range(lights)],
             "materials": {"m": {"diffuse": [color, 0.3, 1 - color, 1], "specular": [1, 1, 1, 1],
                                 "shininess": shininess}},
             "meshes": [{"primitive": "sphere", "subdivisions": 2, "material": "m"}]}

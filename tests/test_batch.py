@@ -193,12 +193,12 @@ def wait_for(cond, timeout: float, what: str) -> None:
     deadline = time.monotonic() + timeout
     while not cond():
         assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
-        time.sleep(0.05)
+        time.sleep(0.01)
 
 
 def test_a_killed_worker_is_replaced_and_its_item_retried(renderer, tmp_path):
     base = tmp_path / "base.json"
-    base.write_text(json.dumps(scene(10, "phong", 0.5)))
+    base.write_text(json.dumps(scene(10, "phong", 0.5, size=256, lights=8)))  # ~70 ms each
     out = tmp_path / "out"
     ex = LocalExecutor(2)
     sets = ["materials.m.shininess=" + ",".join(str(v) for v in range(2, 26, 2))]  # 12 items

@@ -1,8 +1,11 @@
 """The Ray executor: Ray actors, each holding one Renderer, fed by the driver with at most
 ``Limits.in_flight_per_worker`` tasks each.  Ray restarts an actor whose process dies (up to
-``max_restarts``); the driver resubmits the tasks it lost and counts their attempts, so a
-SIGKILL costs a retry, not an image.  Results (the encoded files) come back to the driver,
-which writes them.  Ray (the ``ray`` extra) is imported only when a batch uses it."""
+``MAX_RESTARTS``) and retries the tasks it held (``max_task_retries``), so a SIGKILL costs a
+retry, not an image; the driver sees a retry as a result from another process than the actor
+had when the task was sent (each result names its process), and counts it in the row's
+attempts.  A task Ray gives up on is sent again by the driver, up to ``Limits.max_attempts``.
+Results (the encoded files) come back to the driver, which writes them.  Ray (the ``ray``
+extra) is imported only when a batch uses it."""
 
 from __future__ import annotations
 
@@ -75,19 +78,26 @@ class RayExecutor:
         self.in_flight = workers * self.limits.in_flight_per_worker
         self.max_seen_in_flight = 0
         self.actors: list[Any] = []
+        self._pids: list[int] = []  # each actor's process, as its last result named it
         self.driver = worker_id()
 
     def pids(self) -> list[int]:
-        """The actors' process ids (asked of the actors: the fault test kills one)."""
-        ray = import_ray()
-        return ray.get([a.pid.remote() for a in self.actors], timeout=self.limits.worker_start_s)
+        """The actors' process ids, asked of them at start (the fault test kills one)."""
+        return list(self._pids)
 
-    def _start(self, ray: Any) -> None:
-        cls = ray.remote(max_restarts=MAX_RESTARTS, max_task_retries=0)(RenderActor)
+    def start(self) -> None:
+        """Connects to Ray and starts the actors (each makes its device); ``run`` does it when
+        it has not been done."""
+        if self.actors:
+            return
+        ray = connect(self.address, None)
+        cls = ray.remote(max_restarts=MAX_RESTARTS,
+                         max_task_retries=self.limits.max_attempts - 1)(RenderActor)
         self.actors = [cls.options(num_cpus=self.cpus, num_gpus=self.gpus).remote(self.adapter)
                        for _ in range(self.workers)]
         try:
-            ray.get([a.pid.remote() for a in self.actors], timeout=self.limits.worker_start_s)
+            self._pids = ray.get([a.pid.remote() for a in self.actors],
+                                 timeout=self.limits.worker_start_s)
         except ray.exceptions.GetTimeoutError:
             raise RuntimeError(f"Ray actors not ready within {self.limits.worker_start_s} s "
                                "(does the cluster have the CPUs / GPUs asked for?)") from None
@@ -95,8 +105,8 @@ class RayExecutor:
             raise NoAdapterError(f"a Ray actor could not make its device: {e}") from None
 
     def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
-        ray = connect(self.address, None)
-        self._start(ray)
+        ray = import_ray()
+        self.start()
         queue = Retries(tasks, self.limits.max_attempts)
         try:
             yield from self._loop(ray, queue)
@@ -106,25 +116,30 @@ class RayExecutor:
             self.actors = []
 
     def _loop(self, ray: Any, queue: Retries) -> Iterator[Outcome]:
-        pending: dict[Any, tuple[int, Task, float]] = {}  # ref -> (actor, task, deadline)
+        pending: dict[Any, tuple[int, Task, float, int]] = {}  # ref -> (actor, task, deadline,
+        # the actor's process when sent)
         load = [0] * len(self.actors)
         per = self.limits.in_flight_per_worker
         while True:
             for i, actor in enumerate(self.actors):
                 while load[i] < per and (task := queue.next()) is not None:
                     deadline = time.monotonic() + self.limits.hard_deadline_s(load[i] + 1)
-                    pending[actor.render.remote(task)] = (i, task, deadline)
+                    pending[actor.render.remote(task)] = (i, task, deadline, self._pids[i])
                     load[i] += 1
             self.max_seen_in_flight = max(self.max_seen_in_flight, len(pending))
             if not pending:
                 return
-            soonest = min(d for _, _, d in pending.values())
+            soonest = min(p[2] for p in pending.values())
             ready, _ = ray.wait(list(pending), num_returns=1,
                                 timeout=max(0.0, soonest - time.monotonic()))
             for ref in ready:
-                i, task, _ = pending.pop(ref)
+                i, task, _, pid = pending.pop(ref)
                 load[i] -= 1
                 out = self._get(ray, ref, task, queue)
+                if out is not None and out.result.worker != "-":
+                    now = int(out.result.worker.rsplit(":", 1)[1])
+                    out.attempts += now != pid  # Ray ran it again on the restarted actor
+                    self._pids[i] = now
                 if out is not None:
                     yield out
             yield from self._overdue(ray, pending, load, queue)
@@ -140,11 +155,11 @@ class RayExecutor:
         """A task past its hard deadline: its actor is killed (Ray restarts it) and every task
         it held is resubmitted (or failed, out of attempts)."""
         now = time.monotonic()
-        hung = {i for i, _, d in pending.values() if d < now}
+        hung = {p[0] for p in pending.values() if p[2] < now}
         for i in hung:
             ray.kill(self.actors[i], no_restart=False)
-        for ref in [r for r, (i, _, _) in pending.items() if i in hung]:
-            i, task, _ = pending.pop(ref)
+        for ref in [r for r, p in pending.items() if p[0] in hung]:
+            i, task, _, _ = pending.pop(ref)
             load[i] -= 1
             out = queue.failed(task, "no answer within the hard deadline")
             if out is not None:
