@@ -255,3 +255,26 @@ def test_resume_after_a_killed_batch_renders_the_rest_once(renderer, tmp_path):
     r = final["base__materials.m.shininess=30"]
     want = Scene.parse(base).set("materials.m.shininess", 30)
     assert (out / r["output"]).read_bytes() == expected_png(renderer, want)
+
+
+def test_a_hung_worker_is_killed_at_the_hard_deadline(tmp_path):
+    base = tmp_path / "base.json"
+    base.write_text(json.dumps(scene(10, "phong", 0.5, size=256, lights=8)))
+    out = tmp_path / "out"
+    limits = Limits(item_timeout_s=10.0, kill_grace_s=1.0)  # first renders compile: ~3-5 s
+    ex = LocalExecutor(1, limits)
+    sets = ["materials.m.shininess=" + ",".join(str(v) for v in range(2, 26, 2))]  # 12 items
+    t, box = run_in_thread(lambda: wgpu_shade.batch(base, out, sets=sets, executor=ex,
+                                                    limits=limits))
+    wait_for(lambda: len(rows(out)) >= 1, 180, "a row")
+    (victim,) = ex.pids()
+    os.kill(victim, signal.SIGSTOP)  # alive, and silent: only the deadline can tell
+    t0 = time.monotonic()
+    wait_for(lambda: ex.replaced >= 1, 60, "the hung worker replaced")
+    assert time.monotonic() - t0 < limits.hard_deadline_s() + 5
+    t.join(180)
+    s = box["result"]
+    assert s.exit_code == 0 and s.rendered == 12, [r["error"] for r in s.rows]
+    assert [r["attempts"] for r in s.rows].count(2) == 1
+    with pytest.raises(ProcessLookupError):  # killed, not left stopped
+        os.kill(victim, 0)
