@@ -44,11 +44,11 @@ from wgpu_shade.batch import Limits, LocalExecutor  # noqa: E402
 from wgpu_shade.encode import encode  # noqa: E402
 
 SETS = ["materials.m.shininess=3,10,40,160", "render.shading=flat,gouraud,phong",
-        "lights.0.diffuse=[1,1,1,1],[1,0.5,0.5,1],[0.5,1,0.5,1],[0.5,0.5,1,1]"]
+        "lights.0.diffuse=[0.3,0.3,0.3,1],[0.6,0.2,0.2,1],[0.2,0.6,0.2,1],[0.2,0.2,0.6,1]"]
 SCENE = {"render": {"width": 256, "height": 256},
          "camera": {"eye": [0, 1.5, 4.5], "center": [0, 0, 0]},
-         "lights": [{"position": p} for p in ([2, 2, 3, 1], [-2, 1, 3, 1], [0, 3, 1, 1],
-                                              [0, 0, 4, 0])],
+         "lights": [{"position": p, "diffuse": [0.3, 0.3, 0.3, 1], "specular": [0.4, 0.4, 0.4, 1]}
+                    for p in ([2, 2, 3, 1], [-2, 1, 3, 1], [0, 3, 1, 1], [0, 0, 4, 0])],
          "materials": {"m": {"diffuse": [0.7, 0.5, 0.3, 1], "specular": [1, 1, 1, 1]},
                        "floor": {"diffuse": [0.5, 0.5, 0.5, 1]}},
          "meshes": [{"primitive": "sphere", "subdivisions": 4, "material": "m"},
