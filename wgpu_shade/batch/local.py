@@ -113,7 +113,10 @@ class LocalExecutor:
                 s.task = task
                 s.deadline = now + self.limits.hard_deadline_s() + (
                     0 if s.ready else self.limits.worker_start_s)
-                s.conn.send(task)
+                try:
+                    s.conn.send(task)
+                except OSError:  # it died just now: its sentinel fires, the task is retried
+                    pass
         busy = sum(s.task is not None for s in self._slots)
         self.max_seen_in_flight = max(self.max_seen_in_flight, busy)
 
