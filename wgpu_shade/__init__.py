@@ -6,6 +6,7 @@ The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
 from .api import (
+    VERSION,
     ForkedDeviceError,
     Image,
     NoAdapterError,
@@ -19,13 +20,17 @@ from .scene import Camera, Fog, Light, LightModel, Material, Mesh, RenderSetting
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",
     "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
-    "render", "render_reference", "tune",
+    "batch", "render", "render_reference", "tune",
 ]
-__version__ = "0.1.0"
+__version__ = VERSION
 
 
 def __getattr__(name: str):
-    # the tuner (wgpu_shade.tuning) is imported on first use, so a render's start does not pay
+    # batch and the tuner are imported on first use, so a render's start does not pay for them
+    if name == "batch":
+        from .batching import batch
+
+        return batch
     if name == "tune":
         from .tuning import tune
 

@@ -4,6 +4,8 @@ mesh's triangles without building it where the count is known)."""
 
 from __future__ import annotations
 
+import threading
+from importlib import metadata
 from pathlib import Path
 
 from . import assets
@@ -12,7 +14,13 @@ from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
 from .scene import Mesh, Scene, SceneError
 
+try:  # one place for the version: pyproject.toml, through the installed metadata
+    VERSION = metadata.version("wgpu-shade")
+except metadata.PackageNotFoundError:  # run from a source tree that is not installed
+    VERSION = "0+unknown"
+
 _default: Renderer | None = None
+_default_lock = threading.Lock()  # two threads' first render make one Renderer, not two
 
 
 def render_reference(scene: Scene | dict | str | Path, **kwargs) -> Image:
@@ -28,8 +36,9 @@ def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     global _default
     if reference:
         return render_reference(scene)
-    if _default is None:
-        _default = Renderer()
+    with _default_lock:
+        if _default is None:
+            _default = Renderer()
     return _default.render(scene)
 
 

@@ -1,7 +1,9 @@
 """Command line: ``wgpu-shade render [SCENE.json | MESH] -o out.png [--format F] [--reference]
-[--info] [--dump-scene]``,
-``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra) and
-``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``)."""
+[--info] [--dump-scene] [--set PATH=VALUE]``,
+``wgpu-shade serve [--host 127.0.0.1] [--port 8000]`` (the HTTP service, ``service`` extra),
+``wgpu-shade gallery OUT_DIR [--size N]`` (the example gallery, ``examples/gallery/``),
+``wgpu-shade batch INPUTS... -o OUT_DIR [--set PATH=V1,V2]`` (many scenes, sweeps) and
+``wgpu-shade tune SCENE --max-rmse R`` (the cheapest settings within an error budget)."""
 
 from __future__ import annotations
 
@@ -37,7 +39,22 @@ def _scene(args: argparse.Namespace, fmt: str) -> Scene:
         data = scene.model_dump(exclude_unset=True)
         data["render"] = {**data.get("render", {}), **overrides}
         scene = Scene.parse(data)
+    for text in args.sets:  # --set PATH=VALUE: the dotted paths of Scene.set
+        path, values = _assignment(text)
+        scene = scene.set(path, values[0])
     return scene
+
+
+def _assignment(text: str) -> tuple[str, list]:
+    from .scene.edit import PathError, parse_assignment
+
+    try:
+        path, values = parse_assignment(text)
+    except PathError as e:
+        raise SceneError(str(e)) from None
+    if len(values) != 1:
+        raise SceneError(f"--set {path}: render takes one value (batch sweeps several)")
+    return path, values
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -79,14 +96,7 @@ def _bench(argv: list[str]) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["bench"]:  # every later argument is the benchmark's own
-        return _bench(argv[1:])
-    p = argparse.ArgumentParser(prog="wgpu-shade", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("render", help="render a scene (default: the built-in one) or a mesh "
-                                      "file to PNG, JPEG, WebP, OpenEXR or .npy")
+def _add_render_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("scene", nargs="?", type=Path,
                    help="scene JSON file, or a mesh file (" + ", ".join(render_cli.MESH_SUFFIXES)
                    + ") rendered with a fitted camera and a headlight")
@@ -116,38 +126,55 @@ def main(argv: list[str] | None = None) -> int:
                    help="defaults: standard, or gl (OpenGL 2.1's: linear output, no blending)")
     r.add_argument("--depth", action="store_true",
                    help="also render depth: an .exr gets a Z channel (eye-space depth)")
-    # serve's and gallery's modules are imported only for those commands (a render's start)
-    command = argv[0] if argv else None
-    s = sub.add_parser("serve", help="the HTTP rendering service (FastAPI + uvicorn)")
-    if command == "serve":
-        from . import service
+    r.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE",
+                   help="set a dotted scene path to a JSON value, e.g. materials.m.shininess=10 "
+                        "(repeatable; after the options above)")
 
-        service.add_arguments(s)
+
+# the other commands, each in its own module, imported only when it runs (a render's start)
+FRONT_ENDS = {
+    "serve": "the HTTP rendering service (FastAPI + uvicorn)",
+    "gallery": "render the example gallery (examples/gallery/) to PNGs and an offline index.html",
+    "tune": "the cheapest settings within an error budget (or the most accurate within a frame "
+            "time), measured on the scene against the float64 reference",
+    "batch": "render many scenes and sweeps to a folder with a manifest (local worker processes "
+             "or Ray)",
+}
+
+
+def _front_end(command: str):
+    """The module of a command of FRONT_ENDS: it has add_arguments(parser) and main(args)."""
+    if command == "serve":
+        from . import service as module
+    elif command == "gallery":
+        from . import gallery as module
+    elif command == "tune":
+        from .tuning import cli as module
+    else:
+        from .batching import cli as module
+    return module
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["bench"]:  # every later argument is the benchmark's own
+        return _bench(argv[1:])
+    p = argparse.ArgumentParser(prog="wgpu-shade", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    _add_render_arguments(sub.add_parser(
+        "render", help="render a scene (default: the built-in one) or a mesh file to PNG, "
+                       "JPEG, WebP, OpenEXR or .npy"))
     sub.add_parser("bench", add_help=False,
                    help="speed against accuracy benchmark (benchmarks/tradeoff.py; "
                         "`wgpu-shade bench --help`)")
-    g = sub.add_parser("gallery", help="render the example gallery (examples/gallery/) to PNGs "
-                                       "and an offline index.html")
-    if command == "gallery":
-        from . import gallery
-
-        gallery.add_arguments(g)
-    t = sub.add_parser("tune", help="the cheapest settings within an error budget (or the most "
-                       "accurate within a frame time), measured on the scene against the "
-                       "float64 reference")
-    if command == "tune":
-        from .tuning import cli as tune_cli
-
-        tune_cli.add_arguments(t)
+    command = argv[0] if argv else None
+    for name, help_text in FRONT_ENDS.items():
+        parser = sub.add_parser(name, help=help_text)
+        if name == command:  # only the command that runs imports its module
+            _front_end(name).add_arguments(parser)
     args = p.parse_args(argv)
-    if args.command == "tune":
-        from .tuning import cli as tune_cli
-
-        return tune_cli.run(args)
-    if args.command == "serve":
-        from . import service
-
-        return service.main(args)
+    if args.command in ("serve", "tune", "batch"):
+        return _front_end(args.command).main(args)
     if args.command == "gallery":
         from . import gallery
 

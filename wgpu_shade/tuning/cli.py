@@ -83,7 +83,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
 
 
-def run(args: argparse.Namespace) -> int:
+def main(args: argparse.Namespace) -> int:
     log = (lambda _msg: None) if args.quiet else None
     try:
         result = tune(args.scene, max_rmse=args.max_rmse, max_error=args.max_error,
