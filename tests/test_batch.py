@@ -278,3 +278,51 @@ def test_a_hung_worker_is_killed_at_the_hard_deadline(tmp_path):
     assert [r["attempts"] for r in s.rows].count(2) == 1
     with pytest.raises(ProcessLookupError):  # killed, not left stopped
         os.kill(victim, 0)
+
+
+# -- batch --tune (issue 17): the tuner's choice made once, applied to every scene ------------
+
+def tune_scene(light_x: float) -> dict:
+    """A dull, finely tessellated sphere: Gouraud (or flat) is within RMSE 1 of the truth."""
+    return {"camera": {"eye": [0, 0, 3], "fovy": 45},
+            "render": {"width": 64, "height": 64, "output": "linear"},
+            "lights": [{"position": [light_x, 2, 3, 1], "diffuse": [1, 1, 1],
+                        "specular": [1, 1, 1]}],
+            "materials": {"m": {"ambient": [0.1, 0.1, 0.1], "diffuse": [0.8, 0.6, 0.5],
+                                "specular": [0, 0, 0], "shininess": 1}},
+            "meshes": [{"primitive": "sphere", "subdivisions": 4, "material": "m"}]}
+
+
+def test_batch_tune_applies_one_choice_to_every_scene(tmp_path, renderer):
+    from wgpu_shade.tuning import apply_settings
+
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    for i, x in enumerate((-2, 0, 2)):
+        (folder / f"s{i}.json").write_text(json.dumps(tune_scene(x)))
+    out = tmp_path / "out"
+    budget = {"max_rmse": 1.0, "knobs": ["shading", "msaa", "tessellation"],
+              "truth_subdivisions": 4, "frames": 3, "tune_size": 64}
+    s = wgpu_shade.batch(folder, out, workers=0, tune=budget, tune_sample=2)
+    assert s.exit_code == 0 and s.rendered == 3
+    report = json.loads((out / "tune.json").read_text())
+    choice = report["settings"]
+    assert choice["render.shading"] in ("gouraud", "flat"), report  # not the scene's phong
+    assert sorted(report["scenes"]) == ["s0", "s1"]  # the sample: the first two scenes
+    for name, row in rows(out).items():
+        assert row["tuned"]["settings"] == choice
+        tuned = apply_settings(folder / f"{name}.json", choice)
+        assert (out / row["output"]).read_bytes() == expected_png(renderer, tuned), name
+    # a rerun with the same budget renders nothing; the choice is in each row's recipe
+    again = wgpu_shade.batch(folder, out, workers=0, tune=budget, tune_sample=2)
+    assert again.rendered == 0 and again.skipped == 3
+
+
+def test_batch_tune_usage_errors_exit_2(tmp_path):
+    base = tmp_path / "s.json"
+    base.write_text(json.dumps(tune_scene(0)))
+    for tune in (["--tune", "max-rmse=x"], ["--tune", "speed=1"],
+                 ["--tune", "max-rmse=1", "--tune-sample", "0"]):
+        argv = ["batch", str(base), "-o", str(tmp_path / "o"), "-q", *tune]
+        assert cli.main(argv) == 2, tune
+    assert not (tmp_path / "o" / "manifest.jsonl").exists()

@@ -44,7 +44,8 @@ def batch(inputs: Sequence[str | Path] | str | Path = (), out_dir: str | Path = 
           format: str = "png", executor: str | Executor = "local", workers: int | None = None,
           ray_address: str | None = None, gpus_per_worker: float = 0.0,
           limits: Limits | None = None, transform: Callable[[Scene], Scene] | None = None,
-          progress: bool = False, adapter: str = "auto") -> Summary:
+          progress: bool = False, adapter: str = "auto", tune: str | dict[str, Any] | None = None,
+          tune_sample: int = 1) -> Summary:
     """Renders every scene of ``inputs`` (none: the built-in scene) into ``out_dir``, once per
     point of the ``sets`` sweep (``"PATH=V1,V2"`` strings); returns the Summary (its ``rows``
     are the manifest's, ``exit_code`` 0 when all are ok, else 1).
@@ -52,12 +53,23 @@ def batch(inputs: Sequence[str | Path] | str | Path = (), out_dir: str | Path = 
     ``overrides`` ({dotted path: value}) and ``transform`` (Scene -> Scene, run in the driver;
     a ``key`` attribute, if it has one, goes into each row's recipe) apply to every scene.
     ``executor``: "local" (``workers`` processes; 0: this process), "ray" (``workers`` actors,
-    on ``ray_address`` or a local cluster), or an executor object.  Raises UsageError for a
-    bad input, --set or format."""
+    on ``ray_address`` or a local cluster), or an executor object.
+    ``tune`` (``"max-rmse=1"``, or :func:`wgpu_shade.tune`'s keywords as a dict): the tuner's
+    cheapest settings within that budget, chosen on the first ``tune_sample`` valid scenes (the
+    most faithful of their choices; kept from ``out_dir/tune.json`` on a rerun), applied to
+    every scene and recorded in each row (``tuned``).  Raises UsageError for a bad input, --set,
+    format or budget, and TuneError when a sampled scene cannot meet the budget (nothing is
+    rendered)."""
     if isinstance(inputs, str | Path):
         inputs = [inputs]
     limits = limits or Limits()
     plan = make_plan(inputs, sets, overrides, format, transform)
+    if tune is not None:
+        if transform is not None:
+            raise UsageError("tune and transform: give one of them")
+        from .tuned import tune_plan
+
+        tune_plan(plan, tune, tune_sample, Path(out_dir), quiet=not progress)
     if isinstance(executor, str):
         executor = make_executor(executor, workers, limits, ray_address, gpus_per_worker,
                                  adapter)

@@ -8,6 +8,7 @@ import sys
 
 from ..api import NoAdapterError
 from ..encode import FORMATS
+from ..tuning import TuneError
 from . import EXECUTORS, batch
 from .executor import Limits
 from .inputs import UsageError
@@ -37,6 +38,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--in-flight", type=int, default=d.in_flight_per_worker, metavar="N",
                    help="ray: scenes queued on one actor (default "
                         f"{d.in_flight_per_worker})")
+    p.add_argument("--tune", metavar="BUDGET", help="first choose the cheapest settings within "
+                   "BUDGET (max-rmse=R, max-error=LSB, max-flip=F, time-budget-ms=MS; "
+                   "comma-separated) on the first scene, then render every scene with them "
+                   "(see wgpu-shade tune)")
+    p.add_argument("--tune-sample", type=int, default=1, metavar="K",
+                   help="tune on the first K scenes and take the most faithful choice "
+                        "(default 1)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
 
 
@@ -47,10 +55,14 @@ def main(args: argparse.Namespace) -> int:
         s = batch(args.inputs, args.output, sets=args.sets, format=args.format,
                   executor=args.executor, workers=args.workers, ray_address=args.ray_address,
                   gpus_per_worker=args.gpus_per_worker, limits=limits,
-                  progress=not args.quiet and sys.stderr.isatty())
+                  progress=not args.quiet and sys.stderr.isatty(), tune=args.tune,
+                  tune_sample=args.tune_sample)
     except (UsageError, ValueError, NoAdapterError) as e:
         print(f"wgpu-shade batch: {e}", file=sys.stderr)
         return 2
+    except TuneError as e:  # it names the best error reached; nothing was rendered
+        print(f"wgpu-shade batch: --tune: {e}", file=sys.stderr)
+        return 1
     if not args.quiet:
         rate = s.rendered / s.seconds if s.seconds > 0 else 0.0
         print(f"wgpu-shade batch: {s.rendered} rendered, {s.skipped} already done, "

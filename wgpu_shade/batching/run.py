@@ -58,6 +58,7 @@ class Plan:
     fmt: str
     overrides: dict[str, Any] = field(default_factory=dict)
     transform: Callable[[Scene], Scene] | None = None
+    tuned: dict[str, Any] | None = None  # batch --tune: the choice, recorded in every row
 
     @property
     def suffix(self) -> str:
@@ -111,7 +112,8 @@ def _row(plan: Plan, item: Item, **kw: Any) -> dict[str, Any]:
     return {"name": item.name, "input": item.source.label, "values": item.values,
             "output": item.name + plan.suffix, "format": plan.fmt, "status": "ok", "error": None,
             "sha256": None, "bytes": None, "ms": None, "variant": None, "worker": None,
-            "attempts": 0, "recipe": plan.recipe(item), **kw}
+            "attempts": 0, "recipe": plan.recipe(item),
+            **({"tuned": plan.tuned} if plan.tuned else {}), **kw}
 
 
 def _finished(row: dict | None, plan: Plan, item: Item, out_dir: Path) -> bool:
