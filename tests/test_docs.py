@@ -174,6 +174,13 @@ def test_readme_is_short():
 
 
 def _check_output(path: Path) -> None:
+    if path.is_dir():  # a batch's folder: its manifest and images
+        assert (path / "manifest.jsonl").is_file(), f"{path.name}/manifest.jsonl was not written"
+        images = sorted(path.glob("*.png"))
+        assert images, f"{path.name} holds no image"
+        for image in images:
+            _check_output(image)
+        return
     assert path.is_file(), f"{path.name} was not written"
     if path.suffix == ".png":
         assert not _is_blank(path), f"{path.name} is blank"
