@@ -97,6 +97,7 @@ nav:
       - Time to first image: benchmarks/startup.md
       - Many meshes: benchmarks/meshes.md
       - The tuner: benchmarks/tune.md
+      - Batch throughput: benchmarks/batch.md
       - Spectral colour: benchmarks/spectral.md
       - Service throughput: benchmarks/service.md
   - Reference:
