@@ -6,7 +6,6 @@ The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
 from .api import (
-    VERSION,
     ForkedDeviceError,
     Image,
     NoAdapterError,
@@ -22,11 +21,14 @@ __all__ = [
     "NoAdapterError", "RenderSettings", "RenderTimeout", "Renderer", "Scene", "SceneError",
     "batch", "render", "render_reference", "tune",
 ]
-__version__ = VERSION
 
 
 def __getattr__(name: str):
     # batch and the tuner are imported on first use, so a render's start does not pay for them
+    if name == "__version__":
+        from .api import version
+
+        return version()
     if name == "batch":
         from .batching import batch
 

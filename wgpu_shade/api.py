@@ -5,7 +5,6 @@ mesh's triangles without building it where the count is known)."""
 from __future__ import annotations
 
 import threading
-from importlib import metadata
 from pathlib import Path
 
 from . import assets
@@ -14,10 +13,16 @@ from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
 from .scene import Mesh, Scene, SceneError
 
-try:  # one place for the version: pyproject.toml, through the installed metadata
-    VERSION = metadata.version("wgpu-shade")
-except metadata.PackageNotFoundError:  # run from a source tree that is not installed
-    VERSION = "0+unknown"
+
+def version() -> str:
+    """The package's version: pyproject.toml's, through the installed metadata (read on first
+    use: scanning the installed packages costs a render's start about 25 ms)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("wgpu-shade")
+    except metadata.PackageNotFoundError:  # a source tree that is not installed
+        return "0+unknown"
 
 _default: Renderer | None = None
 _default_lock = threading.Lock()  # two threads' first render make one Renderer, not two

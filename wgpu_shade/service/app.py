@@ -50,7 +50,7 @@ def create_app(config: ServiceConfig | None = None,
     from fastapi import FastAPI
     from starlette.concurrency import run_in_threadpool
 
-    from ..api import VERSION
+    from ..api import version
     from .auth import BearerAuth
     from .explorer import add_explorer
     from .metrics import Metrics
@@ -76,7 +76,7 @@ def create_app(config: ServiceConfig | None = None,
             await run_in_threadpool(worker.stop)
             metrics.close()
 
-    app = FastAPI(title="wgpu-shade", version=VERSION, lifespan=lifespan,
+    app = FastAPI(title="wgpu-shade", version=version(), lifespan=lifespan,
                   description="Offscreen WGSL rendering of wgpu-shade scenes.")
     app.state.service = State(cfg, worker, metrics)
     app.state.worker, app.state.metrics, app.state.config = worker, metrics, cfg
