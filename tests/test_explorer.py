@@ -361,13 +361,18 @@ def test_an_obsolete_render_is_aborted(server, browser, renderer):
         tab.page.fill("#paste", json.dumps(heavy))
         tab.page.click("#use-paste")
         tab.idle()
-        seq = tab.page.evaluate("() => window.explorer.seq")
-        tab.set_value("materials.m.shininess", 50)
-        tab.page.wait_for_function(f"() => window.explorer.seq > {seq}")  # its fetch started
-        tab.set_value("materials.m.shininess", 80)
-        tab.idle()
+        last = 80.0
+        for attempt in range(5):  # a render may finish before the move: try again (bounded)
+            seq = tab.page.evaluate("() => window.explorer.seq")
+            tab.set_value("materials.m.shininess", 50 + attempt)
+            tab.page.wait_for_function(f"() => window.explorer.seq > {seq}")  # its fetch started
+            last = 80.0 + attempt
+            tab.set_value("materials.m.shininess", last)
+            tab.idle()
+            if failed:
+                break
         assert failed and all("ABORTED" in f for f in failed), failed
-        heavy["materials"]["m"]["shininess"] = 80.0
+        heavy["materials"]["m"]["shininess"] = last
         assert_same(tab.image(), renderer.render(heavy).color)
         assert not tab.errors, tab.errors
     finally:
