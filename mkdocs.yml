@@ -89,6 +89,7 @@ nav:
       - Performance: guides/performance.md
   - Performance and accuracy:
       - Overview and how it was measured: measurements.md
+      - Frame speed, quiet rerun: benchmarks/quiet_rerun.md
       - Core frame against a hand-written floor: benchmarks/core.md
       - Before and after the rebuild: benchmarks/before_after.md
       - Speed against accuracy: benchmarks/tradeoff.md

@@ -405,11 +405,10 @@ def peer_table(frames: int, warmup: int, before_rev: str | None = None) -> str:
             "| contender | ms | CPU ms | / pygfx | / pygfx (CPU) | target |",
             "|---|---:|---:|---:|---:|---|"]
     for k in fns:
-        mode = k.split()[-1]
-        goal = PEER_TARGETS[mode]
+        goal = PEER_TARGETS.get(k.split()[-1])  # ours weighted / exact; none for the others
         target = (f"≤ {goal:.2f}×: wall {'met' if med[k] / peer <= goal else 'not met'}, "
                   f"CPU {'met' if cmed[k] / cpeer <= goal else 'not met'}"
-                  if k.startswith("ours") else "")
+                  if k.startswith("ours") and goal is not None else "")
         out.append(f"| {k} | {med[k]:.2f} | {cmed[k]:.2f} | {med[k] / peer:.2f}× | "
                    f"{cmed[k] / cpeer:.2f}× | {target} |")
     return "\n".join(out) + "\n"
