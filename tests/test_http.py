@@ -196,7 +196,8 @@ def _check_auth(srv: Served, token: str) -> None:
     good = {"Authorization": f"Bearer {token}"}
     with srv.client() as c:
         assert c.get("/healthz").json() == {"status": "ok"}  # open
-        assert c.get("/readyz").status_code == 200  # a probe: open
+        # a probe: open without the token (503, not 401, while a second worker still warms up)
+        assert c.get("/readyz").status_code in (200, 503)
         for headers in ({}, {"Authorization": "Bearer wrong"}, {"Authorization": token},
                         {"Authorization": f"Basic {token}"},
                         {"Authorization": f"Bearer {token}x"}):
