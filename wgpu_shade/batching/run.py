@@ -15,7 +15,6 @@ from typing import Any
 
 from ..encode import FORMATS, needs
 from ..scene import Scene, SceneError
-from ..scene.edit import PathError, assign
 from .executor import Executor, Limits, Outcome
 from .inputs import Source, UsageError, expand
 from .manifest import Manifest, remove_temporaries, sha256_file, write_atomic
@@ -84,13 +83,7 @@ class Plan:
         needed = {f"render.{what}": True for what in needs(self.fmt)}  # e.g. exr: the float colour
         changes = {**needed, **self.overrides, **item.values}
         if changes:
-            given, full = scene.model_dump(exclude_unset=True), scene.model_dump()
-            try:
-                for path, value in changes.items():
-                    given = assign(given, full, path, value)
-            except PathError as e:
-                raise SceneError(str(e)) from None
-            scene = Scene.parse(given)
+            scene = scene.update(changes)
         return self.transform(scene) if self.transform else scene
 
 

@@ -934,13 +934,20 @@ class Scene(_Model):
         ``materials.m.shininess``, ``lights.0.position``) set to ``value``; this one is
         unchanged.  A SceneError names the path's first unknown key (and the keys there) or the
         invalid field."""
+        return self.update({path: value})
+
+    def update(self, changes: dict[str, Any]) -> Scene:
+        """A new, validated Scene with every dotted path of ``changes`` set to its value (in
+        order), parsed once; the errors are :meth:`set`'s."""
         from .edit import PathError, assign
 
+        given, full = self.model_dump(exclude_unset=True), self.model_dump()
         try:
-            data = assign(self.model_dump(exclude_unset=True), self.model_dump(), path, value)
+            for path, value in changes.items():
+                given = assign(given, full, path, value)
         except PathError as e:
             raise SceneError(str(e)) from None
-        return Scene.parse(data)
+        return Scene.parse(given)
 
     @classmethod
     def parse(cls, data: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
