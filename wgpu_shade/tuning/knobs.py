@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ..scene import Scene
+from ..scene.edit import assign
 
 TESSELLATED = ("sphere", "torus", "plane")  # the primitives with a ``subdivisions``
 TRUTH_SUBDIVISIONS = 5  # the finest tessellation judged against (icosphere: 20,480 triangles)
@@ -132,29 +133,26 @@ def scene_data(scene: Scene | dict | str | Path) -> tuple[dict, str | None]:
     return data, parsed.base_dir
 
 
-def set_path(data: dict, path: str, value: Any) -> None:
-    """Write ``value`` at the dotted ``path`` of a scene dict.  ``meshes.*.subdivisions`` sets
+def set_path(data: dict, path: str, value: Any) -> dict:
+    """``data`` (a scene dict) with ``value`` at the dotted ``path``, through the scene's one
+    dotted-path writer (:func:`wgpu_shade.scene.edit.assign`).  ``meshes.*.subdivisions`` sets
     every sphere, torus and plane; ``render.color`` is left alone on an rgb scene (spectral bins
     mean nothing there), so one choice can be applied to every scene of a batch."""
     if path == "meshes.*.subdivisions":
         for m in data.get("meshes", []):
             if m.get("primitive") in TESSELLATED:
                 m["subdivisions"] = value
-        return
-    head, _, key = path.rpartition(".")
-    node = data
-    for part in head.split(".") if head else []:
-        node = node[int(part)] if isinstance(node, list) else node.setdefault(part, {})
-    if path == "render.color" and node.get("color", "rgb") == "rgb":
-        return
-    node[key] = value
+        return data
+    if path == "render.color" and data.get("render", {}).get("color", "rgb") == "rgb":
+        return data
+    return assign(data, None, path, value)  # the knobs' paths are the schema's; it checks them
 
 
 def apply_to_dict(scene: Scene | dict | str | Path, settings: dict[str, Any]) -> dict:
     """The scene as a JSON-able dict with ``settings`` (dotted path -> value) written in."""
     data, base_dir = scene_data(scene)
     for path, value in settings.items():
-        set_path(data, path, value)
+        data = set_path(data, path, value)
     if base_dir is not None and "base_dir" not in data:
         data["base_dir"] = str(base_dir)
     return data
