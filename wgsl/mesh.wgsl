@@ -6,6 +6,13 @@
 
 override TWO_SIDE: bool = false;  // back faces lit with -N and the back material
 
+// This vertex's or fragment's draw record, draws[i] (group 1, wgpu_shade/gpu/bindings.py): i is
+// the instance index, which counts from the draw's first instance, so one instanced draw of
+// meshes sharing their buffers reads one record a mesh.  Each entry point sets it first: the
+// vertex stages from @builtin(instance_index), the fragment stages from the flat varying
+// draw_id the vertex stage passes on (wgpu_shade/gpu/shaders.py writes that line).
+var<private> draw: Draw;
+
 // The stage interfaces (VertexIn, FlatIn, FlatOut, SmoothOut, PhongOut) and the texture glue
 // (flat_out, smooth_out, phong_out, textured_*) come from the texture prelude:
 // wgsl/texture_none.wgsl or wgsl/texture_map.wgsl.
@@ -37,6 +44,7 @@ fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
 
 @vertex
 fn vs_flat(v: FlatIn) -> FlatOut {
+    draw = draws[v.instance];
     let eye = to_eye(v.position);
     let c = light_both(to_eye(v.shade_point), normal_to_eye(v.normal), v.color);
     return flat_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
@@ -44,6 +52,7 @@ fn vs_flat(v: FlatIn) -> FlatOut {
 
 @vertex
 fn vs_gouraud(v: VertexIn) -> SmoothOut {
+    draw = draws[v.instance];
     let eye = to_eye(v.position);
     let c = light_both(eye, normal_to_eye(v.normal), v.color);
     return smooth_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
@@ -51,6 +60,7 @@ fn vs_gouraud(v: VertexIn) -> SmoothOut {
 
 @vertex
 fn vs_phong(v: VertexIn) -> PhongOut {
+    draw = draws[v.instance];
     let eye = to_eye(v.position);
     return phong_out(frame.projection * vec4<f32>(eye, 1.0), eye, normal_to_eye(v.normal), v);
 }

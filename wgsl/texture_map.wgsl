@@ -16,6 +16,7 @@ struct VertexIn {
     @location(1) normal: vec3<f32>,
     @location(2) color: vec4<f32>,
     @location(4) uv: vec2<f32>,
+    @builtin(instance_index) instance: u32,  // the draw record's index (mesh.wgsl)
 }
 
 struct FlatIn {
@@ -24,6 +25,7 @@ struct FlatIn {
     @location(2) color: vec4<f32>,
     @location(3) shade_point: vec3<f32>,
     @location(4) uv: vec2<f32>,
+    @builtin(instance_index) instance: u32,
 }
 
 struct FlatOut {
@@ -34,6 +36,7 @@ struct FlatOut {
     @location(3) @interpolate(perspective) uv: vec2<f32>,
     @location(4) @interpolate(flat) front_mod: vec3<f32>,
     @location(5) @interpolate(flat) back_mod: vec3<f32>,
+    @location(6) @interpolate(flat) draw_id: u32,  // the draw record, for the fragment stage
 }
 
 struct SmoothOut {
@@ -44,6 +47,7 @@ struct SmoothOut {
     @location(3) @interpolate(perspective) uv: vec2<f32>,
     @location(4) @interpolate(perspective) front_mod: vec3<f32>,
     @location(5) @interpolate(perspective) back_mod: vec3<f32>,
+    @location(6) @interpolate(flat) draw_id: u32,
 }
 
 struct PhongOut {
@@ -52,18 +56,20 @@ struct PhongOut {
     @location(1) @interpolate(perspective) eye_normal: vec3<f32>,
     @location(2) @interpolate(perspective) color: vec4<f32>,
     @location(3) @interpolate(perspective) uv: vec2<f32>,
+    @location(4) @interpolate(flat) draw_id: u32,
 }
 
 fn flat_out(clip: vec4<f32>, c: Sides, depth: f32, v: FlatIn) -> FlatOut {
-    return FlatOut(clip, c.front, c.back, depth, v.uv, c.front_mod, c.back_mod);
+    return FlatOut(clip, c.front, c.back, depth, v.uv, c.front_mod, c.back_mod, v.instance);
 }
 
 fn smooth_out(clip: vec4<f32>, c: Sides, depth: f32, v: VertexIn) -> SmoothOut {
-    return SmoothOut(clip, c.front, c.back, depth, v.uv, c.front_mod, c.back_mod);
+    return SmoothOut(clip, c.front, c.back, depth, v.uv, c.front_mod, c.back_mod,
+                     v.instance);
 }
 
 fn phong_out(clip: vec4<f32>, eye: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> PhongOut {
-    return PhongOut(clip, eye, normal, v.color, v.uv);
+    return PhongOut(clip, eye, normal, v.color, v.uv, v.instance);
 }
 
 // The texel multiplies the terms proportional to the surface colour: c + (texel − 1)·modulated,

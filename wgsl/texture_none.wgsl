@@ -11,6 +11,7 @@ struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec4<f32>,
+    @builtin(instance_index) instance: u32,  // the draw record's index (mesh.wgsl)
 }
 
 struct FlatIn {
@@ -18,6 +19,7 @@ struct FlatIn {
     @location(1) normal: vec3<f32>,
     @location(2) color: vec4<f32>,
     @location(3) shade_point: vec3<f32>,
+    @builtin(instance_index) instance: u32,
 }
 
 struct FlatOut {
@@ -25,6 +27,7 @@ struct FlatOut {
     @location(0) @interpolate(flat) front: vec4<f32>,
     @location(1) @interpolate(flat) back: vec4<f32>,
     @location(2) @interpolate(perspective) depth: f32,
+    @location(3) @interpolate(flat) draw_id: u32,  // the draw record, for the fragment stage
 }
 
 struct SmoothOut {
@@ -32,6 +35,7 @@ struct SmoothOut {
     @location(0) @interpolate(perspective) front: vec4<f32>,
     @location(1) @interpolate(perspective) back: vec4<f32>,
     @location(2) @interpolate(perspective) depth: f32,
+    @location(3) @interpolate(flat) draw_id: u32,  // the draw record, for the fragment stage
 }
 
 struct PhongOut {
@@ -39,18 +43,19 @@ struct PhongOut {
     @location(0) @interpolate(perspective) eye_position: vec3<f32>,
     @location(1) @interpolate(perspective) eye_normal: vec3<f32>,
     @location(2) @interpolate(perspective) color: vec4<f32>,
+    @location(3) @interpolate(flat) draw_id: u32,
 }
 
 fn flat_out(clip: vec4<f32>, c: Sides, depth: f32, v: FlatIn) -> FlatOut {
-    return FlatOut(clip, c.front, c.back, depth);
+    return FlatOut(clip, c.front, c.back, depth, v.instance);
 }
 
 fn smooth_out(clip: vec4<f32>, c: Sides, depth: f32, v: VertexIn) -> SmoothOut {
-    return SmoothOut(clip, c.front, c.back, depth);
+    return SmoothOut(clip, c.front, c.back, depth, v.instance);
 }
 
 fn phong_out(clip: vec4<f32>, eye: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> PhongOut {
-    return PhongOut(clip, eye, normal, v.color);
+    return PhongOut(clip, eye, normal, v.color, v.instance);
 }
 
 fn textured_flat(f: FlatOut, c: vec4<f32>, is_front: bool) -> vec4<f32> {

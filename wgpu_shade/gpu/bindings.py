@@ -97,7 +97,9 @@ FRAME = Group("frame", 0, (
     # spectra and intensity diagrams (layout: lighting.wgsl, filled by assets/spectra.py)
     Binding(3, "tables", "read-only-storage", "array<f32>", VERTEX_FRAGMENT),
 ))
-DRAW = Group("draw", 1, (Binding(0, "draw", "uniform", "Draw", VERTEX_FRAGMENT, dynamic=True),))
+# every draw record of the frame, one a mesh, indexed by instance (mesh.wgsl): bound once a pass
+DRAW = Group("draw", 1, (Binding(0, "draws", "read-only-storage", "array<Draw>",
+                                 VERTEX_FRAGMENT),))
 PEEL = Group("peel", 2, (  # oit_peel.wgsl
     Binding(0, "opaque_depth", "depth", "texture_depth_2d"),
     Binding(1, "prev_depth", "depth", "texture_depth_2d"),

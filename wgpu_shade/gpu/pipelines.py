@@ -44,8 +44,10 @@ def vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> l
         return {"array_stride": stride, "step_mode": step,
                 "attributes": [{"format": fmt, "offset": 0, "shader_location": loc}]}
 
-    # without vertex colours a one-element instance-rate buffer feeds location 2
-    layouts = [at(0), at(1), at(2, "float32x4", 16, "vertex" if vertex_colors else "instance")]
+    # without vertex colours a one-element buffer feeds location 2: stride 0, so every vertex
+    # of every instance (an instanced draw starts at its first mesh's) reads that element
+    layouts = [at(0), at(1), at(2, "float32x4", 16) if vertex_colors
+               else at(2, "float32x4", 0, "instance")]
     if flat:
         layouts.append(at(3))
     if textured:  # texture coordinates (untextured shaders have no such input)

@@ -52,7 +52,7 @@ from .pipelines import (
     mesh_groups,
 )
 from .targets import Targets
-from .uniforms import Uniforms
+from .uniforms import MAX_DRAW_RECORDS, Uniforms, draw_record_bytes
 
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
@@ -69,15 +69,20 @@ class Renderer:
                  texture_cache_bytes: int | None = 256 * MiB,
                  max_pipelines: int | None = 256,
                  target_cache_bytes: int | None = 512 * MiB,
-                 max_texels: int | None = None):
+                 max_texels: int | None = None,
+                 max_draw_records: int = MAX_DRAW_RECORDS, instancing: bool = True):
         """``max_cached_meshes`` / ``mesh_cache_bytes``: meshes kept on the device and the
         bytes of their buffers; ``max_cached_textures`` / ``texture_cache_bytes``: textures on
         the device and the bytes of their mip levels; ``max_pipelines``: compiled pipelines
         (None: no such budget); ``target_cache_bytes``: render targets kept (8 at most).
         ``max_texels``: texels the images one render decodes may hold
         (from their headers, before decoding; None: no budget; the side limit is
-        textures.MAX_TEXTURE_SIDE either way)."""
+        textures.MAX_TEXTURE_SIDE either way).  ``max_draw_records``: meshes a frame may draw
+        (one draw record each, in one storage buffer; at most what the device's storage
+        binding size holds).  ``instancing``: meshes in a row sharing their buffers are one
+        instanced draw (False: one draw a mesh; the same image)."""
         self.max_texels = max_texels
+        self.instancing = instancing
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
         self._stopping = threading.local()  # Renderer.stopping: this thread's Stop
         self.adapter = gpu.request_adapter(adapter)
@@ -86,7 +91,11 @@ class Renderer:
         self.info = dict(self.adapter.info)
         self.limits = self.adapter.limits
         self.layouts = bindings.Layouts(self.device)
-        self.uniforms = Uniforms(self.device, self.layouts)
+        device_records = self.limits["max-storage-buffer-binding-size"] // draw_record_bytes()
+        if not 1 <= max_draw_records <= device_records:
+            raise ValueError(f"max_draw_records must be in 1..{device_records} on this device "
+                             f"(got {max_draw_records})")
+        self.uniforms = Uniforms(self.device, self.layouts, max_draw_records)
         self.meshes = MeshCache(self.device, max_cached_meshes, mesh_cache_bytes)
         self.textures = TextureCache(self.device, self.layouts, max_cached_textures,
                                      texture_cache_bytes)
@@ -180,6 +189,11 @@ class Renderer:
                              f"{need}, which this adapter lacks (allowed here: f32"
                              + "".join(f", {p}" for p, f in PRECISION_FEATURE.items()
                                        if f in self.features) + ")")
+        records = self.uniforms.max_draw_records
+        if len(scene.meshes) > records:
+            raise SceneError(f"meshes: {len(scene.meshes)} meshes, files' included; this "
+                             f"renderer draws up to {records} a frame (max_draw_records; "
+                             f"allowed range 0..{records})")
         mode = scene.transparency.mode
         for need in pass_for(self.passes, mode).features:
             if need not in self.features:
@@ -349,14 +363,18 @@ class Renderer:
     def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,
                     ranges: dict[int, tuple[int, int]] | None = None) -> None:
         """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for; with
-        ``ranges`` (mesh -> first triangle, count) only those triangles of each."""
-        uniforms = self.uniforms
-        pass_.set_bind_group(0, uniforms.frame_group)
+        ``ranges`` (mesh -> first triangle, count) only those triangles of each.  Meshes next
+        to each other in ``which`` and in the scene that share their buffers, pipeline and
+        texture (a thousand copies of one primitive) are one instanced draw: instance k reads
+        the draw record of the run's k-th mesh (mesh.wgsl), and instances are drawn in order,
+        so the pixels are those of one draw a mesh."""
+        pass_.set_bind_group(0, self.uniforms.frame_group)
+        pass_.set_bind_group(1, self.uniforms.draw_group)  # every record: bound once
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
-        # what is bound: a state the pass already has is not set again (a thousand copies of
-        # one primitive cost a bind group offset and a draw each); a new pipeline binds all
+        # what is bound: a state the pass already has is not set again; a new pipeline binds all
         pipe = texture = buffers = variant = None
-        for i in which:
+        calls = 0
+        for i, n in instance_runs(frame, which, ranges, self.instancing):
             gm = frame.meshes[i]
             if pipe is None or (gm.variant is not variant and gm.variant != variant):
                 variant = gm.variant
@@ -367,7 +385,6 @@ class Renderer:
                     pass_.set_pipeline(pipe.gpu)
                     for g in pipe.filled:
                         pass_.set_bind_group(g, self.layouts.empty_group)
-            pass_.set_bind_group(1, uniforms.draw_group, uniforms.offset(i))
             if gm.textured and frame.textures[i] is not texture:
                 texture = frame.textures[i]
                 pass_.set_bind_group(bindings.TEXTURE.index, texture)
@@ -375,9 +392,11 @@ class Renderer:
                 buffers = self._bind_buffers(pass_, gm, buffers)
             first, count = (0, gm.count) if ranges is None else (3 * k for k in ranges[i])
             if gm.index is not None:
-                pass_.draw_indexed(count, 1, first)
+                pass_.draw_indexed(count, n, first, 0, i)
             else:
-                pass_.draw(count, 1, first)
+                pass_.draw(count, n, first, i)
+            calls += 1
+        frame.info["draw_calls"] = frame.info.get("draw_calls", 0) + calls
 
     @staticmethod
     def _bind_buffers(pass_, gm: GpuMesh, bound: list | None) -> list:
@@ -410,3 +429,25 @@ def variant_name(shading: str, constants: dict) -> str:
     digest = hashlib.blake2b(repr(sorted(constants.items())).encode(), digest_size=3).hexdigest()
     return f"{shading}-L{int(constants['N_LIGHTS'])}-{digest}"
 
+
+
+def instance_runs(frame: Frame, which: list[int], ranges: dict | None = None,
+                  instancing: bool = True) -> list[tuple[int, int]]:
+    """``which`` as (first mesh, count) runs of meshes drawn by one instanced draw: consecutive
+    in ``which`` and in the scene (their records are then consecutive), the same GpuMesh (the
+    same buffers and mesh variant), texture and triangle range (``ranges``: mesh -> first
+    triangle, count).  Without ``instancing`` each mesh is its own run."""
+    if not instancing:
+        return [(i, 1) for i in which]
+    meshes, tex = frame.meshes, frame.textures
+    runs: list[list[int]] = []
+    last = -2
+    for i in which:
+        if (i == last + 1 and meshes[i] is meshes[last]
+                and (not meshes[i].textured or tex[i] is tex[last])
+                and (ranges is None or ranges[i] == ranges[last])):
+            runs[-1][1] += 1
+        else:
+            runs.append([i, 1])
+        last = i
+    return [(i, n) for i, n in runs]

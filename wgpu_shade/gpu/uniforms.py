@@ -1,5 +1,7 @@
 """The frame's uniforms on the device: the Frame, lights, materials and tables buffers (bind
-group 0) and one Draw record a mesh (bind group 1, at dynamic offsets), written each frame."""
+group 0) and one Draw record a mesh (bind group 1: one storage buffer, the records packed, bound
+once a pass and indexed by instance), written each frame.  The records a frame may hold are a
+budget (``max_draw_records``, at most the device's storage binding size over a record's)."""
 
 from __future__ import annotations
 
@@ -12,14 +14,21 @@ from ..scene import MAX_LIGHTS, MAX_MATERIALS
 from . import bindings
 from .frame import Frame
 
-DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
+MAX_DRAW_RECORDS = 1 << 18  # default budget: meshes (draw records) a frame, 36 MiB of records
 _U = wgpu.BufferUsage
 
 
+def draw_record_bytes() -> int:
+    """A Draw record's size, as packed in the storage buffer (its array stride)."""
+    return struct_dtypes()["Draw"].itemsize
+
+
 class Uniforms:
-    def __init__(self, device, layouts: bindings.Layouts) -> None:
+    def __init__(self, device, layouts: bindings.Layouts,
+                 max_draw_records: int = MAX_DRAW_RECORDS) -> None:
         self.device = device
         self.layouts = layouts
+        self.max_draw_records = max_draw_records
         dt = struct_dtypes()
         usage = _U.UNIFORM | _U.COPY_DST
         self.frame = device.create_buffer(size=dt["Frame"].itemsize, usage=usage)
@@ -43,12 +52,14 @@ class Uniforms:
             tables=self.tables)
 
     def _draws_buffer(self, n: int) -> None:
+        """Room for ``n`` records (the renderer checked ``n`` against the budget), grown by
+        doubling up to the budget; group 1 is rebuilt around it."""
         if n > self.draw_capacity:
-            self.draw_capacity = max(n, 2 * self.draw_capacity, 16)
+            self.draw_capacity = min(max(n, 2 * self.draw_capacity, 16),
+                                     max(n, self.max_draw_records))
             self.draws = self.device.create_buffer(
-                size=self.draw_capacity * DRAW_STRIDE, usage=_U.UNIFORM | _U.COPY_DST)
-            self.draw_group = self.layouts.bind_group(bindings.DRAW, draw={
-                "buffer": self.draws, "offset": 0, "size": struct_dtypes()["Draw"].itemsize})
+                size=self.draw_capacity * draw_record_bytes(), usage=_U.STORAGE | _U.COPY_DST)
+            self.draw_group = self.layouts.bind_group(bindings.DRAW, draws=self.draws)
 
     def write(self, plan: Plan, frame: Frame) -> None:
         q = self.device.queue
@@ -65,13 +76,7 @@ class Uniforms:
         first = np.cumsum([0] + [gm.n_triangles for gm in frame.meshes])[:n]
         records = plan.draws(np.asarray(frame.models, np.float64).reshape(n, 4, 4), front,
                              back, first)
-        draws = np.zeros((n, DRAW_STRIDE), np.uint8)  # one record a 256-byte slot
-        draws[:, : records.dtype.itemsize] = records.view(np.uint8).reshape(n, -1)
-        q.write_buffer(self.draws, 0, draws)
-
-    @staticmethod
-    def offset(i: int) -> list[int]:
-        return [i * DRAW_STRIDE]
+        q.write_buffer(self.draws, 0, records.view(np.uint8))  # record i for mesh i: draws[instance] (WGSL)
 
 
 def material_rows(plan: Plan, scene) -> tuple[np.ndarray, np.ndarray]:
