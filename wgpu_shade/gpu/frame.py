@@ -5,6 +5,7 @@ and the variants (hashable, made once a frame / a mesh) that pick the pipelines.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 
@@ -89,7 +90,7 @@ class Frame:
     scene: Scene
     plan: Plan
     meshes: list[GpuMesh]
-    models: list[np.ndarray]  # per mesh: model matrix of its uploaded (centred) positions
+    models: np.ndarray  # (meshes, 4, 4): each mesh's model matrix of its uploaded positions
     opaque: list[int]  # mesh indices drawn in the opaque pass
     transparent: list[int]  # mesh indices left to the transparency pass
     blended: list[int]  # mesh indices the opaque pass alpha-blends (transparency = sorted)
@@ -100,6 +101,10 @@ class Frame:
     info: dict = field(default_factory=dict)
     textures: list = field(default_factory=list)  # per mesh: its texture bind group or None
     depth_target: Target | None = None  # where the depth is read from (1-sample under MSAA)
+
+    def triangles(self) -> np.ndarray:
+        """Each mesh's triangle count, int64."""
+        return np.fromiter((gm.n_triangles for gm in self.meshes), np.int64, len(self.meshes))
 
     def transparent_rect(self) -> tuple[int, int, int, int]:
         """The window rectangle (x, y, w, h) holding every transparent mesh: the full-screen
@@ -116,7 +121,7 @@ class Frame:
         signs = np.array([[sx, sy, sz, 0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         half = np.array([[*self.meshes[i].half_size, 1.0] for i in which])
         corners = signs[None] * half[:, None] + np.array([0, 0, 0, 1.0])  # (n, 8, 4)
-        models = np.stack([self.models[i] for i in which])  # (n, 4, 4)
+        models = self.models[which]  # (n, 4, 4)
         clip = ((self.plan.projection @ self.plan.view @ models) @ corners.transpose(0, 2, 1)
                 ).transpose(0, 2, 1).reshape(-1, 4)
         if (clip[:, 3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound
@@ -138,7 +143,7 @@ class Frame:
         return 1.0 - self.far_depth
 
 
-def back_to_front(plan: Plan, models: list[np.ndarray], which: list[int]) -> list[int]:
+def back_to_front(plan: Plan, models: np.ndarray, which: list[int]) -> list[int]:
     """Mesh indices ``which`` sorted farthest first by the eye depth of their bounding-box
     centres."""
     return sorted(which, key=lambda i: (plan.view @ models[i])[2, 3])  # more negative: farther
@@ -151,23 +156,23 @@ def _plain_translation(t) -> bool:
             and (s == 1 if isinstance(s, int | float) else all(x == 1 for x in s)))
 
 
-def model_matrices(scene: Scene, meshes: list[GpuMesh]) -> list[np.ndarray]:
+def model_matrices(scene: Scene, meshes: list[GpuMesh]) -> np.ndarray:
     """Each mesh's model matrix of its uploaded (centred) positions, ``transform.to_matrix()
-    @ translation(centre)``.  The meshes whose transform only translates (most of a scene of
-    many objects) are done in one numpy step: that product's translation column is
-    ``(t + 0.0) + centre`` (its one non-zero sum, the identity block exact), the same bits
-    as the matrix product gives."""
+    @ translation(centre)``, as an (n, 4, 4) float64 array.  The meshes whose transform only
+    translates (most of a scene of many objects) are done in one numpy step: that product's
+    translation column is ``(t + 0.0) + centre`` (its one non-zero sum, the identity block
+    exact), the same bits as the matrix product gives."""
     n = len(meshes)
-    out: list = [None] * n
-    plain = [i for i, m in enumerate(scene.meshes) if _plain_translation(m.transform)]
-    if plain:
-        t = np.array([scene.meshes[i].transform.translate for i in plain], np.float64)
-        c = np.array([meshes[i].center for i in plain], np.float64)
-        stack = np.tile(np.eye(4), (len(plain), 1, 1))
-        stack[:, :3, 3] = (t + 0.0) + c
-        for k, i in enumerate(plain):
-            out[i] = stack[k]
-    for i, m in enumerate(scene.meshes):
-        if out[i] is None:
-            out[i] = m.transform.to_matrix() @ transforms.translation(meshes[i].center)
+    out = np.empty((n, 4, 4))
+    tfs = [m.transform for m in scene.meshes]
+    plain = np.fromiter((_plain_translation(t) for t in tfs), bool, n)
+    idx = np.flatnonzero(plain)
+    if len(idx):
+        t = np.fromiter(chain.from_iterable(tfs[i].translate for i in idx), np.float64,
+                        3 * len(idx)).reshape(-1, 3)
+        c = np.array([meshes[i].center for i in idx], np.float64).reshape(-1, 3)
+        out[idx] = np.eye(4)
+        out[idx, :3, 3] = (t + 0.0) + c
+    for i in np.flatnonzero(~plain):
+        out[i] = tfs[i].to_matrix() @ transforms.translation(meshes[i].center)
     return out

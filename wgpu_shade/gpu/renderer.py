@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import wgpu
 
 from .. import assets
@@ -214,13 +215,20 @@ class Renderer:
         mapped = per_materials(scene, lambda m, i: textures.mesh_material(scene, m,
                                                                           f"meshes.{i}"))
         memo: dict = {}  # the frame's own: each mesh and texture uploaded once, cached or not
-        meshes = [self._mesh(scene, i, mapped[i] is not None, memo)
-                  for i in range(len(scene.meshes))]
-        for i, t in enumerate(mapped):
-            spectra.check_rgb_only(r, f"meshes.{i}", t is not None)
-        groups = [None if t is None else self.textures.group(textures.load(
-            t, scene.base_dir, textures.material_path(m, i)), memo)
-            for i, (m, t) in enumerate(zip(scene.meshes, mapped, strict=True))]
+        meshes = self._meshes(scene, mapped, memo)
+        if r.spectral_bins:  # (the only case check_rgb_only can refuse)
+            for i, t in enumerate(mapped):
+                spectra.check_rgb_only(r, f"meshes.{i}", t is not None)
+        loaded: dict = {}  # id(texture reference) -> group: a shared material's loaded once
+
+        def group(i: int, m, t):
+            if id(t) not in loaded:
+                loaded[id(t)] = self.textures.group(textures.load(
+                    t, scene.base_dir, textures.material_path(m, i)), memo)
+            return loaded[id(t)]
+
+        groups = [None if t is None else group(i, m, t)
+                  for i, (m, t) in enumerate(zip(scene.meshes, mapped, strict=True))]
         models = model_matrices(scene, meshes)
         fmt = self.color_format(scene)
         tgt = self.targets.get(r.width, r.height, fmt, r.msaa, r.depth)
@@ -229,6 +237,28 @@ class Renderer:
         if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
             frame.depth_target = self.targets.get(r.width, r.height, fmt, 1, True)
         return frame
+
+    def _meshes(self, scene: Scene, mapped: list, memo: dict) -> list[GpuMesh]:
+        """Each mesh's GpuMesh.  Primitives are looked up by their parameters and variant
+        first: a thousand copies of one cube cost a tuple and a dictionary lookup each (and
+        share one GpuMesh object, which is what instance_runs groups by)."""
+        cull, two = scene.render.cull, scene.light_model.two_side
+        seen: dict = {}
+        out = []
+        for i, m in enumerate(scene.meshes):
+            textured = mapped[i] is not None
+            if m.primitive is None:
+                out.append(self._mesh(scene, i, textured, memo))
+                continue
+            # _mesh_key's fields (equal tuples: equal keys, the floats being > 0) and variant's
+            key = (m.primitive, m.subdivisions, m.radius, m.tube_radius, m.size, m.normal_mode,
+                   textured, cull if m.cull is None else m.cull,
+                   two if m.two_side is None else m.two_side)
+            gm = seen.get(key)
+            if gm is None:
+                gm = seen[key] = self._mesh(scene, i, textured, memo)
+            out.append(gm)
+        return out
 
     def _mesh(self, scene: Scene, i: int, textured: bool, memo: dict | None = None) -> GpuMesh:
         m = scene.meshes[i]
@@ -246,12 +276,13 @@ class Renderer:
     def _transparent(frame: Frame) -> list[int]:
         """The meshes with alpha < 1 (material, texture or vertex colours); the rest are set
         opaque."""
-        scene, out = frame.scene, []
+        scene = frame.scene
         opacity = per_materials(scene, lambda m, i: textures.mesh_opacity(scene, m, i))
-        for i, gm in enumerate(frame.meshes):
-            alpha = min(opacity[i], gm.min_vertex_alpha)
-            (out if alpha < 1 else frame.opaque).append(i)
-        return out
+        n = len(frame.meshes)
+        vertex = np.fromiter((gm.min_vertex_alpha for gm in frame.meshes), np.float64, n)
+        clear = np.minimum(np.asarray(opacity, np.float64).reshape(n), vertex) < 1
+        frame.opaque += np.flatnonzero(~clear).tolist()
+        return np.flatnonzero(clear).tolist()
 
     def _submit(self, frame: Frame, tpass: TransparencyPass, stop: Stop) -> None:
         """Record and submit the frame: the opaque pass, the transparency pass, the 1-sample
@@ -323,7 +354,7 @@ class Renderer:
             "lights": len(scene.lights),  # the scene's and its glTF files'
             "transparent_meshes": len(frame.transparent) + len(frame.blended),
             "pipelines_compiled": compiled,
-            "triangles": sum(m.n_triangles for m in frame.meshes),
+            "triangles": int(frame.triangles().sum()),
             **frame.info,
         }
 

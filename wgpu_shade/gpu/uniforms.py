@@ -73,10 +73,10 @@ class Uniforms:
         n = len(frame.meshes)
         self._draws_buffer(n)
         front, back = material_rows(plan, frame.scene)
-        first = np.cumsum([0] + [gm.n_triangles for gm in frame.meshes])[:n]
-        records = plan.draws(np.asarray(frame.models, np.float64).reshape(n, 4, 4), front,
-                             back, first)
-        q.write_buffer(self.draws, 0, records.view(np.uint8))  # record i for mesh i: draws[instance] (WGSL)
+        tris = frame.triangles()
+        first = np.cumsum(tris) - tris  # the triangles of the meshes before
+        records = plan.draws(frame.models, front, back, first)
+        q.write_buffer(self.draws, 0, records.view(np.uint8))  # mesh i: draws[i] in WGSL
 
 
 def material_rows(plan: Plan, scene) -> tuple[np.ndarray, np.ndarray]:
