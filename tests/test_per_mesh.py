@@ -55,6 +55,7 @@ def test_1000_separate_cubes_render_as_the_merged_mesh(renderer):
     sep = renderer.render(_scene(_separate(1000)))
     one = renderer.render(_scene(_merged(1000)))
     assert sep.info["triangles"] == one.info["triangles"] == 12_000
+    assert sep.info["draw_calls"] == one.info["draw_calls"] == 1  # one instanced draw
     lit = sep.color[..., :3].max(-1) > 40
     assert lit.mean() > 0.15, "the cubes cover a good part of the image"
     assert np.array_equal(sep.color, one.color), (
