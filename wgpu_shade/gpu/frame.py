@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import chain
+from operator import attrgetter
 
 import numpy as np
 
@@ -101,6 +102,7 @@ class Frame:
     info: dict = field(default_factory=dict)
     textures: list = field(default_factory=list)  # per mesh: its texture bind group or None
     depth_target: Target | None = None  # where the depth is read from (1-sample under MSAA)
+    pairs: MaterialPairs | None = None  # the meshes' material references (per_materials)
 
     def triangles(self) -> np.ndarray:
         """Each mesh's triangle count, int64."""
@@ -143,17 +145,45 @@ class Frame:
         return 1.0 - self.far_depth
 
 
+@dataclass(frozen=True)
+class MaterialPairs:
+    """Each mesh's (material, back_material) references as ``kinds[mesh]``, an index into the
+    scene's distinct pairs (by identity: the scene holds the objects, so ids stay), and
+    ``firsts[kind]``, the first mesh naming that pair: what depends on a mesh's materials
+    alone is computed once a kind."""
+
+    kinds: np.ndarray  # (meshes,) intp
+    firsts: list[int]
+
+    @classmethod
+    def of(cls, scene: Scene) -> MaterialPairs:
+        seen: dict = {}
+        get = attrgetter("material", "back_material")
+        kinds = np.fromiter((seen.setdefault((id(a), id(b)), len(seen))
+                             for a, b in map(get, scene.meshes)), np.intp, len(scene.meshes))
+        # kinds are numbered in order of first appearance: their first meshes ascend
+        firsts = np.unique(kinds, return_index=True)[1].tolist()
+        return cls(kinds, firsts)
+
+    def each(self, values: list) -> list:
+        """Per-kind ``values`` as a per-mesh list."""
+        return [values[k] for k in self.kinds.tolist()]
+
+
 def back_to_front(plan: Plan, models: np.ndarray, which: list[int]) -> list[int]:
     """Mesh indices ``which`` sorted farthest first by the eye depth of their bounding-box
     centres."""
     return sorted(which, key=lambda i: (plan.view @ models[i])[2, 3])  # more negative: farther
 
 
+_UNIT = (1.0, 1.0, 1.0)
+
+
 def _plain_translation(t) -> bool:
-    """A Transform that is a translation only (no matrix, no rotation, unit scale)."""
+    """A Transform that is a translation only (no matrix, no rotation, unit scale; the scale
+    is a number or a tuple once parsed, and anything else takes the general path)."""
     s = t.scale
-    return (t.matrix is None and t.rotate[0] == 0
-            and (s == 1 if isinstance(s, int | float) else all(x == 1 for x in s)))
+    return t.matrix is None and t.rotate[0] == 0 and (s == 1 or s == _UNIT)
 
 
 def model_matrices(scene: Scene, meshes: list[GpuMesh]) -> np.ndarray:
@@ -168,11 +198,12 @@ def model_matrices(scene: Scene, meshes: list[GpuMesh]) -> np.ndarray:
     plain = np.fromiter((_plain_translation(t) for t in tfs), bool, n)
     idx = np.flatnonzero(plain)
     if len(idx):
-        t = np.fromiter(chain.from_iterable(tfs[i].translate for i in idx), np.float64,
-                        3 * len(idx)).reshape(-1, 3)
-        c = np.array([meshes[i].center for i in idx], np.float64).reshape(-1, 3)
+        pick = idx.tolist()  # (indexing lists by numpy integers is slower)
+        t = np.fromiter(chain.from_iterable(tfs[i].translate for i in pick), np.float64,
+                        3 * len(pick)).reshape(-1, 3)
+        c = np.array([meshes[i].center for i in pick], np.float64).reshape(-1, 3)
         out[idx] = np.eye(4)
         out[idx, :3, 3] = (t + 0.0) + c
-    for i in np.flatnonzero(~plain):
+    for i in np.flatnonzero(~plain).tolist():
         out[i] = tfs[i].to_matrix() @ transforms.translation(meshes[i].center)
     return out

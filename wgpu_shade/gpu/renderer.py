@@ -40,7 +40,7 @@ from ..scene import Scene, SceneError
 from . import bindings, readback, shaders
 from . import device as gpu
 from .chunks import CHUNK_S, Chunks, Draw, Stop
-from .frame import Frame, FrameVariant, GpuMesh, MeshVariant, model_matrices
+from .frame import Frame, FrameVariant, GpuMesh, MaterialPairs, MeshVariant, model_matrices
 from .meshes import MeshCache, TextureCache
 from .passes import PASSES, TransparencyPass, opaque_pass, pass_for, resolve_pass
 from .pipelines import (
@@ -212,8 +212,9 @@ class Renderer:
     def _frame(self, scene: Scene, plan: Plan) -> Frame:
         """Upload what the frame draws: meshes (cached by content), textures; pick the target."""
         r = scene.render
+        pairs = MaterialPairs.of(scene)
         mapped = per_materials(scene, lambda m, i: textures.mesh_material(scene, m,
-                                                                          f"meshes.{i}"))
+                                                                          f"meshes.{i}"), pairs)
         memo: dict = {}  # the frame's own: each mesh and texture uploaded once, cached or not
         meshes = self._meshes(scene, mapped, memo)
         if r.spectral_bins:  # (the only case check_rgb_only can refuse)
@@ -233,7 +234,8 @@ class Renderer:
         fmt = self.color_format(scene)
         tgt = self.targets.get(r.width, r.height, fmt, r.msaa, r.depth)
         frame = Frame(scene, plan, meshes, models, [], [], [], tgt, fmt, r.msaa,
-                      FrameVariant.of(scene, plan, fmt), textures=groups, depth_target=tgt)
+                      FrameVariant.of(scene, plan, fmt), textures=groups, depth_target=tgt,
+                      pairs=pairs)
         if r.depth and r.msaa > 1:  # MSAA depth cannot be copied: a 1-sample depth pass
             frame.depth_target = self.targets.get(r.width, r.height, fmt, 1, True)
         return frame
@@ -277,10 +279,12 @@ class Renderer:
         """The meshes with alpha < 1 (material, texture or vertex colours); the rest are set
         opaque."""
         scene = frame.scene
-        opacity = per_materials(scene, lambda m, i: textures.mesh_opacity(scene, m, i))
+        pairs = frame.pairs or MaterialPairs.of(scene)
+        opacity = np.array([textures.mesh_opacity(scene, scene.meshes[i], i)
+                            for i in pairs.firsts], np.float64).reshape(-1)[pairs.kinds]
         n = len(frame.meshes)
         vertex = np.fromiter((gm.min_vertex_alpha for gm in frame.meshes), np.float64, n)
-        clear = np.minimum(np.asarray(opacity, np.float64).reshape(n), vertex) < 1
+        clear = np.minimum(opacity, vertex) < 1
         frame.opaque += np.flatnonzero(~clear).tolist()
         return np.flatnonzero(clear).tolist()
 
@@ -440,19 +444,13 @@ class Renderer:
         return gm.buffers
 
 
-def per_materials(scene: Scene, fn) -> list:
+def per_materials(scene: Scene, fn, pairs: MaterialPairs | None = None) -> list:
     """``fn(mesh, index)`` for each mesh, computed once per (material, back material) pair of
-    references: what depends on a mesh's materials alone (its texture, its opacity) costs a
-    dictionary lookup for the thousandth mesh that shares them.  Errors are the first such
-    mesh's, as they were."""
-    done: dict = {}
-    out = []
-    for i, m in enumerate(scene.meshes):
-        key = (id(m.material), id(m.back_material))  # the scene holds the objects: ids stay
-        if key not in done:
-            done[key] = fn(m, i)
-        out.append(done[key])
-    return out
+    references (``pairs``: MaterialPairs.of(scene), if known): what depends on a mesh's
+    materials alone (its texture, its opacity) costs a list lookup for the thousandth mesh
+    that shares them.  Errors are the first such mesh's, as they were."""
+    pairs = MaterialPairs.of(scene) if pairs is None else pairs
+    return pairs.each([fn(scene.meshes[i], i) for i in pairs.firsts])
 
 
 def variant_name(shading: str, constants: dict) -> str:

@@ -12,7 +12,7 @@ from ..plan import Plan
 from ..plan.structs import struct_dtypes
 from ..scene import MAX_LIGHTS, MAX_MATERIALS
 from . import bindings
-from .frame import Frame
+from .frame import Frame, MaterialPairs
 
 MAX_DRAW_RECORDS = 1 << 18  # default budget: meshes (draw records) a frame, 36 MiB of records
 _U = wgpu.BufferUsage
@@ -72,24 +72,21 @@ class Uniforms:
             return
         n = len(frame.meshes)
         self._draws_buffer(n)
-        front, back = material_rows(plan, frame.scene)
+        front, back = material_rows(plan, frame.scene, frame.pairs)
         tris = frame.triangles()
         first = np.cumsum(tris) - tris  # the triangles of the meshes before
         records = plan.draws(frame.models, front, back, first)
         q.write_buffer(self.draws, 0, records.view(np.uint8))  # mesh i: draws[i] in WGSL
 
 
-def material_rows(plan: Plan, scene) -> tuple[np.ndarray, np.ndarray]:
-    """Each mesh's front and back material rows; a reference is looked up once however many
-    meshes share it (named ones by name: hashing a Material costs more than the lookup)."""
-    rows: dict = {}
-
-    def row(ref) -> int:
-        key = ref if isinstance(ref, str) or ref is None else id(ref)
-        if key not in rows:
-            rows[key] = plan.material_index[scene.material_of(ref)]
-        return rows[key]
-
-    front = np.array([row(m.material) for m in scene.meshes], np.int64)
-    back = np.array([row(m.back_material or m.material) for m in scene.meshes], np.int64)
-    return front, back
+def material_rows(plan: Plan, scene, pairs: MaterialPairs | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Each mesh's front and back material rows, looked up once per (material, back material)
+    pair of references (``pairs``: MaterialPairs.of(scene), if known)."""
+    pairs = MaterialPairs.of(scene) if pairs is None else pairs
+    meshes = [scene.meshes[i] for i in pairs.firsts]
+    front = np.array([plan.material_index[scene.material_of(m.material)] for m in meshes],
+                     np.int64).reshape(-1)
+    back = np.array([plan.material_index[scene.material_of(m.back_material or m.material)]
+                     for m in meshes], np.int64).reshape(-1)
+    return front[pairs.kinds], back[pairs.kinds]

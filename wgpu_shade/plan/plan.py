@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import chain
+from operator import attrgetter
 
 import numpy as np
 
@@ -94,13 +96,21 @@ def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
     return out
 
 
-def scene_materials(scene: Scene) -> list[Material]:
-    """Row 0 is the default material; then named ones; then inline ones, each once."""
+def mesh_material_refs(scene: Scene) -> list:
+    """The meshes' material references (material, back_material: names, inline Materials,
+    None), each object once, in the order the meshes first name them: what the per-mesh
+    loops over materials need, for a thousand meshes sharing one material a list of one."""
+    get = attrgetter("material", "back_material")
+    return list({id(r): r for r in chain.from_iterable(map(get, scene.meshes))}.values())
+
+
+def scene_materials(scene: Scene, refs: list | None = None) -> list[Material]:
+    """Row 0 is the default material; then named ones; then inline ones, each once.  ``refs``:
+    mesh_material_refs(scene), if the caller has it."""
     rows = dict.fromkeys([Material(), *scene.materials.values()])  # ordered, each once
-    for mesh in scene.meshes:
-        for ref in (mesh.material, mesh.back_material):
-            if isinstance(ref, Material):
-                rows.setdefault(ref)
+    for ref in mesh_material_refs(scene) if refs is None else refs:
+        if isinstance(ref, Material):
+            rows.setdefault(ref)
     return list(rows)
 
 
@@ -187,19 +197,22 @@ def pack_frame(scene: Scene, proj: np.ndarray) -> np.ndarray:
     return frame
 
 
-def _uses_specular(scene: Scene) -> bool:
+def _uses_specular(scene: Scene, refs: list) -> bool:
     """Some light has a specular colour and some used material reflects it."""
-    refs = {id(r): r for mesh in scene.meshes for r in (mesh.material, mesh.back_material)}
-    used = [scene.material_of(r) for r in refs.values()]  # each reference once
+    used = [scene.material_of(r) for r in refs]  # each reference once
     any_spec_light = any(any(scene.light_specular(i)[:3]) for i in range(len(scene.lights)))
     return any_spec_light and any(any(m.specular[:3]) or m.specular_spectrum is not None
                                   for m in used)
 
 
-def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
-    """The override constants: the shader variant.  ``forms``: the ATTENUATION_FORMS mask."""
+def shader_constants(scene: Scene, forms: int, refs: list | None = None,
+                     mats: list[Material] | None = None) -> dict[str, float]:
+    """The override constants: the shader variant.  ``forms``: the ATTENUATION_FORMS mask;
+    ``refs``, ``mats``: mesh_material_refs(scene) and scene_materials(scene), if known."""
     r = scene.render
     lights = scene.lights
+    refs = mesh_material_refs(scene) if refs is None else refs
+    mats = scene_materials(scene, refs) if mats is None else mats
     constants = {
         "N_LIGHTS": len(lights),
         "HAS_POSITIONAL": any(not light.directional for light in lights),
@@ -207,7 +220,7 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
         "HAS_SPOT": any(light.is_spot for light in lights),
         "HAS_SMOOTH_CONE": any(light.smooth_cone for light in lights),
         "ATTENUATION_FORMS": forms,
-        "USE_SPECULAR": _uses_specular(scene),
+        "USE_SPECULAR": _uses_specular(scene, refs),
         "SPECULAR_BLINN": r.specular == "blinn",
         "LOCAL_VIEWER": scene.local_viewer,
         "CLAMP_COLOR": scene.clamp_color,
@@ -216,7 +229,7 @@ def shader_constants(scene: Scene, forms: int) -> dict[str, float]:
         "OIT_WEIGHT": ("alpha", "eq7", "eq8", "eq9", "eq10").index(r.oit_weight),
         "REVERSED_Z": scene.reversed_z,
         # uniform reads the scene makes needless: left out (lighting.wgsl)
-        "HAS_EMISSION": any(any(m.emission[:3]) for m in scene_materials(scene)),
+        "HAS_EMISSION": any(any(m.emission[:3]) for m in mats),
     }
     # spectral colour and intensity diagrams: set only where used (rgb variants keep their names)
     if r.spectral_bins:
@@ -252,9 +265,10 @@ def make_plan(scene: Scene) -> Plan:
     if scene.reversed_z:
         proj = transforms.REVERSE_Z @ proj
     lights, forms = pack_lights(scene, view)
-    mats = scene_materials(scene)
+    refs = mesh_material_refs(scene)  # (one pass over the meshes for the three uses)
+    mats = scene_materials(scene, refs)
     mat_arr = pack_materials(mats)
-    constants = shader_constants(scene, forms)
+    constants = shader_constants(scene, forms, refs, mats)
     if r.specialize:  # (the ubershader reads every light's own)
         constants["SHARED_LIGHT"] = float(shared_light_fields(lights))
     return Plan(constants, pack_frame(scene, proj), lights, mat_arr,

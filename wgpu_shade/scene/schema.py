@@ -518,6 +518,12 @@ class Transform(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> Transform:
+        s = self.scale
+        sx, sy, sz = (s, s, s) if isinstance(s, int | float) else s
+        if (self.matrix is None and self.rotate[0] == 0  # T · S, |det| = |sx sy sz|: no need
+                and 1e-50 <= abs(sx) <= 1e50 and 1e-50 <= abs(sy) <= 1e50  # to build it (20 us
+                and 1e-50 <= abs(sz) <= 1e50):  # a mesh) when it is surely far from 0
+            return self
         m = self.to_matrix()
         if abs(np.linalg.det(m[:3, :3])) < 1e-300:
             raise ValueError("the transform must be invertible (non-zero scale)")
