@@ -2,8 +2,10 @@
 mesh (the same triangles, the same pixels), in one process.
 
 The scene: a 10 x 10 x 10 grid (or N cubes of it) of unit cubes, 512 x 512, 4 point lights,
-Phong shading.  "separate" is N ``{"primitive": "cube"}`` meshes, each with its own translate;
-"merged" is one inline mesh holding every cube's 24 vertices and 12 triangles, translated.
+Phong shading.  "separate" is N ``{"primitive": "cube"}`` meshes, each with its own translate
+(drawn as instances of one draw); "one draw each" the same scene with ``Renderer.instancing``
+off (a draw call a mesh); "merged" is one inline mesh holding every cube's 24 vertices and 12
+triangles, translated.
 Timed: ``Renderer.render`` of a parsed Scene (``prepare`` / ``encode`` / ``gpu_and_readback``
 from ``Image.info["ms"]``), and apart from it the pydantic parse of the scene's dict
 (``Scene.parse``), in blocks of frames that alternate between the two forms; medians.
@@ -102,46 +104,75 @@ def _frames(r: Renderer, scene: Scene, k: int) -> list[dict[str, float]]:
         # threads): less swayed by other processes than wall time on a busy machine
         ms["cpu_main"] = 1e3 * (time.thread_time() - main)
         ms["cpu_all"] = 1e3 * (time.process_time() - cpu)
+        if "draw_calls" in img.info:  # (trees before instancing do not count them)
+            ms["draws"] = float(img.info["draw_calls"])
         out.append(ms)
     return out
 
 
+# the forms: (scene builder, Renderer.instancing); "one draw each" is the separate scene with
+# instancing off (a draw call a mesh, as before instancing), when the tree has the switch
+FORMS = {"separate": (separate, True), "one draw each": (separate, False),
+         "merged": (merged, True)}
+
+
 def measure(r: Renderer, n: int, blocks: int, per_block: int) -> dict[str, dict[str, float]]:
-    """{form: {part: median ms}} for n cubes, the two forms' blocks alternating."""
-    dicts = {"separate": separate(n), "merged": merged(n)}
+    """{form: {part: median ms}} for n cubes, the forms' blocks alternating."""
+    forms = {k: v for k, v in FORMS.items() if v[1] or hasattr(r, "instancing")}
+    dicts = {k: build(n) for k, (build, _) in forms.items()}
     scenes = {k: Scene.parse(v) for k, v in dicts.items()}
-    for s in scenes.values():  # warm: pipelines, meshes
-        _frames(r, s, 2)
+
+    def frames(k: str, count: int) -> list[dict[str, float]]:
+        r.instancing = forms[k][1]
+        try:
+            return _frames(r, scenes[k], count)
+        finally:
+            r.instancing = True
+
+    for k in scenes:  # warm: pipelines, meshes
+        frames(k, 2)
     rows: dict[str, list[dict[str, float]]] = {k: [] for k in scenes}
     for _ in range(blocks):
-        for k, s in scenes.items():
+        for k in scenes:
             t = time.perf_counter()
             Scene.parse(dicts[k])
             parse = 1e3 * (time.perf_counter() - t)
-            for row in _frames(r, s, per_block):
+            for row in frames(k, per_block):
                 rows[k].append({**row, "parse": parse})
     return {k: {p: statistics.median(x[p] for x in v) for p in v[0]} for k, v in rows.items()}
 
 
 def _plot(scaling: dict[int, dict], path: Path) -> None:
+    """Over the mesh count: each form's total, and the separate form's parts."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     ns = sorted(scaling)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
-    for form, style in (("separate", "o-"), ("merged", "s--")):
-        ax.plot(ns, [scaling[n][form]["total"] for n in ns], style, label=f"{form}: total")
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.4), dpi=110)
+    styles = {"separate": "o-", "one draw each": "v-.", "merged": "s--"}
+    for form, style in styles.items():
+        have = [n for n in ns if form in scaling[n]]
+        if have:
+            ax.plot(have, [scaling[n][form]["total"] for n in have], style,
+                    label=f"{form}: total")
     ax.plot(ns, [scaling[n]["separate"]["parse"] for n in ns], "^:",
             label="separate: Scene.parse (not in total)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("unit cubes")
-    ax.set_ylabel("ms a frame (median)")
-    ax.set_title(f"Cost per mesh: cubes as separate meshes or one merged mesh, {SIZE}²")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    ax.set_title("total a frame")
+    for part, style in (("prepare", "o-"), ("encode", "v-"), ("gpu_and_readback", "s-")):
+        for form, dash in (("separate", ""), ("merged", "--")):
+            bx.plot(ns, [scaling[n][form][part] for n in ns], style[:1] + (dash or "-"),
+                    label=f"{form}: {part}", alpha=1.0 if form == "separate" else 0.6)
+    bx.set_title("its parts: separate (solid) and merged (dashed)")
+    for a in (ax, bx):
+        a.set_xscale("log")
+        a.set_yscale("log")
+        a.set_xlabel("meshes (unit cubes)")
+        a.set_ylabel("ms (median)")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle(f"Cost per mesh: N cubes as N meshes or as one merged mesh, {SIZE}²")
     fig.tight_layout()
     fig.savefig(path)
 
@@ -160,17 +191,18 @@ def _before(tree: Path, argv: list[str]) -> dict[int, dict]:
 def _table(scaling: dict[int, dict]) -> list[str]:
     parts = ("parse", "prepare", "encode", "gpu_and_readback", "total", "cpu_main", "cpu_all")
     head = " | ".join(f"{p} (ms)" for p in parts)
-    lines = [f"| cubes | form | {head} | separate / merged: total | cpu_all |",
-             "|---:|---|" + "---:|" * (len(parts) + 2)]
+    lines = [f"| cubes | form | draws | {head} | / merged: total | cpu_main | cpu_all |",
+             "|---:|---|" + "---:|" * (len(parts) + 4)]
     for n in sorted(scaling):
-        sep, one = scaling[n]["separate"], scaling[n]["merged"]
-        ratios = (f"**{sep['total'] / one['total']:.2f}** | "
-                  + (f"{sep['cpu_all'] / one['cpu_all']:.2f}" if "cpu_all" in sep else ""))
-        for form in ("separate", "merged"):
-            row = scaling[n][form]
-            cells = " | ".join(f"{row[p]:.1f}" if p in row else "" for p in parts)
-            lines.append(f"| {n} | {form} | {cells} | "
-                         + (ratios if form == "separate" else " | ") + " |")
+        one = scaling[n]["merged"]
+        for form, row in scaling[n].items():
+            cells = " | ".join([f"{row['draws']:.0f}" if "draws" in row else ""]
+                               + [f"{row[p]:.1f}" if p in row else "" for p in parts])
+            ratios = " | ".join(f"{row[p] / one[p]:.2f}" if p in row else ""
+                                for p in ("cpu_main", "cpu_all"))
+            ratios = (f"**{row['total'] / one['total']:.2f}** | {ratios}" if form != "merged"
+                      else " | | ")
+            lines.append(f"| {n} | {form} | {cells} | {ratios} |")
     return lines
 
 
@@ -219,9 +251,12 @@ def main(argv: list[str] | None = None) -> None:
         f"`python {' '.join(sys.argv)}` ({time.strftime('%Y-%m-%d %H:%M %Z')}, adapter "
         f"{r.info.get('device')}; {load}).\n\n"
         f"N unit cubes on a grid, {SIZE}x{SIZE}, 4 point lights, Phong: as N `cube` meshes "
-        "(separate) or as one inline mesh holding the same triangles (merged). One process, "
-        f"{args.blocks} blocks of {args.frames} frames alternating between the two forms; "
-        "medians. `parse` is `Scene.parse` of the scene's dict (pydantic), timed apart from "
+        "(separate: drawn as instances of one draw call), the same with "
+        "`Renderer.instancing = False` (one draw each: a draw call a mesh) or as one inline "
+        "mesh holding the same triangles (merged). One process, "
+        f"{args.blocks} blocks of {args.frames} frames alternating between the forms; "
+        "medians; `draws`: draw calls a frame (`Image.info['draw_calls']`). "
+        "`parse` is `Scene.parse` of the scene's dict (pydantic), timed apart from "
         "the frame; `prepare`, `encode`, `gpu_and_readback` and `total` are "
         "`Image.info['ms']` of `Renderer.render` given the parsed Scene; `cpu_main` is the "
         "rendering thread's CPU time (Python, wgpu-py), `cpu_all` the process's (lavapipe's "
