@@ -122,3 +122,39 @@ def test_draw_records_are_the_one_at_a_time_ones():
                       np.arange(200) * 7)
     for i, m in enumerate(models):
         assert many[i].tobytes() == plan.draw(m, mat, mat, i, 7 * i).tobytes()
+
+
+def _one_rect(frame, i: int) -> tuple[int, int, int, int]:
+    """A mesh's window rectangle as Frame.screen_rect computed it mesh by mesh (before
+    screen_rects): its bounding box's corners projected, one pixel of margin."""
+    w, h = frame.target.width, frame.target.height
+    gm = frame.meshes[i]
+    corners = np.array([[sx * gm.half_size[0], sy * gm.half_size[1], sz * gm.half_size[2], 1]
+                        for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    clip = (frame.plan.projection @ frame.plan.view @ frame.models[i] @ corners.T).T
+    if (clip[:, 3] <= 1e-9).any():
+        return 0, 0, w, h
+    ndc = clip[:, :2] / clip[:, 3:]
+    px = np.stack([(ndc[:, 0] + 1) * 0.5 * w, (1 - ndc[:, 1]) * 0.5 * h])
+    lo, hi = np.minimum(px.min(1), [w, h]), np.maximum(px.max(1), 0)
+    x0, y0 = (int(max(np.floor(v) - 1, 0)) for v in lo)
+    x1, y1 = int(min(np.ceil(hi[0]) + 1, w)), int(min(np.ceil(hi[1]) + 1, h))
+    return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)) if x1 > x0 and y1 > y0 else (0, 0, 0, 0)
+
+
+def test_screen_rects_are_each_meshs_rectangle(renderer):
+    """Frame.screen_rects (every mesh at once: the chunked pass's estimate) gives each mesh the
+    rectangle a mesh-by-mesh projection gives, on screen, off screen, partly out, behind and
+    around the eye (at z = 60)."""
+    rng = np.random.default_rng(5)
+    where = [*rng.normal(0, 12, (40, 3)), (0, 0, 60), (0, 0, 59.4), (200, 0, 0), (0, 0, 90),
+             (13, 0, 0), (0, -14, 5)]
+    meshes = [{"primitive": "cube", "size": float(rng.uniform(0.5, 3)),
+               "transform": {"translate": [float(c) for c in p]}} for p in where]
+    scene = Scene.parse(_scene(meshes))
+    frame = renderer._frame(scene, make_plan(scene))
+    rects = frame.screen_rects(list(range(len(meshes)))).tolist()
+    want = [_one_rect(frame, i) for i in range(len(meshes))]
+    assert [tuple(r) for r in rects] == want
+    assert (0, 0, SIZE, SIZE) in want  # (behind the eye: the whole window)
+    assert sum(0 < r[2] * r[3] < SIZE * SIZE for r in want) > 30

@@ -116,24 +116,43 @@ class Frame:
     def screen_rect(self, which: list[int]) -> tuple[int, int, int, int]:
         """The window rectangle (x, y, w, h) holding the meshes ``which`` (their bounding
         boxes; the whole window if one reaches behind the eye)."""
-        w, h = self.target.width, self.target.height
         if not which:
             return 0, 0, 0, 0
-        # every mesh's 8 bounding-box corners at once (a Python loop costs ~1 ms at 64 meshes)
+        return tuple(self._rects(self._clip_corners(which).reshape(1, -1, 4))[0].tolist())
+
+    def screen_rects(self, which: list[int]) -> np.ndarray:
+        """``screen_rect([i])`` for each mesh i of ``which`` at once: (n, 4) int64."""
+        if not which:
+            return np.zeros((0, 4), np.int64)
+        return self._rects(self._clip_corners(which))
+
+    def _clip_corners(self, which: list[int]) -> np.ndarray:
+        """Each mesh's 8 bounding-box corners in clip space, (n, 8, 4), all at once (a Python
+        loop costs ~1 ms at 64 meshes)."""
         signs = np.array([[sx, sy, sz, 0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         half = np.array([[*self.meshes[i].half_size, 1.0] for i in which])
         corners = signs[None] * half[:, None] + np.array([0, 0, 0, 1.0])  # (n, 8, 4)
         models = self.models[which]  # (n, 4, 4)
-        clip = ((self.plan.projection @ self.plan.view @ models) @ corners.transpose(0, 2, 1)
-                ).transpose(0, 2, 1).reshape(-1, 4)
-        if (clip[:, 3] <= 1e-9).any():  # a corner at or behind the eye: no tight bound
-            return 0, 0, w, h
-        ndc = clip[:, :2] / clip[:, 3:]
-        px = np.stack([(ndc[:, 0] + 1) * 0.5 * w, (1 - ndc[:, 1]) * 0.5 * h])
-        lo, hi = np.minimum(px.min(1), [w, h]), np.maximum(px.max(1), 0)
-        x0, y0 = (int(max(np.floor(v) - 1, 0)) for v in lo)
-        x1, y1 = int(min(np.ceil(hi[0]) + 1, w)), int(min(np.ceil(hi[1]) + 1, h))
-        return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)) if x1 > x0 and y1 > y0 else (0, 0, 0, 0)
+        return ((self.plan.projection @ self.plan.view @ models) @ corners.transpose(0, 2, 1)
+                ).transpose(0, 2, 1)
+
+    def _rects(self, clip: np.ndarray) -> np.ndarray:
+        """The window rectangle of each group of clip-space points ``clip`` (n, k, 4), (n, 4)
+        int64: one pixel of margin, clamped to the window, (0, 0, 0, 0) when off screen, the
+        whole window where a point is at or behind the eye (no tight bound)."""
+        w, h = self.target.width, self.target.height
+        behind = (clip[..., 3] <= 1e-9).any(1)
+        with np.errstate(divide="ignore", invalid="ignore"):  # (behind: replaced below)
+            ndc = clip[..., :2] / clip[..., 3:]
+        px = np.stack([(ndc[..., 0] + 1) * 0.5 * w, (1 - ndc[..., 1]) * 0.5 * h], 1)  # (n,2,k)
+        lo, hi = np.minimum(px.min(2), [w, h]), np.maximum(px.max(2), 0)
+        x0y0 = np.maximum(np.floor(lo) - 1, 0)
+        x1y1 = np.minimum(np.ceil(hi) + 1, [w, h])
+        on = ~behind & (x1y1 > x0y0).all(1)
+        x0y0, x1y1 = np.where(on[:, None], x0y0, 0), np.where(on[:, None], x1y1, 0)
+        out = np.concatenate([x0y0, x1y1 - x0y0], 1).astype(np.int64)
+        out[behind] = (0, 0, w, h)
+        return out
 
     @property
     def far_depth(self) -> float:

@@ -321,17 +321,17 @@ class Renderer:
     @staticmethod
     def _draws(frame: Frame, chunk_s: float) -> list[Draw] | None:
         """The opaque pass's draws, in order, with their estimated cost (plan.cost); None if
-        the pass is estimated under ``chunk_s`` even with every mesh covering the target."""
+        the pass is estimated under ``chunk_s`` even with every mesh covering the target.
+        (draw_s on arrays: the same float operations, mesh by mesh, as on numbers.)"""
         scene, samples, tgt = frame.scene, frame.samples, frame.target
-        tris = {i: frame.meshes[i].n_triangles for i in frame.opaque}
-        if sum(draw_s(scene, tgt.width * tgt.height, n, samples)
-               for n in tris.values()) <= chunk_s:
+        which = list(dict.fromkeys(frame.opaque))
+        tris = frame.triangles()[which] if which else np.zeros(0, np.int64)
+        if sum(draw_s(scene, tgt.width * tgt.height, tris, samples).tolist()) <= chunk_s:
             return None
-        out = []
-        for i, n in tris.items():
-            rect = frame.screen_rect([i])
-            out.append(Draw(i, n, rect, draw_s(scene, rect[2] * rect[3], n, samples)))
-        return out
+        rects = frame.screen_rects(which)
+        cost = draw_s(scene, rects[:, 2] * rects[:, 3], tris, samples).tolist()
+        return [Draw(i, n, tuple(r), c) for i, n, r, c
+                in zip(which, tris.tolist(), rects.tolist(), cost, strict=True)]
 
     def _chunked(self, frame: Frame, chunks: Chunks, stop: Stop) -> None:
         """The opaque pass of ``frame`` chunk by chunk, each submitted and waited for, ``stop``
