@@ -4,6 +4,7 @@ and the variants (hashable, made once a frame / a mesh) that pick the pipelines.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from itertools import chain
 from operator import attrgetter
@@ -104,9 +105,24 @@ class Frame:
     depth_target: Target | None = None  # where the depth is read from (1-sample under MSAA)
     pairs: MaterialPairs | None = None  # the meshes' material references (per_materials)
 
+    @functools.cached_property
+    def _kinds(self) -> tuple[np.ndarray, list[GpuMesh]]:
+        """Each mesh as an index into the frame's distinct GpuMesh objects (a thousand copies
+        of one primitive share one), and those objects."""
+        seen: dict = {}
+        kinds = np.fromiter((seen.setdefault(id(gm), len(seen)) for gm in self.meshes),
+                            np.intp, len(self.meshes))
+        return kinds, [self.meshes[i] for i in np.unique(kinds, return_index=True)[1].tolist()]
+
+    def per_mesh(self, field: str, dtype=np.float64) -> np.ndarray:
+        """A GpuMesh field of every mesh, one row a mesh (read once a distinct GpuMesh)."""
+        kinds, distinct = self._kinds
+        rows = np.array([getattr(gm, field) for gm in distinct], dtype)
+        return rows[kinds] if len(distinct) else rows
+
     def triangles(self) -> np.ndarray:
         """Each mesh's triangle count, int64."""
-        return np.fromiter((gm.n_triangles for gm in self.meshes), np.int64, len(self.meshes))
+        return self.per_mesh("n_triangles", np.int64)
 
     def transparent_rect(self) -> tuple[int, int, int, int]:
         """The window rectangle (x, y, w, h) holding every transparent mesh: the full-screen
@@ -130,7 +146,8 @@ class Frame:
         """Each mesh's 8 bounding-box corners in clip space, (n, 8, 4), all at once (a Python
         loop costs ~1 ms at 64 meshes)."""
         signs = np.array([[sx, sy, sz, 0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        half = np.array([[*self.meshes[i].half_size, 1.0] for i in which])
+        half = np.ones((len(which), 4))
+        half[:, :3] = self.per_mesh("half_size").reshape(-1, 3)[which]
         corners = signs[None] * half[:, None] + np.array([0, 0, 0, 1.0])  # (n, 8, 4)
         models = self.models[which]  # (n, 4, 4)
         return ((self.plan.projection @ self.plan.view @ models) @ corners.transpose(0, 2, 1)

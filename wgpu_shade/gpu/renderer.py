@@ -283,8 +283,7 @@ class Renderer:
         opacity = np.array([textures.mesh_opacity(scene, scene.meshes[i], i)
                             for i in pairs.firsts], np.float64).reshape(-1)[pairs.kinds]
         n = len(frame.meshes)
-        vertex = np.fromiter((gm.min_vertex_alpha for gm in frame.meshes), np.float64, n)
-        clear = np.minimum(opacity, vertex) < 1
+        clear = np.minimum(opacity, frame.per_mesh("min_vertex_alpha").reshape(n)) < 1
         frame.opaque += np.flatnonzero(~clear).tolist()
         return np.flatnonzero(clear).tolist()
 
