@@ -118,11 +118,14 @@ FORMS = {"separate": (separate, True), "one draw each": (separate, False),
 
 def measure(r: Renderer, n: int, blocks: int, per_block: int) -> dict[str, dict[str, float]]:
     """{form: {part: median ms}} for n cubes, the forms' blocks alternating."""
-    forms = {k: v for k, v in FORMS.items() if v[1] or hasattr(r, "instancing")}
+    switch = "instancing" in vars(r)  # (a tree before instancing has no such switch)
+    forms = {k: v for k, v in FORMS.items() if v[1] or switch}
     dicts = {k: build(n) for k, (build, _) in forms.items()}
     scenes = {k: Scene.parse(v) for k, v in dicts.items()}
 
     def frames(k: str, count: int) -> list[dict[str, float]]:
+        if not switch:
+            return _frames(r, scenes[k], count)
         r.instancing = forms[k][1]
         try:
             return _frames(r, scenes[k], count)
