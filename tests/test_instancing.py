@@ -11,7 +11,12 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Renderer, SceneError
-from wgpu_shade.gpu.uniforms import MAX_DRAW_RECORDS, draw_record_bytes
+from wgpu_shade.gpu.uniforms import (
+    DRAW_STRIDE,
+    MAX_DRAW_RECORDS,
+    device_draw_records,
+    draw_record_bytes,
+)
 
 CHECKER = str(Path(__file__).resolve().parent / "data" / "checker.png")
 SIZE = 96
@@ -21,13 +26,13 @@ N = 12
 def _scene(n: int = N, alpha: float = 1.0, primitive: str = "sphere", **render) -> dict:
     """``n`` copies of one primitive on a diagonal that runs away from the camera, scene order
     far to near (so the transparency passes' back-to-front order keeps them consecutive), each
-    overlapping the next on screen; every third mesh has the back material, and one cube in
-    the middle is another mesh kind, splitting the runs."""
+    overlapping the next on screen; meshes 4 and 5 have another material and one cube in the
+    middle is another mesh kind: runs of 4, 2, 1 and 6 meshes."""
     meshes = []
     for k in range(n):
         t = (k - n / 2) / 2
         mesh = {"primitive": primitive, "subdivisions": 1, "radius": 0.6, "size": 1.0,
-                "material": "front" if k % 3 else "other",
+                "material": "other" if k in (4, 5) else "front",
                 "transform": {"translate": [0.75 * t, -0.45 * t, 0.9 * t]}}
         meshes.append(mesh)
     meshes.insert(n // 2, {"primitive": "cube", "size": 0.8, "material": "front",
@@ -85,8 +90,7 @@ def test_instanced_opaque_frames_are_one_draw_a_mesh_frames(renderer, render):
     assert (inst.color[..., :3].max(-1) > 30).mean() > 0.1, "the meshes are on screen, lit"
     passes = 2 if render.get("msaa", 1) > 1 else 1  # (the depth pass draws them again)
     assert one.info["draw_calls"] == passes * (N + 1)
-    # runs: the material does not split them (it is in the record); the cube does
-    assert inst.info["draw_calls"] == passes * 3
+    assert inst.info["draw_calls"] == passes * 4  # the material and the cube split the runs
 
 
 @pytest.mark.parametrize("render", TRANSPARENT.values(), ids=TRANSPARENT.keys())
@@ -114,17 +118,17 @@ def test_instanced_textured_and_f64(renderer):
 
 def test_the_draw_records_are_a_named_budget(renderer):
     """A frame holds up to ``max_draw_records`` records (meshes): one more is an error naming
-    the budget and the allowed range; the storage buffer never grows past the budget; the
-    budget itself must fit the device's storage binding size."""
-    assert MAX_DRAW_RECORDS * draw_record_bytes() <= renderer.limits[
-        "max-storage-buffer-binding-size"]
+    the budget and the allowed range; the buffers never grow past the budget; the budget
+    itself must fit the device's buffers."""
+    device_max = device_draw_records(renderer.limits)
+    assert MAX_DRAW_RECORDS <= device_max
     small = Renderer(max_draw_records=4)
     img = small.render(_scene(n=3))  # sphere, cube, sphere, sphere: 4 records, 3 draws
     assert img.info["draw_calls"] == 3
-    assert small.uniforms.draws.size == 4 * draw_record_bytes()
+    assert small.uniforms.records.size == 4 * draw_record_bytes()
+    assert small.uniforms.draws.size == 4 * DRAW_STRIDE
     with pytest.raises(SceneError, match=r"meshes: 5 meshes.*max_draw_records.*0\.\.4"):
         small.render(_scene(n=4))
-    device_max = renderer.limits["max-storage-buffer-binding-size"] // draw_record_bytes()
     for bad in (0, device_max + 1):
         with pytest.raises(ValueError, match="max_draw_records"):
             Renderer(max_draw_records=bad)

@@ -6,23 +6,43 @@
 
 override TWO_SIDE: bool = false;  // back faces lit with -N and the back material
 
-// This vertex's or fragment's draw record, draws[i] (group 1, wgpu_shade/gpu/bindings.py): i is
-// the instance index, which counts from the draw's first instance, so one instanced draw of
-// meshes sharing their buffers reads one record a mesh.  Each entry point sets it first: the
-// vertex stages from @builtin(instance_index), the fragment stages from the flat varying
-// draw_id the vertex stage passes on (wgpu_shade/gpu/shaders.py writes that line).
-var<private> draw: Draw;
+// Draw records (group 1, wgpu_shade/gpu/bindings.py): `draw` is the draw call's (its first
+// mesh's, uniform), `draws[i]` mesh i's.  An instanced draw (INSTANCED: meshes sharing their
+// buffers and materials drawn as instances of one call; the instance index counts from the
+// call's first instance, the first mesh's index) takes each vertex's transforms from
+// draws[instance]; a draw of one mesh reads them from `draw`, as uniforms (storage reads in
+// the vertex stage cost lavapipe ~7 % of a one-mesh frame).  The fragment stages read the
+// materials from `draw` either way, and get the instance as the flat varying draw_id
+// (wgpu_shade/gpu/shaders.py sets `instance`: the exact pass's order word, oit_exact.wgsl).
+override INSTANCED: bool = false;
 
-// The stage interfaces (VertexIn, FlatIn, FlatOut, SmoothOut, PhongOut) and the texture glue
-// (flat_out, smooth_out, phong_out, textured_*) come from the texture prelude:
-// wgsl/texture_none.wgsl or wgsl/texture_map.wgsl.
+var<private> modelview: mat4x4<f32>;
+var<private> normal_matrix: mat4x4<f32>;
+var<private> instance: u32;
+
+fn load_instance(i: u32) {
+    if (INSTANCED) {
+        modelview = draws[i].modelview;
+        normal_matrix = draws[i].normal_matrix;
+    } else {
+        modelview = draw.modelview;
+        normal_matrix = draw.normal_matrix;
+    }
+}
+
+fn first_triangle() -> u32 {
+    if (INSTANCED) {
+        return draws[instance].first_triangle;
+    }
+    return draw.first_triangle;
+}
 
 fn to_eye(p: vec3<f32>) -> vec3<f32> {
-    return (draw.modelview * vec4<f32>(p, 1.0)).xyz;
+    return (modelview * vec4<f32>(p, 1.0)).xyz;
 }
 
 fn normal_to_eye(n: vec3<f32>) -> vec3<f32> {
-    return (draw.normal_matrix * vec4<f32>(n, 0.0)).xyz;
+    return (normal_matrix * vec4<f32>(n, 0.0)).xyz;
 }
 
 // Front and back colours of one shade point (back = front unless two-sided).
@@ -44,7 +64,7 @@ fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
 
 @vertex
 fn vs_flat(v: FlatIn) -> FlatOut {
-    draw = draws[v.instance];
+    load_instance(v.instance);
     let eye = to_eye(v.position);
     let c = light_both(to_eye(v.shade_point), normal_to_eye(v.normal), v.color);
     return flat_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
@@ -52,7 +72,7 @@ fn vs_flat(v: FlatIn) -> FlatOut {
 
 @vertex
 fn vs_gouraud(v: VertexIn) -> SmoothOut {
-    draw = draws[v.instance];
+    load_instance(v.instance);
     let eye = to_eye(v.position);
     let c = light_both(eye, normal_to_eye(v.normal), v.color);
     return smooth_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
@@ -60,7 +80,7 @@ fn vs_gouraud(v: VertexIn) -> SmoothOut {
 
 @vertex
 fn vs_phong(v: VertexIn) -> PhongOut {
-    draw = draws[v.instance];
+    load_instance(v.instance);
     let eye = to_eye(v.position);
     return phong_out(frame.projection * vec4<f32>(eye, 1.0), eye, normal_to_eye(v.normal), v);
 }

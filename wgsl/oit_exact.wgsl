@@ -23,7 +23,7 @@ fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
         let pixel = u32(pos.y) * frame.viewport.x + u32(pos.x);
         let at = k * words;
         nodes[at] = bitcast<u32>(pos.z);
-        nodes[at + 1u] = draw.first_triangle + primitive;
+        nodes[at + 1u] = first_triangle() + primitive;  // the instance's (mesh.wgsl)
         nodes[at + 2u] = atomicExchange(&heads[pixel], k + 1u);
         if (full) {
             nodes[at + NODE_COLOR] = bitcast<u32>(c.r);

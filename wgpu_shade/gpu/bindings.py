@@ -97,9 +97,13 @@ FRAME = Group("frame", 0, (
     # spectra and intensity diagrams (layout: lighting.wgsl, filled by assets/spectra.py)
     Binding(3, "tables", "read-only-storage", "array<f32>", VERTEX_FRAGMENT),
 ))
-# every draw record of the frame, one a mesh, indexed by instance (mesh.wgsl): bound once a pass
-DRAW = Group("draw", 1, (Binding(0, "draws", "read-only-storage", "array<Draw>",
-                                 VERTEX_FRAGMENT),))
+# the draw call's record (its first mesh's, at a dynamic offset: what the fragment stage reads is
+# uniform) and every record of the frame, indexed by instance (mesh.wgsl): the vertex stage's
+# transforms and the exact pass's order word
+DRAW = Group("draw", 1, (
+    Binding(0, "draw", "uniform", "Draw", VERTEX_FRAGMENT, dynamic=True),
+    Binding(1, "draws", "read-only-storage", "array<Draw>", VERTEX_FRAGMENT),
+))
 PEEL = Group("peel", 2, (  # oit_peel.wgsl
     Binding(0, "opaque_depth", "depth", "texture_depth_2d"),
     Binding(1, "prev_depth", "depth", "texture_depth_2d"),

@@ -110,9 +110,9 @@ class Frame:
         """Each mesh as an index into the frame's distinct GpuMesh objects (a thousand copies
         of one primitive share one), and those objects."""
         seen: dict = {}
-        kinds = np.fromiter((seen.setdefault(id(gm), len(seen)) for gm in self.meshes),
-                            np.intp, len(self.meshes))
-        return kinds, [self.meshes[i] for i in np.unique(kinds, return_index=True)[1].tolist()]
+        kinds = [seen.setdefault(id(gm), len(seen)) for gm in self.meshes]
+        distinct = {id(gm): gm for gm in self.meshes}  # (in order of first appearance)
+        return np.array(kinds, np.intp), list(distinct.values())
 
     def per_mesh(self, field: str, dtype=np.float64) -> np.ndarray:
         """A GpuMesh field of every mesh, one row a mesh (read once a distinct GpuMesh)."""
@@ -193,13 +193,15 @@ class MaterialPairs:
 
     @classmethod
     def of(cls, scene: Scene) -> MaterialPairs:
-        seen: dict = {}
-        get = attrgetter("material", "back_material")
-        kinds = np.fromiter((seen.setdefault((id(a), id(b)), len(seen))
-                             for a, b in map(get, scene.meshes)), np.intp, len(scene.meshes))
-        # kinds are numbered in order of first appearance: their first meshes ascend
-        firsts = np.unique(kinds, return_index=True)[1].tolist()
-        return cls(kinds, firsts)
+        seen: dict = {}  # (id, id) -> kind, numbered in order of first appearance
+        firsts: list[int] = []
+        kinds = []
+        for i, (a, b) in enumerate(map(attrgetter("material", "back_material"), scene.meshes)):
+            k = seen.setdefault((id(a), id(b)), len(firsts))
+            if k == len(firsts):
+                firsts.append(i)
+            kinds.append(k)
+        return cls(np.array(kinds, np.intp), firsts)
 
     def each(self, values: list) -> list:
         """Per-kind ``values`` as a per-mesh list."""

@@ -56,9 +56,10 @@ def vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> l
 
 
 def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
-                    layout) -> dict:
+                    layout, instanced: bool = False) -> dict:
     """The render pipeline descriptor of a mesh draw: everything it holds comes from the three
-    variants (and the module and layout they pick)."""
+    variants (and the module and layout they pick) and whether it draws instances of several
+    meshes (mesh.wgsl INSTANCED)."""
     targets = pv.targets if pv.targets is not None else ((fv.fmt, "replace"),)
     test, write = pv.depth if pv.depth is not None else (fv.depth_test, fv.depth_write)
     if fv.reversed_z:
@@ -66,6 +67,8 @@ def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
     consts = dict(fv.constants)
     consts["VERTEX_COLORS"] = float(mv.vertex_colors)
     consts["TWO_SIDE"] = float(mv.two_side)
+    if instanced:  # (left out otherwise: a one-mesh draw's descriptor is the one of before)
+        consts["INSTANCED"] = 1.0
     return {
         "layout": layout,
         "vertex": {"module": module, "entry_point": f"vs_{fv.shading}", "constants": consts,

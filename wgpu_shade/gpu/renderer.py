@@ -53,7 +53,7 @@ from .pipelines import (
     mesh_groups,
 )
 from .targets import Targets
-from .uniforms import MAX_DRAW_RECORDS, Uniforms, draw_record_bytes
+from .uniforms import MAX_DRAW_RECORDS, Uniforms, device_draw_records
 
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
@@ -92,7 +92,7 @@ class Renderer:
         self.info = dict(self.adapter.info)
         self.limits = self.adapter.limits
         self.layouts = bindings.Layouts(self.device)
-        device_records = self.limits["max-storage-buffer-binding-size"] // draw_record_bytes()
+        device_records = device_draw_records(self.limits)
         if not 1 <= max_draw_records <= device_records:
             raise ValueError(f"max_draw_records must be in 1..{device_records} on this device "
                              f"(got {max_draw_records})")
@@ -375,16 +375,18 @@ class Renderer:
                 code=shaders.mesh_source(precision, textured, parts, interpolation))
         return self._modules[key]
 
-    def mesh_pipeline(self, frame: Frame, gm: GpuMesh, pv: PassVariant) -> Pipeline:
-        """The pipeline drawing ``gm`` in a pass asking ``pv``."""
+    def mesh_pipeline(self, frame: Frame, gm: GpuMesh, pv: PassVariant,
+                      instanced: bool = False) -> Pipeline:
+        """The pipeline drawing ``gm`` in a pass asking ``pv``, as instances of several meshes
+        if ``instanced``."""
         fv, mv = frame.variant, gm.variant
 
         def build():
             layout, filled = self.layouts.pipeline(mesh_groups(mv, pv))
             module = self.mesh_module(fv.precision, mv.textured, fv.interpolation)
-            return mesh_descriptor(fv, mv, pv, module, layout), filled
+            return mesh_descriptor(fv, mv, pv, module, layout, instanced), filled
 
-        return self.pipelines.get((fv, mv, pv), build)
+        return self.pipelines.get((fv, mv, pv, instanced), build)
 
     def composite_pipeline(self, cv: CompositeVariant) -> Pipeline:
         """A full-screen pass of composite.wgsl."""
@@ -398,27 +400,30 @@ class Renderer:
                     ranges: dict[int, tuple[int, int]] | None = None) -> None:
         """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for; with
         ``ranges`` (mesh -> first triangle, count) only those triangles of each.  Meshes next
-        to each other in ``which`` and in the scene that share their buffers, pipeline and
-        texture (a thousand copies of one primitive) are one instanced draw: instance k reads
-        the draw record of the run's k-th mesh (mesh.wgsl), and instances are drawn in order,
-        so the pixels are those of one draw a mesh."""
-        pass_.set_bind_group(0, self.uniforms.frame_group)
-        pass_.set_bind_group(1, self.uniforms.draw_group)  # every record: bound once
+        to each other in ``which`` and in the scene that share their buffers, pipeline,
+        texture and materials (a thousand copies of one primitive) are one instanced draw:
+        instance k reads the transforms of the run's k-th mesh (mesh.wgsl), the fragments the
+        run's materials, and instances are drawn in order, so the pixels are those of one draw
+        a mesh."""
+        uniforms = self.uniforms
+        pass_.set_bind_group(0, uniforms.frame_group)
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
         # what is bound: a state the pass already has is not set again; a new pipeline binds all
         pipe = texture = buffers = variant = None
         calls = 0
         for i, n in instance_runs(frame, which, ranges, self.instancing):
             gm = frame.meshes[i]
-            if pipe is None or (gm.variant is not variant and gm.variant != variant):
-                variant = gm.variant
-                if variant not in pipes:
-                    pipes[variant] = self.mesh_pipeline(frame, gm, pv)
-                if pipes[variant] is not pipe:
-                    pipe, texture, buffers = pipes[variant], None, None
+            key = (gm.variant, n > 1)
+            if pipe is None or key != variant:
+                variant = key
+                if key not in pipes:
+                    pipes[key] = self.mesh_pipeline(frame, gm, pv, n > 1)
+                if pipes[key] is not pipe:
+                    pipe, texture, buffers = pipes[key], None, None
                     pass_.set_pipeline(pipe.gpu)
                     for g in pipe.filled:
                         pass_.set_bind_group(g, self.layouts.empty_group)
+            pass_.set_bind_group(1, uniforms.draw_group, uniforms.offset(i))
             if gm.textured and frame.textures[i] is not texture:
                 texture = frame.textures[i]
                 pass_.set_bind_group(bindings.TEXTURE.index, texture)
@@ -463,15 +468,17 @@ def instance_runs(frame: Frame, which: list[int], ranges: dict | None = None,
                   instancing: bool = True) -> list[tuple[int, int]]:
     """``which`` as (first mesh, count) runs of meshes drawn by one instanced draw: consecutive
     in ``which`` and in the scene (their records are then consecutive), the same GpuMesh (the
-    same buffers and mesh variant), texture and triangle range (``ranges``: mesh -> first
-    triangle, count).  Without ``instancing`` each mesh is its own run."""
+    same buffers and mesh variant), texture, material references and triangle range
+    (``ranges``: mesh -> first triangle, count).  Without ``instancing`` each mesh is its own
+    run."""
     if not instancing:
         return [(i, 1) for i in which]
     meshes, tex = frame.meshes, frame.textures
+    pairs = (frame.pairs or MaterialPairs.of(frame.scene)).kinds.tolist()
     runs: list[list[int]] = []
     last = -2
     for i in which:
-        if (i == last + 1 and meshes[i] is meshes[last]
+        if (i == last + 1 and meshes[i] is meshes[last] and pairs[i] == pairs[last]
                 and (not meshes[i].textured or tex[i] is tex[last])
                 and (ranges is None or ranges[i] == ranges[last])):
             runs[-1][1] += 1

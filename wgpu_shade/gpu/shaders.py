@@ -42,7 +42,7 @@ class FragmentOutput:
         result = f" -> {self.result}" if self.result else ""
         return (f"@fragment\nfn {self.entry(shading)}(f: {struct}, "
                 f"@builtin(front_facing) is_front: bool{self.builtins}){result} {{\n"
-                f"    draw = draws[f.draw_id];\n"  # the record of the fragment's instance
+                f"    instance = f.draw_id;\n"  # the fragment's instance (mesh.wgsl)
                 f"    {body}\n}}\n")
 
 

@@ -1,7 +1,10 @@
 """The frame's uniforms on the device: the Frame, lights, materials and tables buffers (bind
-group 0) and one Draw record a mesh (bind group 1: one storage buffer, the records packed, bound
-once a pass and indexed by instance), written each frame.  The records a frame may hold are a
-budget (``max_draw_records``, at most the device's storage binding size over a record's)."""
+group 0) and one Draw record a mesh (bind group 1), written each frame twice over: packed in a
+storage buffer that the vertex stages index by instance (an instanced draw reads one record a
+mesh), and one a 256-byte slot of a uniform buffer bound at a dynamic offset, the draw call's
+first mesh's (what the fragment stage reads per fragment stays a uniform read).  The records a
+frame may hold are a budget (``max_draw_records``, at most what the device's storage binding
+and buffer sizes hold)."""
 
 from __future__ import annotations
 
@@ -14,13 +17,20 @@ from ..scene import MAX_LIGHTS, MAX_MATERIALS
 from . import bindings
 from .frame import Frame, MaterialPairs
 
-MAX_DRAW_RECORDS = 1 << 18  # default budget: meshes (draw records) a frame, 36 MiB of records
+DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
+MAX_DRAW_RECORDS = 1 << 17  # default budget: meshes a frame (400 bytes each: 50 MiB)
 _U = wgpu.BufferUsage
 
 
 def draw_record_bytes() -> int:
     """A Draw record's size, as packed in the storage buffer (its array stride)."""
     return struct_dtypes()["Draw"].itemsize
+
+
+def device_draw_records(limits) -> int:
+    """The most records a device's buffers hold: the storage binding and the uniform slots."""
+    return min(limits["max-storage-buffer-binding-size"] // draw_record_bytes(),
+               limits["max-buffer-size"] // DRAW_STRIDE)
 
 
 class Uniforms:
@@ -35,7 +45,7 @@ class Uniforms:
         self.lights = device.create_buffer(size=dt["Light"].itemsize * MAX_LIGHTS, usage=usage)
         self.materials = device.create_buffer(size=dt["Material"].itemsize * MAX_MATERIALS,
                                               usage=usage)
-        self.tables = self.draws = None
+        self.tables = self.draws = self.records = None
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
         self._tables_buffer(16)
@@ -53,13 +63,17 @@ class Uniforms:
 
     def _draws_buffer(self, n: int) -> None:
         """Room for ``n`` records (the renderer checked ``n`` against the budget), grown by
-        doubling up to the budget; group 1 is rebuilt around it."""
+        doubling up to the budget; group 1 is rebuilt around them."""
         if n > self.draw_capacity:
             self.draw_capacity = min(max(n, 2 * self.draw_capacity, 16),
                                      max(n, self.max_draw_records))
             self.draws = self.device.create_buffer(
+                size=self.draw_capacity * DRAW_STRIDE, usage=_U.UNIFORM | _U.COPY_DST)
+            self.records = self.device.create_buffer(
                 size=self.draw_capacity * draw_record_bytes(), usage=_U.STORAGE | _U.COPY_DST)
-            self.draw_group = self.layouts.bind_group(bindings.DRAW, draws=self.draws)
+            self.draw_group = self.layouts.bind_group(bindings.DRAW, draw={
+                "buffer": self.draws, "offset": 0, "size": draw_record_bytes()},
+                draws=self.records)
 
     def write(self, plan: Plan, frame: Frame) -> None:
         q = self.device.queue
@@ -76,7 +90,14 @@ class Uniforms:
         tris = frame.triangles()
         first = np.cumsum(tris) - tris  # the triangles of the meshes before
         records = plan.draws(frame.models, front, back, first)
-        q.write_buffer(self.draws, 0, records.view(np.uint8))  # mesh i: draws[i] in WGSL
+        q.write_buffer(self.records, 0, records.view(np.uint8))  # mesh i: draws[i] in WGSL
+        slots = np.zeros((n, DRAW_STRIDE), np.uint8)  # mesh i: `draw` at offset(i)
+        slots[:, : records.dtype.itemsize] = records.view(np.uint8).reshape(n, -1)
+        q.write_buffer(self.draws, 0, slots)
+
+    @staticmethod
+    def offset(i: int) -> list[int]:
+        return [i * DRAW_STRIDE]
 
 
 def material_rows(plan: Plan, scene, pairs: MaterialPairs | None = None
