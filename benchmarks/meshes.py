@@ -163,10 +163,11 @@ def _plot(scaling: dict[int, dict], path: Path) -> None:
     ax.plot(ns, [scaling[n]["separate"]["parse"] for n in ns], "^:",
             label="separate: Scene.parse (not in total)")
     ax.set_title("total a frame")
-    for part, style in (("prepare", "o-"), ("encode", "v-"), ("gpu_and_readback", "s-")):
-        for form, dash in (("separate", ""), ("merged", "--")):
-            bx.plot(ns, [scaling[n][form][part] for n in ns], style[:1] + (dash or "-"),
-                    label=f"{form}: {part}", alpha=1.0 if form == "separate" else 0.6)
+    for part, style, color in (("prepare", "o", "tab:blue"), ("encode", "v", "tab:green"),
+                               ("gpu_and_readback", "s", "tab:purple")):
+        for form, dash in (("separate", "-"), ("merged", "--")):
+            bx.plot(ns, [scaling[n][form][part] for n in ns], style + dash, color=color,
+                    label=f"{form}: {part}", alpha=1.0 if form == "separate" else 0.55)
     bx.set_title("its parts: separate (solid) and merged (dashed)")
     for a in (ax, bx):
         a.set_xscale("log")
