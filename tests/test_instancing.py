@@ -1,7 +1,8 @@
 """Instanced draws (issue 14, cost per mesh): meshes next to each other in the scene that share
-their buffers, pipeline and texture are one instanced draw, each instance reading its own draw
-record (instance_index) in both stages.  The image is the one a draw a mesh gives, bit for bit,
-in every shading, pass and precision; the records a frame may hold are a named budget."""
+their buffers, pipeline, texture and materials are one instanced draw, each instance taking its
+transforms (and, in the exact pass, its order word) from its own draw record by instance_index.
+The image is the one a draw a mesh gives, bit for bit, in every shading, pass and precision;
+the records a frame may hold are a named budget."""
 
 from __future__ import annotations
 
