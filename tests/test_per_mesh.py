@@ -158,3 +158,25 @@ def test_screen_rects_are_each_meshs_rectangle(renderer):
     assert [tuple(r) for r in rects] == want
     assert (0, 0, SIZE, SIZE) in want  # (behind the eye: the whole window)
     assert sum(0 < r[2] * r[3] < SIZE * SIZE for r in want) > 30
+
+
+def test_transform_check_skips_only_what_surely_passes():
+    """The Transform validator's shortcut (T · S with every scale within 1e±50 is not built)
+    accepts and refuses exactly what building the matrix and testing its determinant does."""
+    from wgpu_shade.scene.schema import Transform
+
+    scales = [1.0, -2.5, 1e-50, 1e50, 1e-51, 1e51, 1e-100, 1e-120, 0.0, -0.0, 1e-160, 1e160,
+              (1.0, 0.0, 1.0), (1e-100, 1e-100, 1e-100), (1e-150, 1e-150, 1.0), (1e40, 1e-45, 3.0),
+              (1e200, 1e-200, 1e-100)]
+    for scale in scales:
+        for rotate in ((0.0, 0.0, 0.0, 1.0), (30.0, 1.0, 0.0, 0.0)):
+            built = Transform.model_construct(matrix=None, translate=(1.0, 2.0, 3.0),
+                                              rotate=rotate, scale=scale)
+            with np.errstate(over="ignore"):  # (1e160³: an infinite determinant passes)
+                want = abs(np.linalg.det(transforms.compose(built)[:3, :3])) >= 1e-300
+                try:
+                    Transform(translate=(1.0, 2.0, 3.0), rotate=rotate, scale=scale)
+                    got = True
+                except ValueError:
+                    got = False
+            assert got == want, (scale, rotate)
