@@ -102,7 +102,7 @@ fn light_at(i: u32) -> Light {
         light.attenuation = lights[0].attenuation;
         light.attenuation_form = lights[0].attenuation_form;
     }
-    return light;
+    return baked_light(i, light);  // values.wgsl: as read, or the specialised module's constants
 }
 
 // ---- arithmetic ----------------------------------------------------------------------------
@@ -348,7 +348,7 @@ struct Sum {
 }
 
 fn light_rgb(s: Surface, m: Material) -> Sum {
-    let ambient = s.ka * vec3<real>(frame.global_ambient.rgb);
+    let ambient = s.ka * vec3<real>(global_ambient().rgb);
     var c = ambient;
     if (HAS_EMISSION) {
         c = vec3<real>(m.emission.rgb) + ambient;

@@ -27,10 +27,10 @@ struct Sides {
 }
 
 fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
-    let front = light_parts(p, n, materials[draw.material_front], color);
+    let front = light_parts(p, n, material_at(draw.material_front), color);
     var back = front;
     if (TWO_SIDE) {
-        back = light_parts(p, -n, materials[draw.material_back], color);
+        back = light_parts(p, -n, material_at(draw.material_back), color);
     }
     return Sides(front.color, back.color, front.modulated, back.modulated);
 }
@@ -72,11 +72,11 @@ fn shade_gouraud(f: SmoothOut, is_front: bool) -> vec4<f32> {
 
 fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
     var n = f.eye_normal;
-    var m = materials[draw.material_front];
+    var m = material_at(draw.material_front);
     if (TWO_SIDE) {
         if (!is_front) {
             n = -n;
-            m = materials[draw.material_back];
+            m = material_at(draw.material_back);
         }
     }
     let lit = light_parts(f.eye_position, n, m, f.color);

@@ -50,13 +50,14 @@ class FrameVariant:
     depth_write: bool
     reversed_z: bool
     interpolation: str = "perspective"  # render.interpolation: picks the mesh module
+    values: str = ""  # render.specialize = values: the module's key (plan.baked); "": none
 
     @classmethod
     def of(cls, scene: Scene, plan: Plan, fmt: str) -> FrameVariant:
         r = scene.render
         return cls(r.shading, r.precision, tuple(sorted(plan.constants.items())), r.msaa, fmt,
                    r.front_face, r.depth_test, r.depth_write, scene.reversed_z,
-                   r.interpolation)
+                   r.interpolation, plan.values.key if plan.values is not None else "")
 
 
 @dataclass

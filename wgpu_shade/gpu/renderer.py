@@ -19,6 +19,7 @@ back within about ``chunk_s``; the image, when it finishes, is the one a single 
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import threading
 import time
@@ -33,13 +34,14 @@ from ..assets import cache as asset_caches
 from ..assets import images, spectra, textures
 from ..assets.cache import MiB
 from ..image import Image
-from ..plan import Plan, make_plan
+from ..plan import Plan
 from ..plan.cost import draw_s
 from ..scene import Scene, SceneError
 from . import bindings, readback, shaders
 from . import device as gpu
 from .chunks import CHUNK_S, Chunks, Draw, Stop
 from .frame import Frame, FrameVariant, GpuMesh, MeshVariant, model_matrices
+from .memo import SceneMemo
 from .meshes import MeshCache, TextureCache
 from .passes import PASSES, TransparencyPass, opaque_pass, pass_for, resolve_pass
 from .pipelines import (
@@ -57,6 +59,7 @@ from .uniforms import Uniforms
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 MAX_RENDERS = 3  # a frame and up to two reruns (the exact mode growing its pool)
+MAX_SPECIALIZED_MODULES = 8  # value-specialised modules kept (render.specialize = values)
 
 
 class Renderer:
@@ -97,6 +100,8 @@ class Renderer:
         self.passes: dict[str, TransparencyPass] = {name: cls(self)
                                                     for name, cls in PASSES.items()}
         self._modules: dict = {}
+        self._values: dict = {}  # render.specialize = values: key -> plan.baked.Values
+        self.memo = SceneMemo()
         self.composite_module = self.device.create_shader_module(
             code=shaders.composite_source())
 
@@ -146,11 +151,16 @@ class Renderer:
 
     def _render(self, scene: Scene | dict | str | Path, stop: Stop) -> Image:
         t0 = time.perf_counter()
-        scene = assets.prepare(scene)  # file lights and materials, spectra
+        scene = assets.prepare(self._parsed(scene))  # file lights and materials, spectra
         self.check(scene)
-        plan = make_plan(scene)
+        plan = self.memo.plan(scene)
         compiled = self.pipelines_compiled
         frame = self._frame(scene, plan)  # meshes and textures uploaded, split, target
+        if plan.values is not None:  # its module is built from these (mesh_module)
+            self._values.pop(plan.values.key, None)
+            self._values[plan.values.key] = plan.values
+            while len(self._values) > MAX_SPECIALIZED_MODULES:
+                del self._values[next(iter(self._values))]
         tpass = pass_for(self.passes, scene.transparency.mode)
         tpass.split(frame, self._transparent(frame))
         t1 = time.perf_counter()
@@ -166,6 +176,15 @@ class Renderer:
         info["ms"] = {"prepare": 1e3 * (t1 - t0), "encode": 1e3 * (t2 - t1),
                       "gpu_and_readback": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
         return Image(color, hdr, depth, info, frame.scene)
+
+    def _parsed(self, data: Scene | dict | str | Path) -> Scene:
+        """``data`` parsed, or the Scene the same text parsed to before (gpu.memo)."""
+        known = self.memo.scene(data)
+        if isinstance(known, Scene):
+            return known
+        scene = Scene.parse(data)
+        self.memo.keep(data, scene)
+        return scene
 
     def check(self, scene: Scene) -> None:
         """Device-dependent limits (the schema checks the rest)."""
@@ -303,7 +322,7 @@ class Renderer:
         scene, r = frame.scene, frame.scene.render
         return {
             "adapter": self.info.get("device"),
-            "variant": variant_name(r.shading, frame.plan.constants),
+            "variant": variant_name(r.shading, frame.variant.constants, frame.variant.values),
             "transparency": str(scene.transparency),
             "color": r.color,
             "lights": len(scene.lights),  # the scene's and its glTF files'
@@ -315,16 +334,21 @@ class Renderer:
 
     # -- pipelines and draws ----------------------------------------------------------------
     def mesh_module(self, precision: str, textured: bool = False,
-                    interpolation: str = "perspective"):
+                    interpolation: str = "perspective", values: str = ""):
         """The mesh shader module, its lighting arithmetic in ``precision``, with the texture
-        bindings when ``textured``, its varyings interpolated by ``interpolation``, and the
-        shader parts of every pass the device can run."""
-        key = (precision, textured, interpolation)
+        bindings when ``textured``, its varyings interpolated by ``interpolation``, the
+        scene values ``values`` compiled in (a plan.baked key, render.specialize = values;
+        "": read from the uniforms), and the shader parts of every pass the device can run."""
+        key = (precision, textured, interpolation, values)
         if key not in self._modules:
             parts = [p.shader for p in self.passes.values()
                      if p.shader and self.features.issuperset(p.features)]
+            src = self._values[values].wgsl() if values else None
+            if values:  # specialised modules: the few last ones (their pipelines are cached)
+                for old in [k for k in self._modules if k[3]][:1 - MAX_SPECIALIZED_MODULES]:
+                    del self._modules[old]
             self._modules[key] = self.device.create_shader_module(
-                code=shaders.mesh_source(precision, textured, parts, interpolation))
+                code=shaders.mesh_source(precision, textured, parts, interpolation, src))
         return self._modules[key]
 
     def mesh_pipeline(self, frame: Frame, gm: GpuMesh, pv: PassVariant) -> Pipeline:
@@ -333,7 +357,7 @@ class Renderer:
 
         def build():
             layout, filled = self.layouts.pipeline(mesh_groups(mv, pv))
-            module = self.mesh_module(fv.precision, mv.textured, fv.interpolation)
+            module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values)
             return mesh_descriptor(fv, mv, pv, module, layout), filled
 
         return self.pipelines.get((fv, mv, pv), build)
@@ -405,8 +429,12 @@ def per_materials(scene: Scene, fn) -> list:
     return out
 
 
-def variant_name(shading: str, constants: dict) -> str:
-    """A short, stable name for a shader variant, e.g. ``phong-L4-a1f13c``."""
-    digest = hashlib.blake2b(repr(sorted(constants.items())).encode(), digest_size=3).hexdigest()
-    return f"{shading}-L{int(constants['N_LIGHTS'])}-{digest}"
+@functools.lru_cache(maxsize=256)
+def variant_name(shading: str, constants: tuple, values: str = "") -> str:
+    """A short, stable name for a shader variant (``constants``: the sorted (name, value)
+    pairs), e.g. ``phong-L4-a1f13c``; render.specialize = values adds the values' key, e.g.
+    ``phong-L4-a1f13c-v3e0b9d``."""
+    digest = hashlib.blake2b(repr(list(constants)).encode(), digest_size=3).hexdigest()
+    n = int(dict(constants)["N_LIGHTS"])
+    return f"{shading}-L{n}-{digest}" + (f"-v{values[:6]}" if values else "")
 

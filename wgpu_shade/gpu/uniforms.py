@@ -29,6 +29,7 @@ class Uniforms:
         self.tables = self.draws = None
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
+        self.written: Plan | None = None  # the plan the group 0 buffers hold
         self._tables_buffer(16)
 
     def _tables_buffer(self, nbytes: int) -> None:
@@ -52,11 +53,13 @@ class Uniforms:
 
     def write(self, plan: Plan, frame: Frame) -> None:
         q = self.device.queue
-        q.write_buffer(self.frame, 0, plan.frame.tobytes())
-        q.write_buffer(self.lights, 0, plan.lights.tobytes())
-        q.write_buffer(self.materials, 0, plan.materials.tobytes())
-        self._tables_buffer(plan.tables.nbytes)
-        q.write_buffer(self.tables, 0, plan.tables.tobytes())
+        if plan is not self.written:  # (a Plan is immutable: the same one, the same bytes)
+            q.write_buffer(self.frame, 0, plan.frame.tobytes())
+            q.write_buffer(self.lights, 0, plan.lights.tobytes())
+            q.write_buffer(self.materials, 0, plan.materials.tobytes())
+            self._tables_buffer(plan.tables.nbytes)
+            q.write_buffer(self.tables, 0, plan.tables.tobytes())
+            self.written = plan
         if not frame.meshes:
             return
         n = len(frame.meshes)

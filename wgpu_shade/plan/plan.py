@@ -19,6 +19,8 @@ from ..scene import (
     SceneError,
     transforms,
 )
+from . import baked
+from .baked import Values
 from .structs import ALL_ATTENUATION_FORMS, wgsl_constants, zeros
 
 _FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
@@ -42,6 +44,7 @@ class Plan:
     view: np.ndarray  # float64 world -> eye
     projection: np.ndarray  # float64 eye -> clip
     tables: np.ndarray = field(default_factory=lambda: np.zeros(4, np.float32))  # spectral.py
+    values: Values | None = None  # render.specialize = values: what the module compiles in
 
     def draw(self, model: np.ndarray, front: Material, back: Material, index: int,
              first_triangle: int = 0) -> np.ndarray:
@@ -257,5 +260,9 @@ def make_plan(scene: Scene) -> Plan:
     constants = shader_constants(scene, forms)
     if r.specialize:  # (the ubershader reads every light's own)
         constants["SHARED_LIGHT"] = float(shared_light_fields(lights))
-    return Plan(constants, pack_frame(scene, proj), lights, mat_arr,
-                {m: i for i, m in enumerate(mats)}, view, proj, spectral.gpu_tables(scene, mats))
+    frame, index = pack_frame(scene, proj), {m: i for i, m in enumerate(mats)}
+    vals = None
+    if r.specialize == "values":
+        vals = baked.values(lights, frame, mat_arr, baked.single_material(scene, index))
+    return Plan(constants, frame, lights, mat_arr, index, view, proj,
+                spectral.gpu_tables(scene, mats), vals)

@@ -783,10 +783,14 @@ class RenderSettings(_Model):
     """Depth comparison (less: nearer passes), whatever reversed_z does."""
     depth_write: bool = True
     """Whether opaque meshes write depth."""
-    specialize: bool = Field(
-        True, description="false: an ubershader, every feature-presence switch on (light kinds, "
-        "attenuation forms, specular); behaviour switches (fog mode, two-sided, viewer, "
-        "specular model, clamping) stay constants")
+    specialize: Literal["values"] | bool = Field(
+        True, description="true: shaders specialised to the kinds of light, attenuation forms "
+        "and specular the scene uses; false: an ubershader, every feature-presence switch on "
+        "(behaviour switches: fog mode, two-sided, viewer, specular model, clamping stay "
+        "constants); values: as true, and the light colours, attenuation, spot shape, global "
+        "ambient and (when every mesh uses one) the material compiled in as constants: the "
+        "fastest frames, one compile for each new set of those values (camera and light "
+        "positions stay free)")
     precision: Literal["f16", "f32", "f64"] = Field(
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
     reversed_z: bool | None = Field(

@@ -1,0 +1,103 @@
+"""render.specialize = values (wgpu_shade/plan/baked.py): the light colours, attenuation, spot
+shape, global ambient and a single material compiled into the shader as constants.
+
+What it may change, measured here on every gallery scene against the uniform module
+(``specialize: true``): the compiler folds the constants' 0s and 1s and so fuses the
+multiply-adds differently, which moves the f32 lit colour by at most an ulp or two; 8-bit
+images then differ by at most 1 LSB (f32 lighting: 0 on every gallery scene at the time of
+writing) and float (hdr) images by at most an f32 epsilon a light, plus one (3 at most
+over the gallery's scenes).  What it must not change: the
+variant's behaviour (a camera or light move compiles nothing, a colour change compiles one
+module), the budget of kept modules, and the error for a wrong value."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wgpu_shade import Renderer, Scene, SceneError
+from wgpu_shade.gpu.renderer import MAX_SPECIALIZED_MODULES
+
+from .conftest import ADAPTER
+
+ROOT = Path(__file__).resolve().parent.parent
+GALLERY = sorted(p for p in (ROOT / "examples" / "gallery").glob("*.json")
+                 if p.name != "gallery.json")
+SIZE = 48
+
+
+def _pair(renderer: Renderer, path: Path, **render) -> tuple:
+    d = json.loads(path.read_text())
+    d.setdefault("render", {}).update({"width": SIZE, "height": SIZE, **render})
+    plain = renderer.render(Scene.parse(d, path.parent))
+    d["render"]["specialize"] = "values"
+    baked = renderer.render(Scene.parse(d, path.parent))
+    return plain, baked
+
+
+def _ulps(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest difference in ulps of 1 (f32 epsilon), or of the value where it exceeds 1
+    (a texture's modulation can leave a small value from two lit ones: an ulp of those)."""
+    scale = np.finfo(np.float32).eps * np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))
+    return float((np.abs(a.astype(np.float64) - b) / scale).max())
+
+
+@pytest.mark.parametrize("path", GALLERY, ids=lambda p: p.stem)
+def test_values_module_matches_the_uniform_one(renderer, path):
+    plain, baked = _pair(renderer, path, hdr=True)
+    assert baked.info["variant"].startswith(plain.info["variant"] + "-v"), baked.info["variant"]
+    lsb = np.abs(plain.color.astype(int) - baked.color).max()
+    assert lsb <= 1, f"{path.name}: {lsb} LSB"
+    ulps, lights = _ulps(plain.hdr, baked.hdr), plain.info["lights"]
+    assert ulps <= 1 + lights, f"{path.name}: {ulps} ulp with {lights} lights"
+    assert plain.color[..., :3].std() > 3, f"{path.name}: image looks blank"
+
+
+@pytest.mark.parametrize("name", ["several_lights.json", "spotlights.json", "mesh_spot.json"])
+@pytest.mark.parametrize("render", [{"shading": "flat"}, {"shading": "gouraud"},
+                                    {"precision": "f16"}, {"transparency": "weighted"}])
+def test_values_module_in_every_shading_and_precision(renderer, name, render):
+    plain, baked = _pair(renderer, ROOT / "examples" / "gallery" / name, **render)
+    assert np.abs(plain.color.astype(int) - baked.color).max() <= 1
+
+
+def test_camera_and_light_moves_keep_the_module_colours_do_not():
+    r = Renderer(adapter=ADAPTER)  # its own: counts only these compiles
+    d = json.loads((ROOT / "examples" / "gallery" / "several_lights.json").read_text())
+    d.setdefault("render", {}).update({"width": 32, "height": 32, "specialize": "values"})
+    first = r.render(d)
+    assert first.info["pipelines_compiled"] == 1
+    moved = copy.deepcopy(d)
+    moved["camera"]["eye"] = [v + 0.5 for v in moved["camera"]["eye"]]
+    moved["lights"][0]["position"][0] += 1.0
+    again = r.render(moved)
+    assert again.info["pipelines_compiled"] == 0
+    assert again.info["variant"] == first.info["variant"]
+    assert not np.array_equal(again.color, first.color)  # it did move
+    recoloured = copy.deepcopy(d)
+    recoloured["lights"][0]["diffuse"] = [0.25, 0.5, 0.75]
+    other = r.render(recoloured)
+    assert other.info["pipelines_compiled"] == 1 and other.info["variant"] != first.info["variant"]
+
+
+def test_kept_modules_are_bounded():
+    r = Renderer(adapter=ADAPTER)
+    d = {"render": {"width": 8, "height": 8, "specialize": "values"},
+         "lights": [{"position": [1, 1, 1, 0]}],
+         "meshes": [{"primitive": "cube", "material": {"diffuse": [0.5, 0.5, 0.5]}}]}
+    for k in range(MAX_SPECIALIZED_MODULES + 3):
+        d["lights"][0]["diffuse"] = [1.0, 1.0, k / 16]
+        r.render(d)
+    assert sum(1 for key in r._modules if key[3]) <= MAX_SPECIALIZED_MODULES
+    assert len(r._values) <= MAX_SPECIALIZED_MODULES
+
+
+def test_a_wrong_value_names_the_field_and_the_choices():
+    with pytest.raises(SceneError) as e:
+        Scene.parse({"render": {"specialize": "value"}})
+    msg = str(e.value)
+    assert "render.specialize" in msg and "values" in msg

@@ -1,0 +1,59 @@
+"""What a renderer keeps between frames of one scene, so the Python of a repeated frame is a few
+lookups: the Scene a dict or JSON text parses to (by the text's content: parsing is a pure
+function of it) and the Plan of a Scene (by identity: Scenes are immutable values, edited by
+``Scene.set`` / ``Scene.update`` into new ones).  Both have entry and byte budgets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..assets.cache import LruCache, MiB
+from ..plan import Plan, make_plan
+from ..scene import Scene
+
+MAX_PARSED = 16  # scene texts whose Scene is kept
+PARSED_BYTES = 8 * MiB  # of their canonical JSON text (the key)
+MAX_PLANS = 8  # Scenes whose Plan is kept
+
+
+class SceneMemo:
+    def __init__(self, max_parsed: int | None = MAX_PARSED,
+                 parsed_bytes: int | None = PARSED_BYTES, max_plans: int | None = MAX_PLANS):
+        self.parsed = LruCache("parsed_scenes", parsed_bytes, max_parsed,
+                               lambda entry: len(entry[0]))
+        self.plans = LruCache("plans", None, max_plans)
+
+    def scene(self, data: Scene | dict | str | Path) -> Scene | dict | str | Path:
+        """The Scene a dict or JSON text parses to, if it was parsed before; else ``data``
+        (then parsed by assets.prepare as always, and kept here by ``keep``)."""
+        key = _text(data)
+        hit = None if key is None else self.parsed.get(key)
+        return data if hit is None else hit[1]
+
+    def keep(self, data, scene: Scene) -> None:
+        key = _text(data)
+        if key is not None and scene is not data:
+            self.parsed.put(key, (key, scene))
+
+    def plan(self, scene: Scene) -> Plan:
+        """make_plan(scene), once for each Scene object kept."""
+        hit = self.plans.get(id(scene))
+        if hit is not None and hit[0] is scene:
+            return hit[1]
+        plan = make_plan(scene)
+        self.plans.put(id(scene), (scene, plan))  # (the Scene held: its id stays its own)
+        return plan
+
+
+def _text(data) -> str | None:
+    """The canonical text of a dict or JSON string scene; None for anything else (a Scene,
+    a file path, a dict JSON cannot write)."""
+    if isinstance(data, str) and data.lstrip().startswith("{"):
+        return data
+    if isinstance(data, dict):
+        try:
+            return json.dumps(data, sort_keys=True, separators=(",", ":"))
+        except (TypeError, ValueError):
+            return None
+    return None
