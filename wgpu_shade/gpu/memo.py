@@ -6,6 +6,7 @@ function of it) and the Plan of a Scene (by identity: Scenes are immutable value
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 from ..assets.cache import LruCache, MiB
@@ -14,7 +15,7 @@ from ..scene import Scene
 
 MAX_PARSED = 16  # scene texts whose Scene is kept
 PARSED_BYTES = 8 * MiB  # of their canonical JSON text (the key)
-MAX_PLANS = 8  # Scenes whose Plan is kept
+MAX_PLANS = 16  # Scenes whose Plan (and model matrices) are kept
 
 
 class SceneMemo:
@@ -44,6 +45,19 @@ class SceneMemo:
         plan = make_plan(scene)
         self.plans.put(id(scene), (scene, plan))  # (the Scene held: its id stays its own)
         return plan
+
+    def models(self, scene: Scene, meshes: list, make: Callable) -> list:
+        """``make(scene, meshes)``, the model matrices, once for each Scene object and set of
+        uploaded meshes (their centres are in the matrices); the same list object each time,
+        so the draw records made from it need not be rebuilt (gpu.uniforms)."""
+        key = ("models", id(scene))
+        uploaded = tuple(id(m.buffers) for m in meshes)  # a re-upload makes new buffers
+        hit = self.plans.get(key)
+        if hit is not None and hit[0] is scene and hit[1] == uploaded:
+            return hit[2]
+        models = make(scene, meshes)
+        self.plans.put(key, (scene, uploaded, models))
+        return models
 
 
 def _text(data) -> str | None:

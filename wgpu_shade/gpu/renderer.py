@@ -226,7 +226,7 @@ class Renderer:
         groups = [None if t is None else self.textures.group(textures.load(
             t, scene.base_dir, textures.material_path(m, i)), memo)
             for i, (m, t) in enumerate(zip(scene.meshes, mapped, strict=True))]
-        models = model_matrices(scene, meshes)
+        models = self.memo.models(scene, meshes, model_matrices)
         fmt = self.color_format(scene)
         tgt = self.targets.get(r.width, r.height, fmt, r.msaa, r.depth)
         frame = Frame(scene, plan, meshes, models, [], [], [], tgt, fmt, r.msaa,

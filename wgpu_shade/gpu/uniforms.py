@@ -30,6 +30,7 @@ class Uniforms:
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
         self.written: Plan | None = None  # the plan the group 0 buffers hold
+        self.written_models: list | None = None  # and the models the draw records were made of
         self._tables_buffer(16)
 
     def _tables_buffer(self, nbytes: int) -> None:
@@ -53,15 +54,17 @@ class Uniforms:
 
     def write(self, plan: Plan, frame: Frame) -> None:
         q = self.device.queue
-        if plan is not self.written:  # (a Plan is immutable: the same one, the same bytes)
+        same_plan = plan is self.written  # (a Plan is immutable: the same one, the same bytes)
+        if not same_plan:
             q.write_buffer(self.frame, 0, plan.frame.tobytes())
             q.write_buffer(self.lights, 0, plan.lights.tobytes())
             q.write_buffer(self.materials, 0, plan.materials.tobytes())
             self._tables_buffer(plan.tables.nbytes)
             q.write_buffer(self.tables, 0, plan.tables.tobytes())
             self.written = plan
-        if not frame.meshes:
-            return
+        if not frame.meshes or (same_plan and frame.models is self.written_models):
+            return  # (gpu.memo hands a repeated frame the same models: the same records)
+        self.written_models = frame.models
         n = len(frame.meshes)
         self._draws_buffer(n)
         front, back = material_rows(plan, frame.scene)

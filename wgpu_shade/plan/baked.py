@@ -34,21 +34,45 @@ class Values:
 
     def wgsl(self) -> str:
         """The replacement for wgsl/values.wgsl."""
-        n = len(self.lights)
-        rows = ", ".join(_literal(row) for row in self.lights)
-        keep = "".join(f"    b.{f} = light.{f};\n" for f in CAMERA_FIELDS)
         if self.material is None:
             material = "    return materials[row];\n"
         else:
-            material = f"    return {_literal(self.material)};  // every draw's\n"
+            material = f"    return {_literal(self.material)};  // every mesh's\n"
         return ("// values.wgsl specialised to one scene's values (wgpu_shade/plan/baked.py)\n"
                 "const BAKED: bool = true;\n\n"
-                f"const BAKED_LIGHTS = array<Light, {n}>({rows});\n\n"
                 "fn baked_light(i: u32, light: Light) -> Light {\n"
-                "    var b = BAKED_LIGHTS[i];\n" + keep + "    return b;\n}\n\n"
+                "    var b = light;\n" + _light_fields(self.lights) + "    return b;\n}\n\n"
                 "fn global_ambient() -> vec4<f32> {\n"
                 f"    return {_vector(self.global_ambient, 'f32')};\n}}\n\n"
                 "fn material_at(row: u32) -> Material {\n" + material + "}\n")
+
+
+def _light_fields(lights: np.ndarray) -> str:
+    """Assignments of every baked field: one line where all lights have it alike, else a case
+    a light (a switch, not a constant array: the light loop's index would make the compiler
+    copy an indexed constant array to memory)."""
+    shared, cases = [], [[] for _ in lights]
+    for name in lights.dtype.names:
+        if name in CAMERA_FIELDS:
+            continue
+        col = lights[name]
+        if all(np.array_equal(col[0], c) for c in col[1:]):
+            shared.append(f"    b.{name} = {_field(col[0])};\n")
+        else:
+            for k, c in enumerate(col):
+                cases[k].append(f"b.{name} = {_field(c)}; ")
+    out = "".join(shared)
+    if any(cases):
+        out += "    switch i {\n" + "".join(
+            f"        case {k}u: {{ {''.join(c)}}}\n" for k, c in enumerate(cases)
+        ) + "        default: {}\n    }\n"
+    return out
+
+
+def _field(v) -> str:
+    v = np.asarray(v)
+    kind = "u32" if v.dtype.kind in "ui" else "f32"
+    return _scalar(v, kind) if v.ndim == 0 else _vector(v.ravel(), kind)
 
 
 def values(lights: np.ndarray, frame: np.ndarray, materials: np.ndarray,
@@ -87,11 +111,7 @@ def _vector(a: np.ndarray, kind: str) -> str:
 
 def _literal(row: np.void) -> str:
     """A struct row as a WGSL constructor, fields in the dtype's (= the WGSL struct's) order."""
-    parts = []
-    for name in row.dtype.names:
-        v = np.asarray(row[name])
-        kind = "u32" if v.dtype.kind in "ui" else "f32"
-        parts.append(_scalar(v, kind) if v.ndim == 0 else _vector(v.ravel(), kind))
+    parts = [_field(row[name]) for name in row.dtype.names]
     return f"{_struct_name(row.dtype)}({', '.join(parts)})"
 
 
