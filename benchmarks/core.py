@@ -375,8 +375,10 @@ def headline(renderer: Renderer, before, frames: int, warmup: int, block: int,
     specs.append(("core icosphere(5), Blinn–Phong", "core floor", core,
                   Floor(renderer.device, Scene.parse(core), 1).frame))
     for name, baseline, scene, floor in specs:
+        values = {**scene, "render": {**scene["render"], "specialize": "values"}}
         fns: dict[str, Callable[[], object]] = {
-            baseline: floor, "ours": lambda scene=scene: renderer.render(scene)}
+            baseline: floor, "ours": lambda scene=scene: renderer.render(scene),
+            "ours values": lambda values=values: renderer.render(values)}
         if before is not None:
             fns["ours before"] = lambda scene=scene: before.render(scene)
         if pygfx and peer_pygfx.available():
@@ -389,22 +391,26 @@ def headline(renderer: Renderer, before, frames: int, warmup: int, block: int,
     return rows
 
 
-HEADLINE_WHO = ("ours before", "ours", "pygfx")
+HEADLINE_WHO = ("ours before", "ours", "ours values", "pygfx")
+# ours values: the same scene with render.specialize = values (its colours compiled in)
 
 
 def headline_markdown(rows: list[Headline]) -> list[str]:
-    out = ["| scene | floor | floor ms | " + " | ".join(f"{w} ms" for w in HEADLINE_WHO)
-           + " | ours / floor | ours / floor (CPU) | before / floor | before / floor (CPU)"
-           " | pygfx / ours | pygfx / ours (CPU) |",
-           "|---|---|---:|" + "---:|" * (len(HEADLINE_WHO) + 6)]
+    """One table: each contender's ms, and its ratio to the floor (wall, CPU); then pygfx's
+    time over ours and over ours values."""
+    who = [w for w in HEADLINE_WHO if any(w in r.wall for r in rows)]
+    peer = [w for w in ("ours", "ours values") if "pygfx" in who]
+    out = ["| scene | floor | floor ms | " + " | ".join(f"{w} ms" for w in who) + " | "
+           + " | ".join(f"{w} / floor (wall, CPU)" for w in who if w != "pygfx")
+           + "".join(f" | pygfx / {w} (wall, CPU)" for w in peer) + " |",
+           "|---|---|---:|" + "---:|" * (2 * len(who) - ("pygfx" in who) + len(peer))]
     for r in rows:
         cells = [r.name, r.baseline, f"{r.med(r.baseline):.2f}"]
-        cells += [f"{r.med(w):.2f}" if w in r.wall else "–" for w in HEADLINE_WHO]
-        cells += [f"**{r.ratio('ours'):.2f}×**", f"{r.ratio('ours', True):.2f}×"]
-        cells += ([f"{r.ratio('ours before', c):.2f}×" for c in (False, True)]
-                  if "ours before" in r.wall else ["–", "–"])
-        cells += ([f"{r.med('pygfx', c) / r.med('ours', c):.2f}×" for c in (False, True)]
-                  if "pygfx" in r.wall else ["–", "–"])
+        cells += [f"{r.med(w):.2f}" if w in r.wall else "–" for w in who]
+        cells += [f"**{r.ratio(w):.2f}×**, {r.ratio(w, True):.2f}×" if w in r.wall else "–"
+                  for w in who if w != "pygfx"]
+        cells += [f"{r.med('pygfx') / r.med(w):.2f}×, {r.med('pygfx', True) / r.med(w, True):.2f}×"
+                  if "pygfx" in r.wall else "–" for w in peer]
         out.append("| " + " | ".join(cells) + " |")
     return out
 

@@ -101,3 +101,27 @@ def test_a_wrong_value_names_the_field_and_the_choices():
         Scene.parse({"render": {"specialize": "value"}})
     msg = str(e.value)
     assert "render.specialize" in msg and "values" in msg
+
+
+def test_repeated_frames_reuse_scene_and_plan_within_budgets():
+    """gpu.memo: the same scene text gives the same Scene (and so Plan) without parsing it
+    again; the texts kept are bounded in entries and bytes, big dicts are not kept at all, and
+    an edited dict is a new scene (never a stale one)."""
+    from wgpu_shade.gpu import memo
+
+    r = Renderer(adapter=ADAPTER)
+    d = {"render": {"width": 8, "height": 8}, "lights": [{"position": [1, 1, 1, 0]}],
+         "meshes": [{"primitive": "cube"}]}
+    first = r.render(d)
+    scene = r.memo.scene(d)
+    assert isinstance(scene, Scene) and r.memo.plan(scene) is r.memo.plan(scene)
+    d["lights"][0]["diffuse"] = [1, 0, 0]  # edited in place: another text, another scene
+    red = r.render(d)
+    assert red.color[..., 1].max() < first.color[..., 1].max()
+    for k in range(memo.MAX_PARSED + 5):
+        r.render({**d, "render": {"width": 8, "height": 8 + k}})
+    assert len(r.memo.parsed) <= memo.MAX_PARSED
+    assert r.memo.parsed.nbytes <= memo.PARSED_BYTES
+    big = {**d, "meshes": [{"vertices": [[0, 0, 0]] * (memo.MAX_INLINE_ROWS + 1),
+                             "faces": [[0, 0, 0]]}]}
+    assert memo._text(big) is None

@@ -16,6 +16,8 @@ from ..scene import Scene
 MAX_PARSED = 16  # scene texts whose Scene is kept
 PARSED_BYTES = 8 * MiB  # of their canonical JSON text (the key)
 MAX_PLANS = 16  # Scenes whose Plan (and model matrices) are kept
+MAX_KEY_CHARS = 1 << 20  # longer scene texts are not kept (one entry of the byte budget)
+MAX_INLINE_ROWS = 4096  # dicts with more inline mesh rows are not written as JSON to find out
 
 
 class SceneMemo:
@@ -62,12 +64,23 @@ class SceneMemo:
 
 def _text(data) -> str | None:
     """The canonical text of a dict or JSON string scene; None for anything else (a Scene,
-    a file path, a dict JSON cannot write)."""
+    a file path, a dict JSON cannot write) and for big ones (writing the JSON of a dict with
+    large inline meshes would cost about what parsing it does)."""
     if isinstance(data, str) and data.lstrip().startswith("{"):
-        return data
-    if isinstance(data, dict):
+        return data if len(data) <= MAX_KEY_CHARS else None
+    if isinstance(data, dict) and _inline_rows(data) <= MAX_INLINE_ROWS:
         try:
-            return json.dumps(data, sort_keys=True, separators=(",", ":"))
+            text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         except (TypeError, ValueError):
             return None
+        return text if len(text) <= MAX_KEY_CHARS else None
     return None
+
+
+def _inline_rows(data: dict) -> int:
+    meshes = data.get("meshes")
+    if not isinstance(meshes, list):
+        return 0
+    rows = (m.get(k) for m in meshes if isinstance(m, dict)
+            for k in ("vertices", "faces", "normals", "colors", "uvs", "polygons"))
+    return sum(len(r) for r in rows if hasattr(r, "__len__"))
