@@ -9,6 +9,8 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from ..assets.cache import LruCache, MiB
 from ..plan import Plan, make_plan
 from ..scene import Scene
@@ -70,11 +72,18 @@ def _text(data) -> str | None:
         return data if len(data) <= MAX_KEY_CHARS else None
     if isinstance(data, dict) and _inline_rows(data) <= MAX_INLINE_ROWS:
         try:
-            text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+            text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=_numpy)
         except (TypeError, ValueError):
             return None
         return text if len(text) <= MAX_KEY_CHARS else None
     return None
+
+
+def _numpy(x):
+    """numpy scalars and arrays in a scene dict, as JSON writes their values (exactly)."""
+    if isinstance(x, np.generic | np.ndarray):
+        return x.tolist()
+    raise TypeError(type(x).__name__)
 
 
 def _inline_rows(data: dict) -> int:

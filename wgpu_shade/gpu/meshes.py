@@ -33,6 +33,9 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
         p = resolve(mesh.file, scene.base_dir, "meshes.file")
         st = p.stat() if p.is_file() else None
         return repr((str(p), st and st.st_mtime_ns, st and st.st_size, mesh.normal_mode))
+    hit = _INLINE_KEYS.get(id(mesh))
+    if hit is not None and hit[0] is mesh:  # (Meshes are immutable: the same one, the same key)
+        return hit[1]
     h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
     for a, dt in ((mesh.vertices, np.float64), (mesh.faces, np.int64),
                   (mesh.normals, np.float64), (mesh.colors, np.float64),
@@ -40,7 +43,12 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
         h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
     if mesh.polygons is not None:  # (left out when absent: the keys of before stay)
         h.update(b"polygons" + np.asarray(mesh.polygons, np.int64).tobytes())
+    _INLINE_KEYS.put(id(mesh), (mesh, h.hexdigest()))  # (the Mesh held: its id stays its own)
     return h.hexdigest()
+
+
+# inline meshes' content keys by Mesh object: a repeated frame of a parsed scene hashes none
+_INLINE_KEYS = LruCache("inline_mesh_keys", None, 4096)
 
 
 class MeshCache:
