@@ -57,8 +57,12 @@ def _child_breakdown(out: str) -> None:
     mark("import wgpu_shade.cli (rest)")
     scene = cli.default_scene()
     mark("default scene (parse)")
-    import wgpu.backends.wgpu_native  # noqa: F401
-
+    try:  # through the header-parse cache where the tree has one
+        from wgpu_shade.gpu.fastffi import load_wgpu_native
+    except ImportError:
+        import wgpu.backends.wgpu_native  # noqa: F401
+    else:
+        load_wgpu_native()
     mark("wgpu-native load (cffi header)")
     from wgpu_shade.api import Renderer
 

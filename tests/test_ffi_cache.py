@@ -135,7 +135,7 @@ def test_a_damaged_cache_file_is_parsed_again_and_rewritten(cache, header, damag
 
 
 def _render(out: Path, env: dict) -> subprocess.CompletedProcess:
-    code = "import sys; from wgpu_shade.cli import main; sys.exit(main())"
+    code = "import sys; from wgpu_shade.cli import run; sys.exit(run())"  # the console script
     return subprocess.run([sys.executable, "-c", code, "render", "-o", str(out), "--width",
                            "160", "--height", "100"], env=env, capture_output=True, text=True,
                           timeout=180)
@@ -167,3 +167,17 @@ def test_new_processes_render_the_same_image_with_and_without_the_cache(tmp_path
     assert here.std() > 10  # a lit scene, not a blank image
     for case, img in images.items():
         assert np.array_equal(img, here), case
+
+
+def test_the_collector_is_left_as_it_was():
+    """Importing wgpu_shade pauses the cyclic collector only while it loads: on stays on, off
+    stays off; the console script's render turns it off only in its own (ending) process."""
+    code = ("import gc, sys; gc.disable() if sys.argv[1] == 'off' else None; import wgpu_shade; "
+            "from wgpu_shade.cli import main; main(['render', '--dump-scene']); "
+            "print(gc.isenabled(), gc.get_freeze_count())")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for state, want in (("on", "True 0"), ("off", "False 0")):
+        p = subprocess.run([sys.executable, "-c", code, state], env=env, capture_output=True,
+                           text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.split("\n")[-2] == want, (state, p.stdout[-200:])

@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 from importlib import resources
 from pathlib import Path
@@ -155,6 +156,22 @@ def _front_end(command: str):
     return module
 
 
+def run() -> int:
+    """The ``wgpu-shade`` console script: :func:`main` in a process that ends right after.
+    For ``render`` (one image) the cyclic collector is off: its passes over the objects a
+    first image makes (cffi types, wgpu descriptors, the scene's arrays; few cycles) are
+    ~30 ms.  At the end the objects are frozen out of it, so the interpreter's exit skips its
+    collections over them (~0.1 s).  Exit handlers, buffered output and everything freed by
+    reference count run as before; the image is written and closed before this returns."""
+    if sys.argv[1:2] == ["render"]:
+        gc.disable()
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    gc.freeze()
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["bench"]:  # every later argument is the benchmark's own
@@ -191,4 +208,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())
