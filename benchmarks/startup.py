@@ -1,8 +1,9 @@
 """Time to first image: ``wgpu-shade render -o out.png`` (the default scene) in a new process.
 
-Each run starts a new Python process that does what the ``wgpu-shade`` console script does
-(``from wgpu_shade.cli import main; main()``) and is timed from the parent, start to exit: best
-of the runs and their median.  With ``--before DIR`` (another checkout, e.g. the main tree) the
+Each run starts a new Python process that does what the tree's ``wgpu-shade`` console script
+does (its ``[project.scripts]`` entry in pyproject.toml: ``wgpu_shade.cli:run``, before that
+``wgpu_shade.cli:main``) and is timed from the parent, start to exit: best of the runs and their
+median.  With ``--before DIR`` (another checkout, e.g. the main tree) the
 two trees' runs alternate, one each in turn, so a busy machine slows both alike.  Then, per
 tree, the same steps one by one in a new process, each timed (``--breakdown``): the imports,
 the scene, wgpu-native's load (cffi parsing its header), ``Renderer()``, the first render's
@@ -12,7 +13,14 @@ Mesa's on-disk shader cache (``MESA_SHADER_CACHE_DIR``, default ~/.cache/mesa_sh
 keeps lavapipe's compiled shaders between processes; ``--mesa warm`` (default: a folder of the
 benchmark's own, filled by an untimed run first), ``cold`` (a new empty folder every run) or
 ``off`` (``MESA_SHADER_CACHE_DISABLE=true``) says which case is timed; ``--mesa all`` does all
-three.
+three.  wgpu-shade's own cache of wgpu's C header parse (``WGPU_SHADE_CACHE_DIR``) follows the
+same mode: a folder of the benchmark's, a new one every run, or off (``WGPU_SHADE_FFI_CACHE=0``).
+
+Python's bytecode: an installed package has its ``.pyc`` files; a checkout run with
+``PYTHONDONTWRITEBYTECODE=1`` compiles every module of the tree from source in every process
+(~0.07 s here).  By default the runs keep their bytecode under the benchmark's scratch folder
+(``PYTHONPYCACHEPREFIX``, filled by the untimed first run) as an installed copy would;
+``--no-bytecode-cache`` leaves the environment's setting as it is.
 
     PYTHONPATH=. python benchmarks/startup.py                       # writes docs/benchmarks/
     PYTHONPATH=. python benchmarks/startup.py --before /work/main --runs 5 --mesa all
@@ -33,7 +41,15 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-CLI = "import sys; from wgpu_shade.cli import main; sys.exit(main())"
+
+
+def console_script(tree: Path) -> str:
+    """Python code doing what the tree's ``wgpu-shade`` console script does."""
+    import tomllib
+
+    entry = tomllib.loads((tree / "pyproject.toml").read_text())["project"]["scripts"]
+    module, func = entry["wgpu-shade"].split(":")
+    return f"import sys; from {module} import {func}; sys.exit({func}())"
 MESA_MODES = ("warm", "cold", "off")
 TARGET_S = 1.0  # issue 14: best of 3 at most this
 
@@ -55,6 +71,10 @@ def _child_breakdown(out: str) -> None:
     import wgpu_shade.cli as cli
 
     mark("import wgpu_shade.cli (rest)")
+    if hasattr(cli, "run"):  # what the tree's console script does for a render
+        import gc
+
+        gc.disable()
     scene = cli.default_scene()
     mark("default scene (parse)")
     try:  # through the header-parse cache where the tree has one
@@ -76,18 +96,32 @@ def _child_breakdown(out: str) -> None:
     marks.update({f"  render: {k}": ms[k] / 1e3 for k in ("prepare", "encode",
                                                            "gpu_and_readback")})
     marks["pipelines compiled"] = img.info["pipelines_compiled"]
-    print(json.dumps(marks))
+    print(json.dumps(marks), flush=True)
+    if hasattr(cli, "run"):
+        import gc
+
+        gc.freeze()
+
+
+BYTECODE = {"cache": True}  # --no-bytecode-cache sets it False
 
 
 def _env(tree: Path, mesa: str, mesa_dir: Path, scratch: Path) -> dict[str, str]:
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    env.pop("MESA_SHADER_CACHE_DISABLE", None)
+    for name in ("MESA_SHADER_CACHE_DISABLE", "WGPU_SHADE_FFI_CACHE", "WGPU_SHADE_CACHE_BYTES"):
+        env.pop(name, None)
+    if BYTECODE["cache"]:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(scratch / f"pycache-{tree.name}-{abs(hash(tree))}")
     if mesa == "off":
         env["MESA_SHADER_CACHE_DISABLE"] = "true"
+        env["WGPU_SHADE_FFI_CACHE"] = "0"
     elif mesa == "cold":
         env["MESA_SHADER_CACHE_DIR"] = tempfile.mkdtemp(prefix="mesa-cold-", dir=scratch)
+        env["WGPU_SHADE_CACHE_DIR"] = tempfile.mkdtemp(prefix="ffi-cold-", dir=scratch)
     else:
         env["MESA_SHADER_CACHE_DIR"] = str(mesa_dir)
+        env["WGPU_SHADE_CACHE_DIR"] = str(mesa_dir) + "-ffi"
     return env
 
 
@@ -111,15 +145,16 @@ def time_trees(trees: dict[str, Path], runs: int, mesa: str, scratch: Path) -> d
     alternate."""
     out = str(scratch / "out.png")
     mesa_dirs = {name: scratch / f"mesa-{name}" for name in trees}
-    if mesa == "warm":  # fill each tree's own cache first, untimed
-        for name, tree in trees.items():
-            _run([sys.executable, "-c", CLI, "render", "-o", out],
-                 _env(tree, mesa, mesa_dirs[name], scratch), tree)
+    clis = {name: console_script(tree) for name, tree in trees.items()}
+    for name, tree in trees.items():  # untimed: fills the bytecode and (warm) the caches
+        _run([sys.executable, "-c", clis[name], "render", "-o", out],
+             _env(tree, mesa, mesa_dirs[name], scratch), tree)
     times: dict[str, tuple[list[float], list[float]]] = {name: ([], []) for name in trees}
     for _ in range(runs):
         for name, tree in trees.items():
             env = _env(tree, mesa, mesa_dirs[name], scratch)
-            wall, cpu, _ = _run([sys.executable, "-c", CLI, "render", "-o", out], env, tree)
+            wall, cpu, _ = _run([sys.executable, "-c", clis[name], "render", "-o", out], env,
+                                tree)
             times[name][0].append(wall)
             times[name][1].append(cpu)
     return times
@@ -130,8 +165,7 @@ def breakdown(tree: Path, mesa: str, scratch: Path, runs: int) -> dict[str, floa
     out = str(scratch / "breakdown.png")
     mesa_dir = scratch / f"mesa-breakdown-{tree.name}"
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", out]
-    if mesa == "warm":
-        _run(cmd, _env(tree, mesa, mesa_dir, scratch), tree)
+    _run(cmd, _env(tree, mesa, mesa_dir, scratch), tree)  # untimed, as in time_trees
     rows = []
     for _ in range(runs):
         took, _, text = _run(cmd, _env(tree, mesa, mesa_dir, scratch), tree)
@@ -175,8 +209,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--quick", action="store_true", help="1 run each, writes nothing")
     ap.add_argument("--out", type=Path, default=None,
                     help="results folder (default docs/benchmarks; --quick: none)")
+    ap.add_argument("--no-bytecode-cache", action="store_true",
+                    help="leave PYTHONDONTWRITEBYTECODE / PYTHONPYCACHEPREFIX as they are")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    BYTECODE["cache"] = not args.no_bytecode_cache
     if args.child:
         return _child_breakdown(args.child)
     if args.quick:
@@ -208,8 +245,10 @@ def main(argv: list[str] | None = None) -> None:
             "# Time to first image\n\n"
             f"`{cmd}` ({time.strftime('%Y-%m-%d %H:%M %Z')}; {load}).  Each run is a new "
             "process doing what `wgpu-shade render -o out.png` does (the default scene, "
-            f"640x400, MSAA 4), timed start to exit; target: best of 3 at most {TARGET_S} s."
-            "\n\n" + "\n".join(lines) + "\n")
+            f"640x400, MSAA 4), timed start to exit; target: best of 3 at most {TARGET_S} s.  "
+            + ("Bytecode cached (PYTHONPYCACHEPREFIX, as an installed package has it)."
+               if BYTECODE["cache"] else "Bytecode as the environment has it.")
+            + "\n\n" + "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
