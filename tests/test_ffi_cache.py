@@ -149,17 +149,18 @@ def test_new_processes_render_the_same_image_with_and_without_the_cache(tmp_path
     env.pop("WGPU_SHADE_CACHE_BYTES", None)
     images = {}
     for case in ("off", "stored", "hit", "truncated"):
-        if case == "truncated":
-            (f,) = folder.glob("cdef-*.pickle")
-            f.write_bytes(f.read_bytes()[:1000])
+        if case == "truncated":  # the header's file and the type strings' file
+            for f in folder.glob("cdef-*.pickle"):
+                f.write_bytes(f.read_bytes()[:1000])
         run_env = {**env, "WGPU_SHADE_FFI_CACHE": "0" if case == "off" else "1"}
         out = tmp_path / f"{case}.png"
         p = _render(out, run_env)
         assert p.returncode == 0, p.stderr
         images[case] = np.asarray(Image.open(out))
-        files = list(folder.glob("cdef-*.pickle")) if folder.exists() else []
-        assert len(files) == (0 if case == "off" else 1), case
-    assert files[0].stat().st_size > 100_000  # rewritten whole after the truncation
+        files = sorted(folder.glob("cdef-*.pickle")) if folder.exists() else []
+        assert len(files) == (0 if case == "off" else 2), case
+    header, types = files  # rewritten whole after the truncation
+    assert header.stat().st_size > 100_000 and types.stat().st_size > 5_000
     from wgpu_shade.cli import default_scene
 
     scene = default_scene().update({"render.width": 160, "render.height": 100})
@@ -181,3 +182,69 @@ def test_the_collector_is_left_as_it_was():
                            text=True, timeout=120)
         assert p.returncode == 0, p.stderr
         assert p.stdout.split("\n")[-2] == want, (state, p.stdout[-200:])
+
+
+def _type_row(tp_quals, declarations: dict) -> tuple:
+    tp, quals = tp_quals
+    declared = [name for name, (d, _) in declarations.items() if d is tp]
+    return tp._get_c_name(), quals, declared
+
+
+def test_cached_type_strings_are_cffis_parses(cache, header, renderer):
+    """The type strings a render parsed (~70), written and read back into a fresh FFI made
+    from the cached header: each gives the type cffi's own parse gives, and a declared type is
+    the very object of the declarations."""
+    from wgpu.backends.wgpu_native._ffi import ffi as used
+
+    renderer.render({"meshes": [{"primitive": "cube"}], "render": {"width": 16, "height": 16}})
+    plain = FFI()
+    plain.cdef(header)
+    cdecls = []
+    for t in used._parsed_types:  # (it also holds failed look-ups such as "__name__")
+        try:
+            plain._parser.parse_type_and_quals(t)
+        except Exception:
+            continue
+        cdecls.append(t)
+    assert len(cdecls) > 20
+    first = FFI()
+    fastffi.cached_cdef(first, header, _cdef)
+    state = fastffi.cache_type_parses(first, header)
+    for c in cdecls:
+        first._parser.parse_type_and_quals(c)
+    assert len(state["new"]) == len(cdecls)
+    assert fastffi.store_type_parses(first, header, state)
+
+    second = FFI()
+    assert fastffi.cached_cdef(second, header, _cdef) == "hit"
+    state = fastffi.cache_type_parses(second, header)
+    assert len(state["known"]) == len(cdecls) and not state["new"]
+    for c in cdecls:
+        got = second._parser.parse_type_and_quals(c)
+        assert got is state["known"][c]  # answered from the file
+        want = plain._parser.parse_type_and_quals(c)
+        assert (_type_row(got, second._parser._declarations)
+                == _type_row(want, plain._parser._declarations)), c
+        if not got[0].is_raw_function:  # (ffi.typeof refuses a bare function type)
+            assert second.getctype(second.typeof(c)) == plain.getctype(plain.typeof(c)), c
+    assert not state["new"]  # nothing parsed, nothing to write
+    assert fastffi.store_type_parses(second, header, state) is False
+
+
+def test_a_damaged_types_file_is_ignored_and_rewritten(cache, header):
+    ffi = FFI()
+    fastffi.cached_cdef(ffi, header, _cdef)
+    state = fastffi.cache_type_parses(ffi, header)
+    ffi._parser.parse_type_and_quals("WGPUExtent3D *")
+    fastffi.store_type_parses(ffi, header, state)
+    path = fastffi._types_path(header)
+    good = path.read_bytes()
+    path.write_bytes(good[:-7])
+    again = FFI()
+    fastffi.cached_cdef(again, header, _cdef)
+    state = fastffi.cache_type_parses(again, header)
+    assert state["known"] == {}  # ignored
+    assert again.sizeof("WGPUExtent3D *") == again.sizeof("void *")
+    assert "WGPUExtent3D *" in state["new"]
+    assert fastffi.store_type_parses(again, header, state)
+    assert fastffi._loads(path.read_bytes(), kind="types").keys() == {"WGPUExtent3D *", "void *"}

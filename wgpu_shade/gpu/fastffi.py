@@ -26,7 +26,14 @@ of its payload, and the folder's ``cdef-*`` files are kept within :data:`CACHE_B
 (``WGPU_SHADE_CACHE_BYTES``; oldest dropped first).  A missing, corrupt, truncated or foreign
 file is ignored: the header is parsed as usual and the file rewritten.
 ``WGPU_SHADE_FFI_CACHE=0`` turns the cache off.  Like any pickle, the cache trusts its folder:
-it is made private (0700) to the user."""
+it is made private (0700) to the user.
+
+The same goes for the type strings wgpu-py parses one by one after that (about 70 by the first
+image, ~20-40 ms even with the fast parse): :func:`load_wgpu_native` answers
+``parse_type_and_quals`` from a second file (``cdef-<key>.types.pickle``) where it has the
+string, and at exit writes the ones it had to parse.  An entry holds the cffi type the parse
+gave, its declared structs, enums and typedefs by name (so the answer is the very object the
+parse returns); a parse that declared something (a new struct name) is not kept."""
 
 from __future__ import annotations
 
@@ -42,7 +49,7 @@ _TYPE_PREFIX = "void __dummy(\n"  # what cffi's parse_type_and_quals hands to _p
 _IDENT = re.compile(r"[A-Za-z_]\w*")
 CHECKED_CFFI = ((1, 15), (2, 2))  # [first, last) cffi versions this was checked with
 CACHE_BYTES = 4 * 2**20  # the cdef cache folder's budget (one wgpu header: ~170 kB)
-_MAGIC = b"wgpu-shade cdef cache 1\n"
+_MAGIC = b"wgpu-shade cdef cache 2\n"
 _DIGEST = 32  # bytes of SHA-256 after the magic
 # the Parser attributes a parse sets; the rest (_options, _recomplete, weak node map) are
 # per-call scratch that a finished cdef leaves empty
@@ -157,19 +164,19 @@ def _model_singletons() -> dict[int, str]:
     return {id(v): k for k, v in vars(model).items() if isinstance(v, model.BaseTypeByIdentity)}
 
 
-def _dumps(state: dict) -> bytes:
+def _dumps(state: dict, kind: str = "cdef") -> bytes:
     import io
 
     names = _model_singletons()
     buf = io.BytesIO()
     pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
     pickler.persistent_id = lambda obj: names.get(id(obj))
-    pickler.dump(state)
+    pickler.dump((kind, state))
     payload = buf.getvalue()
     return _MAGIC + hashlib.sha256(payload).digest() + payload
 
 
-def _loads(data: bytes) -> dict:
+def _loads(data: bytes, kind: str = "cdef") -> dict:
     """The state pickled by :func:`_dumps`; ValueError if it is not intact."""
     import io
 
@@ -181,8 +188,10 @@ def _loads(data: bytes) -> dict:
         raise ValueError("not an intact wgpu-shade cdef cache file")
     unpickler = pickle.Unpickler(io.BytesIO(payload))
     unpickler.persistent_load = lambda name: getattr(model, name)
-    state = unpickler.load()
-    if not isinstance(state, dict) or "_declarations" not in state or set(state) - set(_STATE):
+    got, state = unpickler.load()
+    if got != kind or not isinstance(state, dict):
+        raise ValueError("unexpected cdef cache content")
+    if kind == "cdef" and ("_declarations" not in state or set(state) - set(_STATE)):
         raise ValueError("unexpected cdef cache content")
     return state
 
@@ -216,20 +225,7 @@ def _store(ffi, csource: str) -> bool:
     if p._recomplete or ffi._cdefsources != [csource]:
         return False  # not a plain first cdef: not cacheable
     data = _dumps({k: getattr(p, k) for k in _STATE if hasattr(p, k)})
-    if len(data) > budget:
-        return False
-    path = cache_path(csource)
-    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".cdef-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    prune(path.parent, budget, keep=path)
-    return True
+    return _write_atomic(cache_path(csource), data, budget)
 
 
 def prune(folder: Path, budget: int, keep: Path | None = None) -> None:
@@ -249,6 +245,111 @@ def prune(folder: Path, budget: int, keep: Path | None = None) -> None:
             f.unlink(missing_ok=True)
 
 
+class _Uncacheable(Exception):
+    """A type that refers to an undeclared struct or enum object: not kept."""
+
+
+def _write_atomic(path: Path, data: bytes, budget: int) -> bool:
+    if len(data) > budget:
+        return False
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".cdef-", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    prune(path.parent, budget, keep=path)
+    return True
+
+
+def _types_path(csource: str) -> Path:
+    return cache_path(csource).with_suffix(".types.pickle")
+
+
+def _dump_type(result, names: dict[int, tuple[str, str]]) -> bytes:
+    import io
+
+    from cffi import model
+
+    def persistent_id(obj):
+        ref = names.get(id(obj))
+        if ref is None and isinstance(obj, model.BaseTypeByIdentity) and not isinstance(
+                obj, model.BaseType):
+            raise _Uncacheable(obj)
+        return ref
+
+    buf = io.BytesIO()
+    pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.persistent_id = persistent_id
+    pickler.dump(result)
+    return buf.getvalue()
+
+
+def _load_type(data: bytes, declarations: dict):
+    import io
+
+    from cffi import model
+
+    def persistent_load(ref):
+        kind, name = ref
+        return getattr(model, name) if kind == "model" else declarations[name][0]
+
+    unpickler = pickle.Unpickler(io.BytesIO(data))
+    unpickler.persistent_load = persistent_load
+    return unpickler.load()
+
+
+def _reference_names(parser) -> dict[int, tuple[str, str]]:
+    names = {k: ("model", v) for k, v in _model_singletons().items()}
+    for name, (tp, _) in parser._declarations.items():
+        names.setdefault(id(tp), ("decl", name))
+    return names
+
+
+def cache_type_parses(ffi, csource: str) -> dict:
+    """Answer ``ffi``'s type-string parses from the types file of ``csource`` (the header it
+    was made from) and record the new ones; returns the dict of new parses (written at exit
+    by :func:`store_type_parses`)."""
+    parser = ffi._parser
+    known: dict[str, tuple] = {}
+    try:
+        entries = _loads(_types_path(csource).read_bytes(), kind="types")
+        known = {k: _load_type(v, parser._declarations) for k, v in entries.items()}
+    except Exception:  # none yet, damaged, or naming what this header lacks: parse
+        known = {}
+    new: dict[str, tuple] = {}
+    slow = parser.parse_type_and_quals
+
+    def parse_type_and_quals(cdecl: str):
+        if cdecl in known:
+            return known[cdecl]
+        before = (len(parser._declarations), parser._anonymous_counter)
+        result = slow(cdecl)
+        if (len(parser._declarations), parser._anonymous_counter) == before:
+            known[cdecl] = new[cdecl] = result
+        return result
+
+    parser.parse_type_and_quals = parse_type_and_quals
+    return {"known": known, "new": new}
+
+
+def store_type_parses(ffi, csource: str, state: dict) -> bool:
+    """Write the types file (the known and the new parses) when there were new ones."""
+    if not state["new"]:
+        return False
+    names = _reference_names(ffi._parser)
+    entries = {}
+    for cdecl, result in state["known"].items():
+        try:
+            entries[cdecl] = _dump_type(result, names)
+        except _Uncacheable:
+            continue
+    return _write_atomic(_types_path(csource), _dumps(entries, kind="types"), cache_budget())
+
+
 def cached_cdef(ffi, csource: str, parse) -> str:
     """``parse(ffi, csource)`` (cffi's cdef) answered from the cache where it can be: "hit",
     "stored" (parsed, then written), or "parsed" (not cacheable, or the cache is off)."""
@@ -266,25 +367,46 @@ def cached_cdef(ffi, csource: str, parse) -> str:
 
 def load_wgpu_native():
     """Import wgpu-py's wgpu-native backend, its header's ``cdef`` answered by
-    :func:`cached_cdef`; returns its ffi.  Already imported: just that ffi."""
+    :func:`cached_cdef` and its later type strings by :func:`cache_type_parses` (new ones
+    written at exit); returns its ffi.  Already imported: just that ffi."""
     name = "wgpu.backends.wgpu_native._ffi"
     if name not in sys.modules and _cffi_supported():
         from cffi import FFI
 
         cache_budget()  # a bad WGPU_SHADE_CACHE_BYTES fails here, not inside wgpu's import
-
         original = FFI.cdef
+        seen: list = []
 
         def cdef(self, csource, override=False, packed=False, pack=None):
             if override or packed or pack is not None:
                 return original(self, csource, override, packed, pack)
-            cached_cdef(self, csource, original)
+            if cached_cdef(self, csource, original) != "parsed":
+                seen.append((self, csource))
 
         FFI.cdef = cdef  # only while the backend is imported
         try:
             import wgpu.backends.wgpu_native  # noqa: F401
         finally:
             FFI.cdef = original
+        from wgpu.backends.wgpu_native._ffi import ffi
+
+        for made, csource in seen:
+            if made is ffi:
+                _cache_types(ffi, csource)
     from wgpu.backends.wgpu_native._ffi import ffi
 
     return ffi
+
+
+def _cache_types(ffi, csource: str) -> None:
+    import atexit
+
+    state = cache_type_parses(ffi, csource)
+
+    def at_exit() -> None:
+        try:
+            store_type_parses(ffi, csource, state)
+        except Exception:  # a full disk or a read-only home: parsed again next time
+            pass
+
+    atexit.register(at_exit)
