@@ -57,13 +57,13 @@ TARGET_S = 1.0  # issue 14: best of 3 at most this
 def _child_breakdown(out: str) -> None:
     """The first image's steps, each timed (printed as JSON): run in a new process."""
     marks: dict[str, float] = {}
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
 
-    def mark(name: str) -> None:
-        nonlocal t
-        now = time.perf_counter()
-        marks[name] = now - t
-        t = now
+    def mark(name: str) -> None:  # wall, and CPU of all the process's threads
+        nonlocal t, c
+        now, cpu = time.perf_counter(), time.process_time()
+        marks[name], marks[f"{name} CPU"] = now - t, cpu - c
+        t, c = now, cpu
 
     import numpy  # noqa: F401
 
@@ -168,12 +168,13 @@ def breakdown(tree: Path, mesa: str, scratch: Path, runs: int) -> dict[str, floa
     _run(cmd, _env(tree, mesa, mesa_dir, scratch), tree)  # untimed, as in time_trees
     rows = []
     for _ in range(runs):
-        took, _, text = _run(cmd, _env(tree, mesa, mesa_dir, scratch), tree)
+        took, cpu, text = _run(cmd, _env(tree, mesa, mesa_dir, scratch), tree)
         row = json.loads(text.strip().splitlines()[-1])
-        steps = sum(v for k, v in row.items() if not k.startswith(" ") and k != "pipelines "
-                    "compiled")
-        row["interpreter start, exit"] = took - steps
-        row["whole process"] = took
+        steps = [k for k in row if not k.startswith(" ") and not k.endswith(" CPU")
+                 and k != "pipelines compiled"]
+        row["interpreter start, exit"] = took - sum(row[k] for k in steps)
+        row["interpreter start, exit CPU"] = cpu - sum(row[f"{k} CPU"] for k in steps)
+        row["whole process"], row["whole process CPU"] = took, cpu
         rows.append(row)
     return {k: statistics.median(r[k] for r in rows) for k in rows[0]}
 
@@ -189,13 +190,21 @@ def _table(times: dict, mesa: str) -> list[str]:
 
 
 def _breakdown_table(parts: dict[str, dict[str, float]]) -> list[str]:
+    """Per step: each tree's wall and CPU medians (CPU: all threads, steadier under load)."""
     names = list(parts)
-    lines = ["| step | " + " | ".join(f"{n} (s)" for n in names) + " |",
-             "|---|" + "---:|" * len(names)]
-    keys = list(dict.fromkeys(k for p in parts.values() for k in p))
+    lines = ["| step | " + " | ".join(f"{n} (s) | {n}, CPU (s)" for n in names) + " |",
+             "|---|" + "---:|---:|" * len(names)]
+    keys = [k for k in dict.fromkeys(k for p in parts.values() for k in p)
+            if not k.endswith(" CPU")]
     for k in keys:
-        cells = [("" if k not in parts[n] else f"{parts[n][k]:.0f}" if k == "pipelines compiled"
-                  else f"{parts[n][k]:.3f}") for n in names]
+        cells = []
+        for n in names:
+            wall, cpu = parts[n].get(k), parts[n].get(f"{k} CPU")
+            if k == "pipelines compiled":
+                cells += ["" if wall is None else f"{wall:.0f}", ""]
+            else:
+                cells += ["" if wall is None else f"{wall:.3f}",
+                          "" if cpu is None else f"{cpu:.3f}"]
         lines.append(f"| {k} | " + " | ".join(cells) + " |")
     return lines + [""]
 
