@@ -172,12 +172,16 @@ def test_new_processes_render_the_same_image_with_and_without_the_cache(tmp_path
 
 def test_the_collector_is_left_as_it_was():
     """Importing wgpu_shade pauses the cyclic collector only while it loads: on stays on, off
-    stays off; the console script's render turns it off only in its own (ending) process."""
-    code = ("import gc, sys; gc.disable() if sys.argv[1] == 'off' else None; import wgpu_shade; "
+    stays off, objects the process froze stay frozen; the console script's render turns it off
+    only in its own (ending) process."""
+    code = ("import gc, sys; gc.disable() if sys.argv[1] == 'off' else None; "
+            "x = [[] for _ in range(1000)]; gc.freeze() if sys.argv[1] == 'frozen' else None; "
+            "import wgpu_shade; "
             "from wgpu_shade.cli import main; main(['render', '--dump-scene']); "
-            "print(gc.isenabled(), gc.get_freeze_count())")
+            "print(gc.isenabled(), gc.get_freeze_count() > 0)")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    for state, want in (("on", "True 0"), ("off", "False 0")):
+    for state, want in (("on", "True False"), ("off", "False False"),
+                        ("frozen", "True True")):  # a process's own freeze is kept
         p = subprocess.run([sys.executable, "-c", code, state], env=env, capture_output=True,
                            text=True, timeout=120)
         assert p.returncode == 0, p.stderr

@@ -36,8 +36,9 @@ try:
         SceneError,
     )
 finally:
-    _gc.freeze()
-    _gc.unfreeze()
+    if _gc.get_freeze_count() == 0:  # (a process that froze objects itself keeps them frozen)
+        _gc.freeze()
+        _gc.unfreeze()
     if _gc_was_enabled:
         _gc.enable()
 
