@@ -4,7 +4,9 @@
 // shader, so a fragment behind an opaque surface would be shaded and stored before the test
 // discarded it.  A node past the pool's end is counted but not stored; the renderer grows the
 // pool and renders again.  fs_<shading>_exact write half nodes, fs_<shading>_exact_full full
-// ones (generated: wgpu_shade/gpu/passes/exact.py).
+// ones (generated: wgpu_shade/gpu/passes/exact.py).  Nodes are handed out by alloc_node():
+// oit_exact_alloc_subgroup.wgsl (one atomicAdd per subgroup, where the device has subgroups)
+// or oit_exact_alloc_atomic.wgsl (one per fragment).
 // (Needs `enable primitive_index;`, which the renderer puts first when the device has it.)
 
 // Bindings (group 2: heads, nodes, fragment_count, opaque_depth_exact) are declared by
@@ -17,7 +19,7 @@ fn in_front(pos: vec4<f32>) -> bool {
 }
 
 fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
-    let k = atomicAdd(&fragment_count, 1u);
+    let k = alloc_node();
     let words = node_words(full);
     if (k < arrayLength(&nodes) / words) {
         let pixel = u32(pos.y) * frame.viewport.x + u32(pos.x);

@@ -54,7 +54,9 @@ from .pipelines import (
 from .targets import Targets
 from .uniforms import Uniforms
 
-OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64")
+# subgroup: the exact pass allocates its list nodes a subgroup at a time (passes/exact.py)
+OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64",
+                     "subgroup")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 MAX_RENDERS = 3  # a frame and up to two reruns (the exact mode growing its pool)
 

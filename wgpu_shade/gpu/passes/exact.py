@@ -49,12 +49,21 @@ def _check_order(frame: Frame) -> None:
                          f"in 32 bits (allowed up to {0xFFFFFFFF})")
 
 
+# the collect pass's WGSL, by whether the device has subgroups (node allocation: see
+# oit_exact_alloc_*.wgsl)
+SHADERS = {sub: ShaderPart(("oit_exact", "oit_exact_alloc_" + ("subgroup" if sub else "atomic")),
+                           EXACT, (COLLECT[False], COLLECT[True]), ("primitive_index",))
+           for sub in (False, True)}
+
+
 @register
 class ExactPass(TransparencyPass):
     name = "exact"
-    shader = ShaderPart(("oit_exact",), EXACT, (COLLECT[False], COLLECT[True]),
-                        ("primitive_index",))
     features = ("primitive-index",)
+
+    @property  # type: ignore[override]  # per device: whether it has subgroups
+    def shader(self) -> ShaderPart:
+        return SHADERS["subgroup" in self.renderer.features]
 
     def _capacity_limit(self, frame: Frame) -> int:
         node = NODE_BYTES[full_nodes(frame)]
