@@ -1,11 +1,13 @@
 """transparency = exact hands out its list nodes a subgroup at a time where the device has
 subgroups (oit_exact_alloc_subgroup.wgsl) and one fragment at a time where it has not
-(oit_exact_alloc_atomic.wgsl): the same image, bit for bit, and the same fragment count, also
-when the pool overflows."""
+(oit_exact_alloc_atomic.wgsl), and writes them in 64-bit words where it has shader-int64
+(oit_exact_store_64.wgsl) or in 32-bit ones (oit_exact_store_32.wgsl): every combination
+gives the same image, bit for bit, and the same fragment count, also when the pool overflows."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from wgpu_shade import Renderer
 from wgpu_shade.gpu import shaders
@@ -21,12 +23,15 @@ def mesh_source(r: Renderer) -> str:
     return shaders.mesh_source("f32", False, parts)
 
 
-def test_subgroup_and_atomic_allocation_agree(renderer):
-    assert "subgroup" in renderer.features  # lavapipe offers it: the fast path is tested
+@pytest.mark.parametrize("without", [{"subgroup"}, {"shader-int64"}, {"subgroup", "shader-int64"}])
+def test_fast_and_plain_node_paths_agree(renderer, without):
+    assert renderer.features >= {"subgroup", "shader-int64"}  # lavapipe: the fast paths run
     plain = Renderer(adapter=ADAPTER)
-    plain.features = plain.features - {"subgroup"}
-    assert "subgroupExclusiveAdd" in mesh_source(renderer)
-    assert "subgroupExclusiveAdd" not in mesh_source(plain)
+    plain.features = plain.features - without
+    fast_src, plain_src = mesh_source(renderer), mesh_source(plain)
+    assert "subgroupExclusiveAdd" in fast_src and "nodes: array<u64>" in fast_src
+    assert ("subgroupExclusiveAdd" in plain_src) == ("subgroup" not in without)
+    assert ("nodes: array<u64>" in plain_src) == ("shader-int64" not in without)
     for scene in (S.layers(8, size=SIZE), S.cyclic(size=SIZE), S.occluded(size=SIZE),
                   S.layers(8, size=SIZE, output="srgb", hdr=True)):
         a, b = renderer.render(scene), plain.render(scene)

@@ -6,7 +6,9 @@
 // pool and renders again.  fs_<shading>_exact write half nodes, fs_<shading>_exact_full full
 // ones (generated: wgpu_shade/gpu/passes/exact.py).  Nodes are handed out by alloc_node():
 // oit_exact_alloc_subgroup.wgsl (one atomicAdd per subgroup, where the device has subgroups)
-// or oit_exact_alloc_atomic.wgsl (one per fragment).
+// or oit_exact_alloc_atomic.wgsl (one per fragment); node words are written in pairs by
+// put_pair(): oit_exact_store_64.wgsl (one 64-bit store a pair, where the device has
+// shader-int64) or oit_exact_store_32.wgsl (two 32-bit stores).
 // (Needs `enable primitive_index;`, which the renderer puts first when the device has it.)
 
 // Bindings (group 2: heads, nodes, fragment_count, opaque_depth_exact) are declared by
@@ -21,21 +23,19 @@ fn in_front(pos: vec4<f32>) -> bool {
 fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
     let k = alloc_node();
     let words = node_words(full);
-    if (k < arrayLength(&nodes) / words) {
+    if (k < node_capacity(words)) {
         let pixel = u32(pos.y) * frame.viewport.x + u32(pos.x);
         let at = k * words;
-        nodes[at] = bitcast<u32>(pos.z);
-        nodes[at + 1u] = draw.first_triangle + primitive;
-        nodes[at + 2u] = atomicExchange(&heads[pixel], k + 1u);
+        put_pair(at, bitcast<u32>(pos.z), draw.first_triangle + primitive);
+        let next = atomicExchange(&heads[pixel], k + 1u);
         if (full) {
-            nodes[at + NODE_COLOR] = bitcast<u32>(c.r);
-            nodes[at + NODE_COLOR + 1u] = bitcast<u32>(c.g);
-            nodes[at + NODE_COLOR + 2u] = bitcast<u32>(c.b);
-            nodes[at + NODE_COLOR + 3u] = bitcast<u32>(c.a);
+            put_pair(at + 2u, next, bitcast<u32>(c.r));
+            put_pair(at + 4u, bitcast<u32>(c.g), bitcast<u32>(c.b));
+            put_pair(at + 6u, bitcast<u32>(c.a), 0u);
         } else {
             let h = min(c, vec4<f32>(F16_MAX));  // finite in fp16 (8-bit output clamps anyway)
-            nodes[at + NODE_COLOR] = pack2x16float(h.rg);
-            nodes[at + NODE_COLOR + 1u] = pack2x16float(h.ba);
+            put_pair(at + 2u, next, pack2x16float(h.rg));
+            put_pair(at + 4u, pack2x16float(h.ba), 0u);
         }
     }
 }

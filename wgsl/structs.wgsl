@@ -74,8 +74,9 @@ struct Draw {
 }
 
 // One transparent fragment in a per-pixel linked list (transparency = exact), in u32 words of
-// the node pool (array<u32>): lavapipe stores storage-buffer words lane by lane (each word a
-// fragment: ~2 % of the exact frame at 16 layers), so a node is as small as exactness allows.
+// the node pool, written in pairs (one 64-bit store each where the device has shader-int64:
+// lavapipe stores storage-buffer words lane by lane, one loop per scalar; oit_exact_store_*.wgsl),
+// so a node is an even number of words: as few as exactness allows, rounded up.
 //   [0] depth   window depth (reversed with REVERSED_Z), bitcast
 //   [1] order   Draw.first_triangle + primitive index: the submission order of the
 //               fragment's triangle, so (depth, order) orders fragments as the reference's
@@ -83,10 +84,10 @@ struct Draw {
 //   [2] next    1 + index of the next node; 0 ends the list
 //   then the lit colour, straight (not premultiplied) alpha:
 //     half nodes (8-bit targets): pack2x16float(r, g), pack2x16float(b, a): fp16 keeps it to
-//       2^-11 relative, far below an 8-bit LSB
-//     full nodes (float targets): r, g, b, a in f32
-const NODE_WORDS_HALF: u32 = 5u;
-const NODE_WORDS_FULL: u32 = 7u;
+//       2^-11 relative, far below an 8-bit LSB; then one unused word
+//     full nodes (float targets): r, g, b, a in f32; then one unused word
+const NODE_WORDS_HALF: u32 = 6u;
+const NODE_WORDS_FULL: u32 = 8u;
 const NODE_COLOR: u32 = 3u;  // the colour's first word
 
 fn node_words(full: bool) -> u32 {

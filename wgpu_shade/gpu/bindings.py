@@ -7,7 +7,7 @@ Adding a binding changes one place: here."""
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import wgpu
 
@@ -104,10 +104,12 @@ PEEL = Group("peel", 2, (  # oit_peel.wgsl
 ))
 EXACT = Group("exact", 2, (  # oit_exact.wgsl: the per-pixel lists
     Binding(0, "heads", "storage", "array<atomic<u32>>"),
-    Binding(1, "nodes", "storage", "array<u32>"),
+    Binding(1, "nodes", "storage", "array<u64>"),  # written in 64-bit pairs: oit_exact_store_64
     Binding(2, "fragment_count", "storage", "atomic<u32>"),
     Binding(3, "opaque_depth_exact", "depth", "texture_depth_2d"),
 ))
+EXACT_32 = Group("exact_32", 2, tuple(  # the same layout, u32 words: devices without shader-int64
+    replace(b, wgsl_type="array<u32>") if b.name == "nodes" else b for b in EXACT.bindings))
 TEXTURE = Group("texture", 3, (  # texture_map.wgsl
     Binding(0, "surface_map", "texture", "texture_2d<f32>"),
     Binding(1, "surface_sampler", "sampler", "sampler"),

@@ -54,9 +54,10 @@ from .pipelines import (
 from .targets import Targets
 from .uniforms import Uniforms
 
-# subgroup: the exact pass allocates its list nodes a subgroup at a time (passes/exact.py)
+# subgroup, shader-int64: the exact pass allocates its list nodes a subgroup at a time and
+# writes them in 64-bit words (passes/exact.py)
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64",
-                     "subgroup")
+                     "subgroup", "shader-int64")
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 MAX_RENDERS = 3  # a frame and up to two reruns (the exact mode growing its pool)
 

@@ -2,7 +2,7 @@
 fragment in front of the opaque depth (tested in the shader, before shading, see
 oit_exact.wgsl) to its pixel's list (an atomic counter hands out nodes); a full-screen resolve
 sorts each list by (depth, draw, primitive) and composites exactly.  Nodes (structs.wgsl) hold
-the colour in fp16 for 8-bit targets (20 bytes) and in f32 for float ones (28 bytes).
+the colour in fp16 for 8-bit targets (24 bytes) and in f32 for float ones (32 bytes).
 
 No fragment is dropped silently: the counter keeps counting past the node pool; after the frame
 the renderer reads it, grows the pool (up to ``render.oit_max_fragments`` and the device's
@@ -18,7 +18,7 @@ import wgpu
 
 from ...plan.structs import wgsl_source
 from ...scene import SceneError
-from ..bindings import EXACT, RESOLVE
+from ..bindings import EXACT, EXACT_32, RESOLVE
 from ..frame import Frame, back_to_front
 from ..pipelines import PassVariant
 from ..shaders import FragmentOutput, ShaderPart
@@ -50,10 +50,12 @@ def _check_order(frame: Frame) -> None:
 
 
 # the collect pass's WGSL, by whether the device has subgroups (node allocation: see
-# oit_exact_alloc_*.wgsl)
-SHADERS = {sub: ShaderPart(("oit_exact", "oit_exact_alloc_" + ("subgroup" if sub else "atomic")),
-                           EXACT, (COLLECT[False], COLLECT[True]), ("primitive_index",))
-           for sub in (False, True)}
+# oit_exact_alloc_*.wgsl) and 64-bit integers (node stores: oit_exact_store_*.wgsl)
+SHADERS = {(sub, wide): ShaderPart(
+    ("oit_exact", "oit_exact_alloc_" + ("subgroup" if sub else "atomic"),
+     "oit_exact_store_" + ("64" if wide else "32")),
+    EXACT if wide else EXACT_32, (COLLECT[False], COLLECT[True]), ("primitive_index",))
+    for sub in (False, True) for wide in (False, True)}
 
 
 @register
@@ -63,7 +65,8 @@ class ExactPass(TransparencyPass):
 
     @property  # type: ignore[override]  # per device: whether it has subgroups
     def shader(self) -> ShaderPart:
-        return SHADERS["subgroup" in self.renderer.features]
+        f = self.renderer.features
+        return SHADERS["subgroup" in f, "shader-int64" in f]
 
     def _capacity_limit(self, frame: Frame) -> int:
         node = NODE_BYTES[full_nodes(frame)]
