@@ -362,7 +362,7 @@ def markdown(runs: list[SceneRun], meta: dict[str, str]) -> str:
             "colour pass with depth test equal shading just that layer), even where fewer "
             "layers exist; `exact` "
             "shades each fragment once and pays in the per-pixel list sort of the resolve pass "
-            "and in node memory (20 bytes a fragment with an 8-bit target, 28 with a float "
+            "and in node memory (24 bytes a fragment with an 8-bit target, 32 with a float "
             "one; the pool doubling on overflow)."]
     return "\n".join(out) + "\n"
 
