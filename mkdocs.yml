@@ -95,6 +95,7 @@ nav:
       - Speed against accuracy: benchmarks/tradeoff.md
       - Transparency: benchmarks/transparency.md
       - Transparency against pygfx: benchmarks/transparency_peer.md
+      - "Transparency: where the time goes": benchmarks/transparency_bisect.md
       - Time to first image: benchmarks/startup.md
       - Many meshes: benchmarks/meshes.md
       - The tuner: benchmarks/tune.md
