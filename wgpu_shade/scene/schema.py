@@ -38,7 +38,9 @@ from pydantic import (
 )
 
 from ..colorimetry import MAX_BINS as MAX_SPECTRAL_BINS
-from . import transforms
+from . import fastdocs, transforms
+
+_restore_docs = fastdocs.install(__name__, __file__)  # field docstrings: one parse (fastdocs)
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MAX_MATERIALS = 256
@@ -789,10 +791,14 @@ class RenderSettings(_Model):
     """Depth comparison (less: nearer passes), whatever reversed_z does."""
     depth_write: bool = True
     """Whether opaque meshes write depth."""
-    specialize: bool = Field(
-        True, description="false: an ubershader, every feature-presence switch on (light kinds, "
-        "attenuation forms, specular); behaviour switches (fog mode, two-sided, viewer, "
-        "specular model, clamping) stay constants")
+    specialize: Literal["values"] | bool = Field(
+        True, description="true: shaders specialised to the kinds of light, attenuation forms "
+        "and specular the scene uses; false: an ubershader, every feature-presence switch on "
+        "(behaviour switches: fog mode, two-sided, viewer, specular model, clamping stay "
+        "constants); values: as true, and the light colours, attenuation, spot shape, global "
+        "ambient and (when every mesh uses one) the material compiled in as constants: the "
+        "fastest frames, one compile for each new set of those values (camera and light "
+        "positions stay free)")
     precision: Literal["f16", "f32", "f64"] = Field(
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
     reversed_z: bool | None = Field(
@@ -999,3 +1005,6 @@ def format_errors(e: ValidationError) -> str:
 def _short(v: Any) -> str:
     s = repr(v)
     return s if len(s) < 80 else s[:77] + "..."
+
+
+_restore_docs()  # pydantic's own docstring search again, for models defined elsewhere

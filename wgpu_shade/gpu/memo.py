@@ -1,0 +1,95 @@
+"""What a renderer keeps between frames of one scene, so the Python of a repeated frame is a few
+lookups: the Scene a dict or JSON text parses to (by the text's content: parsing is a pure
+function of it) and the Plan of a Scene (by identity: Scenes are immutable values, edited by
+``Scene.set`` / ``Scene.update`` into new ones).  Both have entry and byte budgets."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ..assets.cache import LruCache, MiB
+from ..plan import Plan, make_plan
+from ..scene import Scene
+
+MAX_PARSED = 16  # scene texts whose Scene is kept
+PARSED_BYTES = 8 * MiB  # of their canonical JSON text (the key)
+MAX_PLANS = 16  # Scenes whose Plan (and model matrices) are kept
+MAX_KEY_CHARS = 1 << 20  # longer scene texts are not kept (one entry of the byte budget)
+MAX_INLINE_ROWS = 4096  # dicts with more inline mesh rows are not written as JSON to find out
+
+
+class SceneMemo:
+    def __init__(self, max_parsed: int | None = MAX_PARSED,
+                 parsed_bytes: int | None = PARSED_BYTES, max_plans: int | None = MAX_PLANS):
+        self.parsed = LruCache("parsed_scenes", parsed_bytes, max_parsed,
+                               lambda entry: len(entry[0]))
+        self.plans = LruCache("plans", None, max_plans)
+
+    def scene(self, data: Scene | dict | str | Path) -> Scene | dict | str | Path:
+        """The Scene a dict or JSON text parses to, if it was parsed before; else ``data``
+        (then parsed by assets.prepare as always, and kept here by ``keep``)."""
+        key = _text(data)
+        hit = None if key is None else self.parsed.get(key)
+        return data if hit is None else hit[1]
+
+    def keep(self, data, scene: Scene) -> None:
+        key = _text(data)
+        if key is not None and scene is not data:
+            self.parsed.put(key, (key, scene))
+
+    def plan(self, scene: Scene) -> Plan:
+        """make_plan(scene), once for each Scene object kept."""
+        hit = self.plans.get(id(scene))
+        if hit is not None and hit[0] is scene:
+            return hit[1]
+        plan = make_plan(scene)
+        self.plans.put(id(scene), (scene, plan))  # (the Scene held: its id stays its own)
+        return plan
+
+    def models(self, scene: Scene, meshes: list, make: Callable) -> list:
+        """``make(scene, meshes)``, the model matrices, once for each Scene object and set of
+        uploaded meshes (their centres are in the matrices); the same list object each time,
+        so the draw records made from it need not be rebuilt (gpu.uniforms)."""
+        key = ("models", id(scene))
+        uploaded = tuple(id(m.buffers) for m in meshes)  # a re-upload makes new buffers
+        hit = self.plans.get(key)
+        if hit is not None and hit[0] is scene and hit[1] == uploaded:
+            return hit[2]
+        models = make(scene, meshes)
+        self.plans.put(key, (scene, uploaded, models))
+        return models
+
+
+def _text(data) -> str | None:
+    """The canonical text of a dict or JSON string scene; None for anything else (a Scene,
+    a file path, a dict JSON cannot write) and for big ones (writing the JSON of a dict with
+    large inline meshes would cost about what parsing it does)."""
+    if isinstance(data, str) and data.lstrip().startswith("{"):
+        return data if len(data) <= MAX_KEY_CHARS else None
+    if isinstance(data, dict) and _inline_rows(data) <= MAX_INLINE_ROWS:
+        try:
+            text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=_numpy)
+        except (TypeError, ValueError):
+            return None
+        return text if len(text) <= MAX_KEY_CHARS else None
+    return None
+
+
+def _numpy(x):
+    """numpy scalars and arrays in a scene dict, as JSON writes their values (exactly)."""
+    if isinstance(x, np.generic | np.ndarray):
+        return x.tolist()
+    raise TypeError(type(x).__name__)
+
+
+def _inline_rows(data: dict) -> int:
+    meshes = data.get("meshes")
+    if not isinstance(meshes, list):
+        return 0
+    rows = (m.get(k) for m in meshes if isinstance(m, dict)
+            for k in ("vertices", "faces", "normals", "colors", "uvs", "polygons"))
+    return sum(len(r) for r in rows if hasattr(r, "__len__"))
