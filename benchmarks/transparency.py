@@ -382,6 +382,9 @@ def peer_table(frames: int, warmup: int, before_rev: str | None = None) -> str:
     renderer = Renderer()
     scenes = {m: layers(PEER_LAYERS, ALPHA, SIZE, m) for m in ("weighted", "exact")}
     fns = {f"ours {m}": (lambda s=s: renderer.render(s)) for m, s in scenes.items()}
+    for m, s in scenes.items():  # the same scenes with render.specialize = values
+        v = {**s, "render": {**s["render"], "specialize": "values"}}
+        fns[f"ours values {m}"] = lambda v=v: renderer.render(v)
     with tempfile.TemporaryDirectory() as tmp:
         if before_rev:
             from benchmarks.before_after import import_commit
@@ -400,7 +403,8 @@ def peer_table(frames: int, warmup: int, before_rev: str | None = None) -> str:
     out = [f"# Transparency against pygfx: layers({PEER_LAYERS}) at {SIZE}×{SIZE}", ""]
     out += [f"- {k}: {v}" for k, v in meta.items()]
     out += ["", f"pygfx: {peer_pygfx.settings()}; every material alpha_mode=\"weighted_blend\". "
-            "Ours: `Renderer.render` (scene dict in, numpy image out). Medians; *CPU*: process "
+            "Ours: `Renderer.render` (scene dict in, numpy image out); *ours values*: the same "
+            "scenes with `render.specialize: values`. Medians; *CPU*: process "
             "CPU time (all threads), less sensitive to the other processes on the machine.", "",
             "| contender | ms | CPU ms | / pygfx | / pygfx (CPU) | target |",
             "|---|---:|---:|---:|---:|---|"]
