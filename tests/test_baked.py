@@ -125,3 +125,18 @@ def test_repeated_frames_reuse_scene_and_plan_within_budgets():
     big = {**d, "meshes": [{"vertices": [[0, 0, 0]] * (memo.MAX_INLINE_ROWS + 1),
                              "faces": [[0, 0, 0]]}]}
     assert memo._text(big) is None
+
+
+def test_a_scene_list_edited_in_place_is_not_served_a_stale_plan():
+    """Scenes are frozen models, but their lists are Python lists: an append, a removal or a
+    replaced item between two renders of the same Scene object gives a new plan."""
+    r = Renderer(adapter=ADAPTER)
+    scene = Scene.parse({"render": {"width": 16, "height": 16},
+                         "lights": [{"position": [0, 0, 1, 0], "diffuse": [0.2, 0.2, 0.2]}],
+                         "meshes": [{"primitive": "cube"}]})
+    dim = r.render(scene).color
+    scene.lights.append(scene.lights[0].model_copy(update={"diffuse": (1.0, 1.0, 1.0, 1.0)}))
+    bright = r.render(scene)
+    assert bright.info["lights"] == 2 and bright.color[..., :3].mean() > dim[..., :3].mean()
+    scene.meshes.clear()
+    assert r.render(scene).info["triangles"] == 0

@@ -42,12 +42,14 @@ class SceneMemo:
             self.parsed.put(key, (key, scene))
 
     def plan(self, scene: Scene) -> Plan:
-        """make_plan(scene), once for each Scene object kept."""
+        """make_plan(scene), once for each Scene object kept (and its lists' contents: a list
+        edited in place is a new plan)."""
         hit = self.plans.get(id(scene))
-        if hit is not None and hit[0] is scene:
+        contents = _contents(scene)
+        if hit is not None and hit[0] is scene and hit[2] == contents:
             return hit[1]
         plan = make_plan(scene)
-        self.plans.put(id(scene), (scene, plan))  # (the Scene held: its id stays its own)
+        self.plans.put(id(scene), (scene, plan, contents))  # (the Scene held: its id stays)
         return plan
 
     def models(self, scene: Scene, meshes: list, make: Callable) -> list:
@@ -57,11 +59,19 @@ class SceneMemo:
         key = ("models", id(scene))
         uploaded = tuple(id(m.buffers) for m in meshes)  # a re-upload makes new buffers
         hit = self.plans.get(key)
-        if hit is not None and hit[0] is scene and hit[1] == uploaded:
+        contents = _contents(scene)
+        if hit is not None and hit[0] is scene and hit[1] == uploaded and hit[3] == contents:
             return hit[2]
         models = make(scene, meshes)
-        self.plans.put(key, (scene, uploaded, models))
+        self.plans.put(key, (scene, uploaded, models, contents))
         return models
+
+
+def _contents(scene: Scene) -> tuple:
+    """What a Scene's mutable containers hold (its models are frozen, its arrays read-only,
+    but ``scene.lights.append(...)`` is possible): by identity, a few microseconds."""
+    return (tuple(map(id, scene.lights)), tuple(map(id, scene.meshes)),
+            tuple(scene.materials), tuple(map(id, scene.materials.values())))
 
 
 def _text(data) -> str | None:
