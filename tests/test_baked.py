@@ -140,3 +140,10 @@ def test_a_scene_list_edited_in_place_is_not_served_a_stale_plan():
     assert bright.info["lights"] == 2 and bright.color[..., :3].mean() > dim[..., :3].mean()
     scene.meshes.clear()
     assert r.render(scene).info["triangles"] == 0
+    d = {"render": {"width": 16, "height": 16}, "lights": [{"position": [0, 0, 1, 0]}],
+         "camera": {"eye": [0, 0, 5]}, "meshes": [{"primitive": "cube"}]}
+    first = r.render(d)
+    assert first.scene is r.memo.scene(d)  # the Image's scene is the one d parsed to
+    first.scene.meshes.clear()
+    assert r.memo.scene(d) is d  # edited since: parsed again
+    assert r.render(d).info["triangles"] == first.info["triangles"] > 0  # d as written

@@ -34,12 +34,14 @@ class SceneMemo:
         (then parsed by assets.prepare as always, and kept here by ``keep``)."""
         key = _text(data)
         hit = None if key is None else self.parsed.get(key)
-        return data if hit is None else hit[1]
+        if hit is None or hit[2] != _contents(hit[1]):  # (edited in place since: parse again)
+            return data
+        return hit[1]
 
     def keep(self, data, scene: Scene) -> None:
         key = _text(data)
         if key is not None and scene is not data:
-            self.parsed.put(key, (key, scene))
+            self.parsed.put(key, (key, scene, _contents(scene)))
 
     def plan(self, scene: Scene) -> Plan:
         """make_plan(scene), once for each Scene object kept (and its lists' contents: a list
