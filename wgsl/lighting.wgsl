@@ -174,25 +174,22 @@ fn is_form(light: Light, form: u32) -> bool {
     return light.attenuation_form == form;
 }
 
+// Each form the scene uses is computed and the light's own selected: a branch on a uniform
+// value would make lavapipe compile and keep a shader variant every draw (see incident_light).
 fn attenuation(light: Light, d: real) -> real {
-    if (uses_form(ATT_INVERSE_SQUARE)) {
-        if (is_form(light, ATT_INVERSE_SQUARE)) {
-            return att_inverse_square(d);
-        }
-    }
     let k = vec3<real>(light.attenuation);
-    if (uses_form(ATT_RANGE_WINDOW)) {
-        if (is_form(light, ATT_RANGE_WINDOW)) {  // k.x is the range
-            return att_range_window(d, k.x);
-        }
+    let gl = att_gl(k, d);  // ATT_GL
+    var a = gl;
+    if (uses_form(ATT_CLAMPED)) {  // the lecture's min(1 / (c1 + c2 d + c3 d^2), 1)
+        a = select(a, min(gl, real(1.0)), is_form(light, ATT_CLAMPED));
     }
-    let a = att_gl(k, d);
-    if (uses_form(ATT_CLAMPED)) {
-        if (is_form(light, ATT_CLAMPED)) {  // the lecture's min(1 / (c1 + c2 d + c3 d^2), 1)
-            return min(a, real(1.0));
-        }
+    if (uses_form(ATT_RANGE_WINDOW)) {  // k.x is the range
+        a = select(a, att_range_window(d, k.x), is_form(light, ATT_RANGE_WINDOW));
     }
-    return a;  // ATT_GL
+    if (uses_form(ATT_INVERSE_SQUARE)) {
+        a = select(a, att_inverse_square(d), is_form(light, ATT_INVERSE_SQUARE));
+    }
+    return a;
 }
 
 // A light at infinity (w = 0): position.xyz is the unit direction towards it; no attenuation.
@@ -209,14 +206,10 @@ fn point_light(light: Light, p: vec3<real>, on_surface: real) -> Incident {
 }
 
 // OpenGL's spot cone on `scale`: (-L·L')^p inside the cutoff, 0 outside (cos_a = -L·L').
+// (a select, not a branch: for a directional spot light cos_a is uniform, see incident_light)
 fn gl_cone(light: Light, cos_a: real, scale: real) -> real {
-    var s = scale;
-    if (cos_a < real(light.spot_cos_cutoff)) {
-        s = real(0.0);
-    } else {
-        s *= power(cos_a, real(light.spot_exponent));
-    }
-    return s;
+    return select(scale * power(cos_a, real(light.spot_exponent)), real(0.0),
+                  cos_a < real(light.spot_cos_cutoff));
 }
 
 // KHR_lights_punctual's smooth cone on `scale`: t² with t = clamp(cos_a·cone_scale + cone_offset,
@@ -237,31 +230,31 @@ fn distribution(i: u32, cos_a: real) -> real {
 }
 
 // Light i at point p: its type (directional or point) gives L and the attenuation; a spot cone
-// (either kind) and an intensity diagram then scale it.  The HAS_* switches leave out the tests
-// for kinds of light the scene has none of.
+// (either kind) and an intensity diagram then scale it.  The HAS_* switches leave out the kinds
+// of light the scene has none of.  Which kind a light is (Light.flags) is data, never a branch:
+// every kind the scene has is computed and the light's own selected.  lavapipe (Mesa 22.3)
+// inlines uniform values that a branch tests, compiling a new shader variant at every draw and
+// keeping it: 0.6-3.4 MB a frame on the gallery's mixed-light scenes (tests/test_memory.py).
 fn incident_light(i: u32, p: vec3<real>, on_surface: real) -> Incident {
     let light = light_at(i);
-    var positional = HAS_POSITIONAL;
-    if (HAS_POSITIONAL && HAS_DIRECTIONAL) {
-        positional = (light.flags & LIGHT_POSITIONAL) != 0u;
-    }
     var inc = directional_light(light);
-    if (positional) {
-        inc = point_light(light, p, on_surface);
+    if (HAS_POSITIONAL) {
+        let point = point_light(light, p, on_surface);
+        var positional = true;
+        if (HAS_DIRECTIONAL) {
+            positional = (light.flags & LIGHT_POSITIONAL) != 0u;
+        }
+        inc = Incident(select(inc.direction, point.direction, positional),
+                       select(inc.scale, point.scale, positional));
     }
     if (HAS_SPOT) {
-        if ((light.flags & LIGHT_SPOT) != 0u) {
-            let cos_a = dot(-inc.direction, vec3<real>(light.spot_direction));
-            var is_smooth = false;
-            if (HAS_SMOOTH_CONE) {
-                is_smooth = (light.flags & LIGHT_SMOOTH_CONE) != 0u;
-            }
-            if (is_smooth) {
-                inc.scale = smooth_cone(light, cos_a, inc.scale);
-            } else {
-                inc.scale = gl_cone(light, cos_a, inc.scale);
-            }
+        let cos_a = dot(-inc.direction, vec3<real>(light.spot_direction));
+        var coned = gl_cone(light, cos_a, inc.scale);
+        if (HAS_SMOOTH_CONE) {
+            coned = select(coned, smooth_cone(light, cos_a, inc.scale),
+                           (light.flags & LIGHT_SMOOTH_CONE) != 0u);
         }
+        inc.scale = select(inc.scale, coned, (light.flags & LIGHT_SPOT) != 0u);
     }
     if (HAS_DISTRIBUTION) {
         let g = distribution(i, dot(-inc.direction, vec3<real>(light.spot_direction)));

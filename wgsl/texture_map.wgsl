@@ -85,14 +85,12 @@ fn apply_texture(c: vec4<f32>, modulated: vec3<f32>, uv: vec2<f32>, is_front: bo
     }
     var a = c.a * t.a;
     let m = material_at(select(draw.material_back, draw.material_front, is_front || !TWO_SIDE));
-    if (m.alpha_mode == ALPHA_MASK) {
-        if (a < m.alpha_cutoff) {
-            discard;
-        }
-        a = 1.0;
-    } else if (m.alpha_mode == ALPHA_OPAQUE) {
-        a = 1.0;
+    // (no branch on the uniform alpha mode alone: see lighting.wgsl's incident_light)
+    let mask = m.alpha_mode == ALPHA_MASK;
+    if (mask & (a < m.alpha_cutoff)) {
+        discard;
     }
+    a = select(a, 1.0, mask | (m.alpha_mode == ALPHA_OPAQUE));
     return vec4<f32>(rgb, a);
 }
 
