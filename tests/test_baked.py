@@ -92,7 +92,8 @@ def test_kept_modules_are_bounded():
     for k in range(MAX_SPECIALIZED_MODULES + 3):
         d["lights"][0]["diffuse"] = [1.0, 1.0, k / 16]
         r.render(d)
-    assert sum(1 for key in r._modules if key[3]) <= MAX_SPECIALIZED_MODULES
+    assert not any(key[3] for key in r._modules)  # (specialised ones are kept apart)
+    assert len(r._specialized) <= MAX_SPECIALIZED_MODULES
     assert len(r._values) <= MAX_SPECIALIZED_MODULES
 
 
@@ -147,3 +148,20 @@ def test_a_scene_list_edited_in_place_is_not_served_a_stale_plan():
     first.scene.meshes.clear()
     assert r.memo.scene(d) is d  # edited since: parsed again
     assert r.render(d).info["triangles"] == first.info["triangles"] > 0  # d as written
+
+
+def test_inline_mesh_keys_are_kept_within_their_byte_budget(monkeypatch):
+    """gpu.meshes keeps inline meshes' content keys by Mesh object, so it holds the Meshes'
+    arrays: a byte budget on what it holds; a mesh bigger than the budget is not kept."""
+    from wgpu_shade.assets.cache import LruCache
+    from wgpu_shade.gpu import meshes
+
+    keys = LruCache("inline_mesh_keys", 4096, 4096, meshes._held_bytes)
+    monkeypatch.setattr(meshes, "_INLINE_KEYS", keys)
+    r = Renderer(adapter=ADAPTER)
+    tri = {"faces": [[0, 1, 2]], "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]]}
+    small = [{**tri, "vertices": [[k, 0, 0], [k + 1, 0, 0], [k, 1, 0]]} for k in range(60)]
+    big = {"faces": [[0, 1, 2]] * 200, "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]] * 100}
+    r.render({"render": {"width": 8, "height": 8}, "meshes": [*small, big]})
+    assert 0 < keys.nbytes <= 4096 and keys.evictions > 0
+    assert all(e[0].faces.shape[0] == 1 for e in keys.values())  # the big one not kept

@@ -37,9 +37,7 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
     if hit is not None and hit[0] is mesh:  # (Meshes are immutable: the same one, the same key)
         return hit[1]
     h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
-    for a, dt in ((mesh.vertices, np.float64), (mesh.faces, np.int64),
-                  (mesh.normals, np.float64), (mesh.colors, np.float64),
-                  (mesh.uvs, np.float64)):
+    for a, dt in zip(_inline_arrays(mesh), _INLINE_DTYPES, strict=True):
         h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
     if mesh.polygons is not None:  # (left out when absent: the keys of before stay)
         h.update(b"polygons" + np.asarray(mesh.polygons, np.int64).tobytes())
@@ -47,8 +45,24 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
     return h.hexdigest()
 
 
-# inline meshes' content keys by Mesh object: a repeated frame of a parsed scene hashes none
-_INLINE_KEYS = LruCache("inline_mesh_keys", None, 4096)
+_INLINE_DTYPES = (np.float64, np.int64, np.float64, np.float64, np.float64)
+
+
+def _inline_arrays(mesh: Mesh) -> tuple:
+    return mesh.vertices, mesh.faces, mesh.normals, mesh.colors, mesh.uvs
+
+
+def _held_bytes(entry: tuple) -> int:
+    """What keeping a Mesh alive for its key holds: its inline arrays."""
+    mesh = entry[0]
+    return sum(np.asarray(a).nbytes for a in (*_inline_arrays(mesh), mesh.polygons)
+               if a is not None)
+
+
+# inline meshes' content keys by Mesh object: a repeated frame of a parsed scene hashes none.
+# The entry holds the Mesh (so its id stays its own), hence a budget in the bytes it keeps.
+INLINE_KEYS_BYTES = 64 << 20
+_INLINE_KEYS = LruCache("inline_mesh_keys", INLINE_KEYS_BYTES, 4096, _held_bytes)
 
 
 class MeshCache:

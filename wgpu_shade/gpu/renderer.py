@@ -33,7 +33,7 @@ import wgpu
 from .. import assets
 from ..assets import cache as asset_caches
 from ..assets import images, spectra, textures
-from ..assets.cache import MiB
+from ..assets.cache import LruCache, MiB
 from ..image import Image
 from ..plan import Plan
 from ..plan.cost import draw_s
@@ -113,7 +113,9 @@ class Renderer:
         self.passes: dict[str, TransparencyPass] = {name: cls(self)
                                                     for name, cls in PASSES.items()}
         self._modules: dict = {}
-        self._values: dict = {}  # render.specialize = values: key -> plan.baked.Values
+        # render.specialize = values: key -> plan.baked.Values, and their modules
+        self._values = LruCache("specialized_values", None, MAX_SPECIALIZED_MODULES)
+        self._specialized = LruCache("specialized_modules", None, MAX_SPECIALIZED_MODULES)
         self.memo = SceneMemo()
         self.composite_module = self.device.create_shader_module(
             code=shaders.composite_source())
@@ -170,10 +172,7 @@ class Renderer:
         compiled = self.pipelines_compiled
         frame = self._frame(scene, plan)  # meshes and textures uploaded, split, target
         if plan.values is not None:  # its module is built from these (mesh_module)
-            self._values.pop(plan.values.key, None)
-            self._values[plan.values.key] = plan.values
-            while len(self._values) > MAX_SPECIALIZED_MODULES:
-                del self._values[next(iter(self._values))]
+            self._values.put(plan.values.key, plan.values)
         tpass = pass_for(self.passes, scene.transparency.mode)
         tpass.split(frame, self._transparent(frame))
         t1 = time.perf_counter()
@@ -391,16 +390,19 @@ class Renderer:
         scene values ``values`` compiled in (a plan.baked key, render.specialize = values;
         "": read from the uniforms), and the shader parts of every pass the device can run."""
         key = (precision, textured, interpolation, values)
-        if key not in self._modules:
+        # specialised modules: only the few last ones are kept (their pipelines are cached)
+        module = (self._specialized if values else self._modules).get(key)
+        if module is None:
             parts = [p.shader for p in self.passes.values()
                      if p.shader and self.features.issuperset(p.features)]
-            src = self._values[values].wgsl() if values else None
-            if values:  # specialised modules: the few last ones (their pipelines are cached)
-                for old in [k for k in self._modules if k[3]][:1 - MAX_SPECIALIZED_MODULES]:
-                    del self._modules[old]
-            self._modules[key] = self.device.create_shader_module(
+            src = self._values.get(values).wgsl() if values else None
+            module = self.device.create_shader_module(
                 code=shaders.mesh_source(precision, textured, parts, interpolation, src))
-        return self._modules[key]
+            if values:
+                self._specialized.put(key, module)
+            else:
+                self._modules[key] = module
+        return module
 
     def mesh_pipeline(self, frame: Frame, gm: GpuMesh, pv: PassVariant,
                       instanced: bool = False) -> Pipeline:
