@@ -9,6 +9,8 @@ readback (``queue.read_texture``)."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import trimesh
 import wgpu
@@ -112,20 +114,26 @@ class FloorMinimal:
         self.bg = device.create_bind_group(layout=self.pl.get_bind_group_layout(0),
                                            entries=[{"binding": 0, "resource": {"buffer": ub}}])
 
-    def frame(self) -> np.ndarray:
-        dev = self.device
-        enc = dev.create_command_encoder()
+    def encode(self, enc, around=None) -> None:
+        """floor_minimal.py's render pass into ``enc``; ``around(rp)``, a context manager, is
+        entered just around the draw (benchmarks/frame_stats.py puts its query there)."""
         rp = enc.begin_render_pass(
             color_attachments=[{"view": self.tex.create_view(), "load_op": "clear",
                                 "store_op": "store", "clear_value": (1, 1, 1, 1)}],
             depth_stencil_attachment={"view": self.dep.create_view(), "depth_load_op": "clear",
                                       "depth_store_op": "store", "depth_clear_value": 1.0})
-        rp.set_pipeline(self.pl)
-        rp.set_bind_group(0, self.bg)
-        rp.set_vertex_buffer(0, self.vb)
-        rp.set_index_buffer(self.ib, "uint32")
-        rp.draw_indexed(self.count)
+        with around(rp) if around else contextlib.nullcontext():
+            rp.set_pipeline(self.pl)
+            rp.set_bind_group(0, self.bg)
+            rp.set_vertex_buffer(0, self.vb)
+            rp.set_index_buffer(self.ib, "uint32")
+            rp.draw_indexed(self.count)
         rp.end()
+
+    def frame(self) -> np.ndarray:
+        dev = self.device
+        enc = dev.create_command_encoder()
+        self.encode(enc)
         dev.queue.submit([enc.finish()])
         data = dev.queue.read_texture({"texture": self.tex, "origin": (0, 0, 0)},
                                       {"bytes_per_row": W * 4, "rows_per_image": H}, (W, H, 1))

@@ -8,6 +8,7 @@ is the cost of each invocation (the shaders), not more of them.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -32,10 +33,11 @@ class Probe:
         self.buf = device.create_buffer(
             size=256, usage=wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
 
-    def begin(self, pass_) -> None:
+    @contextlib.contextmanager
+    def around(self, pass_):
+        """The query over what the block records into ``pass_``."""
         extras.begin_pipeline_statistics_query(pass_, self.qs, 0)
-
-    def end(self, pass_) -> None:
+        yield
         extras.end_pipeline_statistics_query(pass_)
 
     def resolve(self, enc) -> None:
@@ -52,9 +54,8 @@ def ours(renderer, probe: Probe, scene: dict) -> dict[str, int]:
     draw, copy_out = renderer.draw_meshes, gpu_renderer.readback.copy_out
 
     def probed(pass_, *a, **k):
-        probe.begin(pass_)
-        draw(pass_, *a, **k)
-        probe.end(pass_)
+        with probe.around(pass_):
+            draw(pass_, *a, **k)
 
     def resolved(enc, frame):
         probe.resolve(enc)
@@ -71,23 +72,10 @@ def ours(renderer, probe: Probe, scene: dict) -> dict[str, int]:
 
 def floor(fm: floor_minimal.FloorMinimal, probe: Probe) -> dict[str, int]:
     """floor_minimal's frame, recorded as its ``frame()`` does, with the probe around the draw."""
-    dev = fm.device
-    enc = dev.create_command_encoder()
-    rp = enc.begin_render_pass(
-        color_attachments=[{"view": fm.tex.create_view(), "load_op": "clear",
-                            "store_op": "store", "clear_value": (1, 1, 1, 1)}],
-        depth_stencil_attachment={"view": fm.dep.create_view(), "depth_load_op": "clear",
-                                  "depth_store_op": "store", "depth_clear_value": 1.0})
-    probe.begin(rp)
-    rp.set_pipeline(fm.pl)
-    rp.set_bind_group(0, fm.bg)
-    rp.set_vertex_buffer(0, fm.vb)
-    rp.set_index_buffer(fm.ib, "uint32")
-    rp.draw_indexed(fm.count)
-    probe.end(rp)
-    rp.end()
+    enc = fm.device.create_command_encoder()
+    fm.encode(enc, probe.around)
     probe.resolve(enc)
-    dev.queue.submit([enc.finish()])
+    fm.device.queue.submit([enc.finish()])
     return probe.read()
 
 
