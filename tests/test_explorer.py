@@ -352,7 +352,9 @@ def test_an_obsolete_render_is_aborted(server, browser, renderer):
     reports it failed: net::ERR_ABORTED) and only the newer image is shown."""
     heavy = {"render": {"width": 256, "height": 256}, "lights": [{"position": [1, 1, 2, 0]}],
              "materials": {"m": {"specular": [0.6, 0.6, 0.6], "shininess": 20}},
-             "meshes": [{"primitive": "sphere", "subdivisions": 7, "material": "m"}]}  # 327,680
+             # three times 327,680 triangles (under the service's 1M): a render must outlast the
+             # move that obsoletes it, and repeated frames got faster (instancing, gpu.memo)
+             "meshes": [{"primitive": "sphere", "subdivisions": 7, "material": "m"}] * 3}
     tab = Page(browser, f"{server.url}/?figure={FIGURE}")
     failed: list[str] = []
     tab.page.on("requestfailed", lambda r: r.url.endswith("/render") and failed.append(
