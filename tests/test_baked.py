@@ -156,7 +156,7 @@ def test_inline_mesh_keys_are_kept_within_their_byte_budget(monkeypatch):
     from wgpu_shade.assets.cache import LruCache
     from wgpu_shade.gpu import meshes
 
-    keys = LruCache("inline_mesh_keys", 4096, 4096, meshes._held_bytes)
+    keys = LruCache("inline_mesh_keys", 4096, 4096, lambda e: e[1])
     monkeypatch.setattr(meshes, "_INLINE_KEYS", keys)
     r = Renderer(adapter=ADAPTER)
     tri = {"faces": [[0, 1, 2]], "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]]}
@@ -164,4 +164,6 @@ def test_inline_mesh_keys_are_kept_within_their_byte_budget(monkeypatch):
     big = {"faces": [[0, 1, 2]] * 200, "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]] * 100}
     r.render({"render": {"width": 8, "height": 8}, "meshes": [*small, big]})
     assert 0 < keys.nbytes <= 4096 and keys.evictions > 0
-    assert all(e[0].faces.shape[0] == 1 for e in keys.values())  # the big one not kept
+    big_bytes = meshes._held_bytes(r.memo.scene({"render": {"width": 8, "height": 8},
+                                                 "meshes": [*small, big]}).meshes[-1])
+    assert big_bytes > 4096 and all(e[1] < big_bytes for e in keys.values())  # big not kept

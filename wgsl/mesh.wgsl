@@ -62,24 +62,21 @@ fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
     return Sides(front.color, back.color, front.modulated, back.modulated);
 }
 
-@vertex
-fn vs_flat(v: FlatIn) -> FlatOut {
+fn vertex_flat(v: FlatIn) -> FlatOut {
     load_instance(v.instance);
     let eye = to_eye(v.position);
     let c = light_both(to_eye(v.shade_point), normal_to_eye(v.normal), v.color);
     return flat_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
 }
 
-@vertex
-fn vs_gouraud(v: VertexIn) -> SmoothOut {
+fn vertex_gouraud(v: VertexIn) -> SmoothOut {
     load_instance(v.instance);
     let eye = to_eye(v.position);
     let c = light_both(eye, normal_to_eye(v.normal), v.color);
     return smooth_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
 }
 
-@vertex
-fn vs_phong(v: VertexIn) -> PhongOut {
+fn vertex_phong(v: VertexIn) -> PhongOut {
     load_instance(v.instance);
     let eye = to_eye(v.position);
     return phong_out(frame.projection * vec4<f32>(eye, 1.0), eye, normal_to_eye(v.normal), v);
@@ -89,6 +86,9 @@ fn pick(front: vec4<f32>, back: vec4<f32>, is_front: bool) -> vec4<f32> {
     return select(back, front, is_front);
 }
 
+// The vertex_<shading> above are the vertex stages' bodies: wgpu_shade/gpu/shaders.py writes the
+// entry points vs_<shading> around them (and, for render.interpolation = screen, the varyings'
+// screen-space form).
 // The fragment's colour (straight alpha) in each shading mode.  The fs_<shading>[_<output>]
 // entry points only decide where it goes: wgpu_shade/gpu/shaders.py generates them, one per
 // pass output (FragmentOutput: here the opaque pass's, and each oit_*.wgsl's) and shading.

@@ -4,9 +4,10 @@
 // pipeline layout fills it with an empty group: wgpu_shade/gpu/bindings.py).  The
 // stage interfaces carry texture coordinates and, for flat and Gouraud, the part of the lit
 // colour a texture scales (Lit.modulated), interpolated like the colour.
-// Every varying that is not flat says @interpolate(perspective): the module of
-// render.interpolation = screen has it replaced by @interpolate(linear) when it is built
-// (wgpu_shade/gpu/shaders.py; WGSL attributes cannot depend on override constants).
+// Every varying that is not flat says @interpolate(perspective): for render.interpolation =
+// screen, wgpu_shade/gpu/shaders.py wraps each *Out struct in a screen-space form (its
+// perspective varyings times clip w, and w), so the values are linear in the window even on a
+// triangle the clipper cut.
 const TEXTURED: bool = true;
 
 // group 3 (surface_map, surface_sampler): declared by wgpu_shade/gpu/bindings.py

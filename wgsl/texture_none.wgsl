@@ -2,9 +2,10 @@
 // (as it picks a precision prelude): each defines the stage interfaces of mesh.wgsl and the
 // glue between them, so an untextured mesh has no texture binding, no texture-coordinate input
 // and no extra varyings; its shaders are the ones from before textures existed.
-// Every varying that is not flat says @interpolate(perspective): the module of
-// render.interpolation = screen has it replaced by @interpolate(linear) when it is built
-// (wgpu_shade/gpu/shaders.py; WGSL attributes cannot depend on override constants).
+// Every varying that is not flat says @interpolate(perspective): for render.interpolation =
+// screen, wgpu_shade/gpu/shaders.py wraps each *Out struct in a screen-space form (its
+// perspective varyings times clip w, and w), so the values are linear in the window even on a
+// triangle the clipper cut.
 const TEXTURED: bool = false;
 
 struct VertexIn {

@@ -19,11 +19,14 @@ MiB = 1 << 20
 
 class LruCache:
     """``max_bytes`` (None: no byte budget) and ``max_entries`` (None: no entry budget) bound
-    it; ``sizeof(value)`` is an entry's size in bytes.  Thread-safe."""
+    it; ``sizeof(value)`` is an entry's size in bytes.  ``on_evict(key, value)`` is told of each
+    entry that leaves (evicted, replaced by another value or cleared), after the cache let go of
+    it: what was built from a value goes with it.  Thread-safe."""
 
     def __init__(self, name: str, max_bytes: int | None, max_entries: int | None,
-                 sizeof: Callable[[Any], int] = lambda v: 0) -> None:
-        self.name, self.sizeof = name, sizeof
+                 sizeof: Callable[[Any], int] = lambda v: 0,
+                 on_evict: Callable[[Hashable, Any], None] | None = None) -> None:
+        self.name, self.sizeof, self.on_evict = name, sizeof, on_evict
         self.max_bytes, self.max_entries = max_bytes, max_entries
         self._items: OrderedDict = OrderedDict()  # key -> (value, bytes), least recent first
         self._lock = threading.Lock()
@@ -45,38 +48,75 @@ class LruCache:
         size = int(self.sizeof(value))
         with self._lock:
             old = self._items.pop(key, None)
+            gone = [] if old is None or old[0] is value else [(key, old[0])]
             if old is not None:
                 self.nbytes -= old[1]
-            if self.max_bytes is not None and size > self.max_bytes:
-                return value  # never kept: the others stay
-            self._items[key] = (value, size)
-            self.nbytes += size
-            self._evict()
+            if self.max_bytes is None or size <= self.max_bytes:  # (else never kept)
+                self._items[key] = (value, size)
+                self.nbytes += size
+                gone += self._evict()
+        self._gone(gone)
         return value
 
     def values(self) -> list:
         with self._lock:
             return [v for v, _ in self._items.values()]
 
+    def pop(self, key: Hashable) -> Any:
+        """Remove ``key``'s entry (on_evict is not told: the caller knows); its value or None."""
+        with self._lock:
+            hit = self._items.pop(key, None)
+            if hit is None:
+                return None
+            self.nbytes -= hit[1]
+            return hit[0]
+
     def clear(self) -> None:
         with self._lock:
+            gone = [(k, v) for k, (v, _) in self._items.items()]
             self._items.clear()
             self.nbytes = 0
+        self._gone(gone)
 
     def set_limits(self, max_bytes: int | None = None, max_entries: int | None = None) -> None:
         with self._lock:
             self.max_bytes, self.max_entries = max_bytes, max_entries
-            self._evict()
+            gone = self._evict()
+        self._gone(gone)
 
     def _over(self) -> bool:
         return ((self.max_bytes is not None and self.nbytes > self.max_bytes)
                 or (self.max_entries is not None and len(self._items) > self.max_entries))
 
-    def _evict(self) -> None:
+    def _evict(self) -> list[tuple[Hashable, Any]]:
+        gone = []
         while self._items and self._over():
-            _, (_, size) = self._items.popitem(last=False)
+            key, (value, size) = self._items.popitem(last=False)
             self.nbytes -= size
             self.evictions += 1
+            gone.append((key, value))
+        return gone
+
+    def _gone(self, gone: list[tuple[Hashable, Any]]) -> None:
+        if self.on_evict is not None:
+            for key, value in gone:
+                self.on_evict(key, value)
+
+
+class Held:
+    """A cache key by an object's identity that holds the object: its id cannot be reused by
+    another while the key lives (a bare id() could, once the object is gone)."""
+
+    __slots__ = ("obj",)
+
+    def __init__(self, obj: object) -> None:
+        self.obj = obj
+
+    def __hash__(self) -> int:
+        return id(self.obj)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Held) and other.obj is self.obj
 
 
 def array_bytes(*objs: Any) -> int:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..assets.cache import LruCache, MiB
+from ..assets.cache import Held, LruCache, MiB
 from ..plan import Plan, make_plan
 from ..scene import Scene
 
@@ -34,7 +34,7 @@ class SceneMemo:
         (then parsed by assets.prepare as always, and kept here by ``keep``)."""
         key = _text(data)
         hit = None if key is None else self.parsed.get(key)
-        if hit is None or hit[2] != _contents(hit[1]):  # (edited in place since: parse again)
+        if hit is None or not _same(hit[2], _contents(hit[1])):  # (edited in place: parse again)
             return data
         return hit[1]
 
@@ -46,34 +46,41 @@ class SceneMemo:
     def plan(self, scene: Scene) -> Plan:
         """make_plan(scene), once for each Scene object kept (and its lists' contents: a list
         edited in place is a new plan)."""
-        hit = self.plans.get(id(scene))
+        hit = self.plans.get(Held(scene))
         contents = _contents(scene)
-        if hit is not None and hit[0] is scene and hit[2] == contents:
-            return hit[1]
+        if hit is not None and _same(hit[1], contents):
+            return hit[0]
         plan = make_plan(scene)
-        self.plans.put(id(scene), (scene, plan, contents))  # (the Scene held: its id stays)
+        self.plans.put(Held(scene), (plan, contents))
         return plan
 
     def models(self, scene: Scene, meshes: list, make: Callable) -> list:
         """``make(scene, meshes)``, the model matrices, once for each Scene object and set of
         uploaded meshes (their centres are in the matrices); the same list object each time,
         so the draw records made from it need not be rebuilt (gpu.uniforms)."""
-        key = ("models", id(scene))
-        uploaded = tuple(id(m.buffers) for m in meshes)  # a re-upload makes new buffers
+        key = ("models", Held(scene))
+        uploaded = tuple(m.buffers for m in meshes)  # a re-upload makes new buffers (held)
         hit = self.plans.get(key)
         contents = _contents(scene)
-        if hit is not None and hit[0] is scene and hit[1] == uploaded and hit[3] == contents:
-            return hit[2]
+        if hit is not None and _same(hit[0], uploaded) and _same(hit[2], contents):
+            return hit[1]
         models = make(scene, meshes)
-        self.plans.put(key, (scene, uploaded, models, contents))
+        self.plans.put(key, (uploaded, models, contents))
         return models
 
 
 def _contents(scene: Scene) -> tuple:
     """What a Scene's mutable containers hold (its models are frozen, its arrays read-only,
-    but ``scene.lights.append(...)`` is possible): by identity, a few microseconds."""
-    return (tuple(map(id, scene.lights)), tuple(map(id, scene.meshes)),
-            tuple(scene.materials), tuple(map(id, scene.materials.values())))
+    but ``scene.lights.append(...)`` is possible): the objects themselves, held by the entry
+    (an id() would be reused once its object is gone), compared by identity (:func:`_same`)."""
+    return (*scene.lights, None, *scene.meshes, None, *scene.materials,
+            *scene.materials.values())
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Two _contents (or tuples of buffers) hold the same objects, in order: a few microseconds
+    (== would compare the models' fields)."""
+    return len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))
 
 
 def _text(data) -> str | None:

@@ -10,7 +10,7 @@ import numpy as np
 import wgpu
 
 from ..assets import geometry, textures
-from ..assets.cache import LruCache
+from ..assets.cache import Held, LruCache
 from ..scene import Mesh, Scene
 from ..scene.paths import resolve
 from . import bindings
@@ -33,15 +33,15 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
         p = resolve(mesh.file, scene.base_dir, "meshes.file")
         st = p.stat() if p.is_file() else None
         return repr((str(p), st and st.st_mtime_ns, st and st.st_size, mesh.normal_mode))
-    hit = _INLINE_KEYS.get(id(mesh))
-    if hit is not None and hit[0] is mesh:  # (Meshes are immutable: the same one, the same key)
-        return hit[1]
+    hit = _INLINE_KEYS.get(Held(mesh))  # (Meshes are immutable: the same one, the same key)
+    if hit is not None:
+        return hit[0]
     h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
     for a, dt in zip(_inline_arrays(mesh), _INLINE_DTYPES, strict=True):
         h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
     if mesh.polygons is not None:  # (left out when absent: the keys of before stay)
         h.update(b"polygons" + np.asarray(mesh.polygons, np.int64).tobytes())
-    _INLINE_KEYS.put(id(mesh), (mesh, h.hexdigest()))  # (the Mesh held: its id stays its own)
+    _INLINE_KEYS.put(Held(mesh), (h.hexdigest(), _held_bytes(mesh)))
     return h.hexdigest()
 
 
@@ -52,9 +52,8 @@ def _inline_arrays(mesh: Mesh) -> tuple:
     return mesh.vertices, mesh.faces, mesh.normals, mesh.colors, mesh.uvs
 
 
-def _held_bytes(entry: tuple) -> int:
+def _held_bytes(mesh: Mesh) -> int:
     """What keeping a Mesh alive for its key holds: its inline arrays."""
-    mesh = entry[0]
     return sum(np.asarray(a).nbytes for a in (*_inline_arrays(mesh), mesh.polygons)
                if a is not None)
 
@@ -62,7 +61,7 @@ def _held_bytes(entry: tuple) -> int:
 # inline meshes' content keys by Mesh object: a repeated frame of a parsed scene hashes none.
 # The entry holds the Mesh (so its id stays its own), hence a budget in the bytes it keeps.
 INLINE_KEYS_BYTES = 64 << 20
-_INLINE_KEYS = LruCache("inline_mesh_keys", INLINE_KEYS_BYTES, 4096, _held_bytes)
+_INLINE_KEYS = LruCache("inline_mesh_keys", INLINE_KEYS_BYTES, 4096, lambda e: e[1])
 
 
 class MeshCache:

@@ -13,7 +13,7 @@ from ..assets.cache import LruCache
 from . import bindings
 from .blends import BLENDS
 from .frame import FrameVariant, MeshVariant
-from .keys import descriptor_key
+from .keys import descriptor_key, gpu_objects, gpu_uid
 
 # depth tests turned around for reversed-Z, so ``less`` still means "nearer passes"
 _REVERSED_TEST = {"less": "greater", "less-equal": "greater-equal", "greater": "less",
@@ -91,28 +91,65 @@ def mesh_groups(mv: MeshVariant, pv: PassVariant) -> tuple[bindings.Group, ...]:
 
 
 class PipelineCache:
-    """At most ``max_entries`` pipelines (None: no budget), least recently used go first."""
+    """At most ``max_entries`` pipelines (None: no budget), least recently used go first.  A
+    pipeline lives no longer than the device objects its descriptor names (its shader module,
+    its layout): ``forget(obj)`` drops those built from ``obj``, as a module cache does when it
+    lets a module go."""
 
     def __init__(self, device, max_entries: int | None = 256) -> None:
         self.device = device
-        # the builder's inputs -> Pipeline, and descriptor_key(descriptor) -> Pipeline
-        self._by_inputs = LruCache("pipeline_inputs", None, max_entries)
-        self.cache = self._by_descriptor = LruCache("pipelines", None, max_entries)
+        # the builder's inputs -> (descriptor key, Pipeline); descriptor key -> Pipeline
+        self._by_inputs = LruCache("pipeline_inputs", None, max_entries,
+                                   on_evict=self._unnamed)
+        self.cache = self._by_descriptor = LruCache("pipelines", None, max_entries,
+                                                    on_evict=self._dropped)
+        self._inputs: dict[Hashable, set] = {}  # descriptor key -> the inputs naming it
+        self._built_from: dict[int, set] = {}  # device object uid -> descriptor keys
         self.compiled = 0
 
     def get(self, inputs: Hashable, build: Callable[[], tuple[dict, tuple[int, ...]]]):
         """The pipeline for ``inputs``; on a miss ``build()`` gives (descriptor, filled)."""
-        pipe = self._by_inputs.get(inputs)
+        hit = self._by_inputs.get(inputs)
+        if hit is not None:
+            return hit[1]
+        desc, filled = build()
+        key = descriptor_key(desc)
+        pipe = self._by_descriptor.get(key)
         if pipe is None:
-            desc, filled = build()
-            key = descriptor_key(desc)
-            pipe = self._by_descriptor.get(key)
-            if pipe is None:
-                pipe = Pipeline(self.device.create_render_pipeline(**desc), filled)
-                self._by_descriptor.put(key, pipe)
-                self.compiled += 1
-            self._by_inputs.put(inputs, pipe)
+            pipe = Pipeline(self.device.create_render_pipeline(**desc), filled)
+            self._by_descriptor.put(key, pipe)
+            for uid in gpu_objects(key):
+                self._built_from.setdefault(uid, set()).add(key)
+            self.compiled += 1
+        self._by_inputs.put(inputs, (key, pipe))
+        self._inputs.setdefault(key, set()).add(inputs)
         return pipe
+
+    def forget(self, obj: object) -> int:
+        """Drop every pipeline built from device object ``obj``; how many went."""
+        keys = self._built_from.pop(gpu_uid(obj), set())
+        for key in keys:
+            if self._by_descriptor.pop(key) is not None:
+                self._dropped(key, None)
+        return len(keys)
+
+    def _unnamed(self, inputs: Hashable, hit: tuple) -> None:
+        names = self._inputs.get(hit[0])
+        if names is not None:
+            names.discard(inputs)
+            if not names:
+                del self._inputs[hit[0]]
+
+    def _dropped(self, key: Hashable, _pipe: object) -> None:
+        """A pipeline left: so do the inputs that name it and its place in the index."""
+        for inputs in self._inputs.pop(key, ()):
+            self._by_inputs.pop(inputs)
+        for uid in gpu_objects(key):
+            deps = self._built_from.get(uid)
+            if deps is not None:
+                deps.discard(key)
+                if not deps:
+                    del self._built_from[uid]
 
 
 @dataclass(frozen=True)

@@ -115,7 +115,8 @@ class Renderer:
         self._modules: dict = {}
         # render.specialize = values: key -> plan.baked.Values, and their modules
         self._values = LruCache("specialized_values", None, MAX_SPECIALIZED_MODULES)
-        self._specialized = LruCache("specialized_modules", None, MAX_SPECIALIZED_MODULES)
+        self._specialized = LruCache("specialized_modules", None, MAX_SPECIALIZED_MODULES,
+                                     on_evict=lambda _, module: self.pipelines.forget(module))
         self.memo = SceneMemo()
         self.composite_module = self.device.create_shader_module(
             code=shaders.composite_source())

@@ -5,6 +5,7 @@ binding declarations of bindings.py, and the fragment entry points, generated: o
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -12,14 +13,55 @@ from ..plan.structs import wgsl_source
 from . import bindings
 
 TEXTURE_PRELUDE = {False: "texture_none", True: "texture_map"}  # the stage interfaces
-# render.interpolation -> the attribute of every varying that is not flat.  WGSL interpolation
-# attributes cannot depend on override constants, so the choice is made when the module is
-# built: the preludes write ``@interpolate(perspective)`` on each such varying, and the
-# ``screen`` module has it replaced (the only change between the two).
-INTERPOLATION = {"perspective": "@interpolate(perspective)", "screen": "@interpolate(linear)"}
-# per shading: its fragment input struct (texture_*.wgsl) and the eye depth of a fragment
-SHADINGS = {"flat": ("FlatOut", "f.depth"), "gouraud": ("SmoothOut", "f.depth"),
-            "phong": ("PhongOut", "-f.eye_position.z")}
+# per shading: its vertex input and output structs (texture_*.wgsl) and a fragment's eye depth
+SHADINGS = {"flat": ("FlatIn", "FlatOut", "f.depth"),
+            "gouraud": ("VertexIn", "SmoothOut", "f.depth"),
+            "phong": ("VertexIn", "PhongOut", "-f.eye_position.z")}
+INTERPOLATIONS = ("perspective", "screen")  # render.interpolation
+# render.interpolation = screen, on every clipped triangle: the vertex stage hands on each
+# perspective varying A times the clip w, and w; A·w and w are linear in clip space, so the
+# clipper's new vertices get them right, and their perspective-correct quotient at a fragment
+# is linear in the window (Σ b·A/w·w / Σ b/w·w... = Σ b·A over window barycentrics b): the
+# Vulkan rule for NoPerspective outputs, kept by any clipper.  (lavapipe's own linear
+# interpolation loses most of a triangle its clipper cut at a side of the frame.)
+SCREEN_SUFFIX = "_screen"
+_STRUCT = re.compile(r"struct (\w+Out) \{\n(.*?)\n\}", re.S)
+_FIELD = re.compile(r"^\s*(@[^:]*?)\s*(\w+): ([\w<>]+),", re.M)
+
+
+def _screen_forms(prelude: str) -> str:
+    """For each *Out struct of a stage-interface prelude: its screen-space form (the same
+    fields, a ``screen_w`` added) and the conversions to it and back."""
+    out = []
+    for name, body in _STRUCT.findall(prelude):
+        fields = _FIELD.findall(body)
+        last = max(int(m) for m in re.findall(r"@location\((\d+)\)", body))
+        scaled = {f for a, f, _ in fields if "@interpolate(perspective)" in a}
+        decl = "".join(f"    {a} {f}: {t},\n" for a, f, t in fields)
+        there = ", ".join(f"o.{f} * w" if f in scaled else f"o.{f}" for _, f, _ in fields)
+        back = ", ".join(f"s.{f} / s.screen_w" if f in scaled else f"s.{f}"
+                         for _, f, _ in fields)
+        out.append(
+            f"struct {name}{SCREEN_SUFFIX} {{\n{decl}"
+            f"    @location({last + 1}) @interpolate(perspective) screen_w: f32,\n}}\n\n"
+            f"fn to_screen_{name}(o: {name}) -> {name}{SCREEN_SUFFIX} {{\n"
+            f"    let w = o.clip.w;\n    return {name}{SCREEN_SUFFIX}({there}, w);\n}}\n\n"
+            f"fn from_screen_{name}(s: {name}{SCREEN_SUFFIX}) -> {name} {{\n"
+            f"    return {name}({back});\n}}\n")
+    return "\n".join(out)
+
+
+def vertex_entries(interpolation: str) -> str:
+    """The entry points vs_<shading> around mesh.wgsl's vertex_<shading>."""
+    out = []
+    for shading, (vin, vout, _) in SHADINGS.items():
+        if interpolation == "screen":
+            out.append(f"@vertex\nfn vs_{shading}(v: {vin}) -> {vout}{SCREEN_SUFFIX} {{\n"
+                       f"    return to_screen_{vout}(vertex_{shading}(v));\n}}\n")
+        else:
+            out.append(f"@vertex\nfn vs_{shading}(v: {vin}) -> {vout} {{\n"
+                       f"    return vertex_{shading}(v);\n}}\n")
+    return "".join(out)
 
 
 @dataclass(frozen=True)
@@ -36,13 +78,16 @@ class FragmentOutput:
     def entry(self, shading: str) -> str:
         return f"fs_{shading}{self.suffix}"
 
-    def wgsl(self, shading: str) -> str:
-        struct, eye_depth = SHADINGS[shading]
+    def wgsl(self, shading: str, interpolation: str = "perspective") -> str:
+        _, struct, eye_depth = SHADINGS[shading]
         body = self.body.format(color=f"shade_{shading}(f, is_front)", eye_depth=eye_depth)
         result = f" -> {self.result}" if self.result else ""
-        return (f"@fragment\nfn {self.entry(shading)}(f: {struct}, "
+        screen = interpolation == "screen"
+        arg = f"f_screen: {struct}{SCREEN_SUFFIX}" if screen else f"f: {struct}"
+        return (f"@fragment\nfn {self.entry(shading)}({arg}, "
                 f"@builtin(front_facing) is_front: bool{self.builtins}){result} {{\n"
-                f"    instance = f.draw_id;\n"  # the fragment's instance (mesh.wgsl)
+                + (f"    let f = from_screen_{struct}(f_screen);\n" if screen else "")
+                + "    instance = f.draw_id;\n"  # the fragment's instance (mesh.wgsl)
                 f"    {body}\n}}\n")
 
 
@@ -59,17 +104,19 @@ class ShaderPart:
     outputs: tuple[FragmentOutput, ...] = ()
     enables: tuple[str, ...] = ()
 
-    def wgsl(self) -> str:
+    def wgsl(self, interpolation: str = "perspective") -> str:
         groups = (self.group,) if self.group else ()
         return (wgsl_source(*self.files) + "\n" + bindings.declarations(groups)
-                + "".join(o.wgsl(s) for o in self.outputs for s in SHADINGS))
+                + "".join(o.wgsl(s, interpolation) for o in self.outputs for s in SHADINGS))
 
 
 def stage_interfaces(textured: bool, interpolation: str = "perspective") -> str:
-    """The texture prelude (the mesh stages' interfaces), its varyings interpolated as
-    ``render.interpolation`` says."""
+    """The texture prelude (the mesh stages' interfaces), with their screen-space forms when
+    ``render.interpolation`` is screen."""
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation: {interpolation!r} (allowed: {INTERPOLATIONS})")
     src = wgsl_source(TEXTURE_PRELUDE[textured])
-    return src.replace(INTERPOLATION["perspective"], INTERPOLATION[interpolation])
+    return src + "\n" + _screen_forms(src) if interpolation == "screen" else src
 
 
 def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
@@ -86,8 +133,9 @@ def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
            + "\n" + bindings.declarations(groups)
            + (wgsl_source("values") if values is None else values) + "\n"
            + wgsl_source("lighting", "fog", "mesh") + "\n"
-           + "".join(OPAQUE.wgsl(s) for s in SHADINGS)
-           + "".join(p.wgsl() for p in parts))
+           + vertex_entries(interpolation)
+           + "".join(OPAQUE.wgsl(s, interpolation) for s in SHADINGS)
+           + "".join(p.wgsl(interpolation) for p in parts))
     return "".join(f"enable {e};\n" for e in enables) + src
 
 

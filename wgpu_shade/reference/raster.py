@@ -3,13 +3,13 @@ edge functions at Vulkan's sample positions (vertices snapped to lavapipe's 8-bi
 grid, a shared-edge tie rule), perspective-correct barycentrics and the depth test in draw
 order.
 
-``render.interpolation = screen`` (WGSL ``@interpolate(linear)``): the barycentrics are the
-window's own, which is the perspective-correct rule with every 1/w taken as 1
+``render.interpolation = screen`` (WGSL ``@interpolate(linear)``'s rule): the barycentrics are
+the window's own, which is the perspective-correct rule with every 1/w taken as 1
 (:func:`interpolation_w`); a vertex made by clipping gets its attributes at the point's
-window-space position along the edge, as lavapipe's clipper does for linear varyings.  A
-triangle with a corner behind the eye (w < 0) has no window-space image to be linear over: what
-it shows depends on how the clipper splits it (lavapipe also clips at its guard band), so there
-the two renderers differ."""
+window-space position along the edge, t·w_b / w (Vulkan's rule for NoPerspective outputs), so
+inside the clipped polygon the values are linear in the window between its corners.  That holds
+for a triangle with a corner behind the eye too, and the GPU keeps the same rule on every
+clipper (gpu/shaders.py: varyings times w, and w, perspective-correct)"""
 
 from __future__ import annotations
 

@@ -766,8 +766,10 @@ class RenderSettings(_Model):
         "perspective", description="how every varying (colour, normal, position, texture "
         "coordinates, fog depth) is interpolated across a triangle: perspective-correct (GL "
         "hardware's rule) or linearly in screen space (the lecture's scan-line rule, WGSL "
-        "@interpolate(linear)); a triangle with a corner behind the eye has no screen-space "
-        "image, so there screen depends on the clipper")
+        "@interpolate(linear)'s rule); on a triangle the near or far plane cuts, screen is "
+        "linear in the window between the clipped polygon's corners, each corner's values "
+        "taken at its window position along its edge (Vulkan's NoPerspective clipping rule), "
+        "so a triangle with a corner behind the eye is defined too")
     specular: Literal["phong", "blinn"] = "blinn"
     """Specular model: phong (R·V)^n or blinn (N·H)^n."""
     msaa: Literal[1, 4] = 1
