@@ -226,19 +226,25 @@ def test_interpolation_setting():
         Scene.parse({"render": {"interpolation": "noperspective"}})
 
 
-def test_screen_interpolation_module_has_linear_varyings():
-    """Every varying of the mesh stage interfaces: flat, or linear in the screen variant and
-    perspective in the default one (textured and not)."""
+def test_screen_interpolation_module_hands_on_varyings_times_w():
+    """No varying is left to the device's @interpolate(linear) (lavapipe's clipper gets it
+    wrong): in the screen module each stage interface has a screen form whose perspective
+    varyings are multiplied by clip w on the way out and divided by the interpolated w on the
+    way in, and the entry points use it; the default module has no such form."""
     for textured in (False, True):
-        for interp, want in (("perspective", "perspective"), ("screen", "linear")):
-            src = shaders.mesh_source("f32", textured, [], interp)
-            for struct in ("FlatOut", "SmoothOut", "PhongOut"):
-                body = re.search(rf"struct {struct} {{(.*?)\n}}", src, re.S).group(1)
-                locs = re.findall(r"@location\(\d+\)([^:]*):", body)
-                assert locs
-                for attrs in locs:
-                    assert f"@interpolate({want})" in attrs or "@interpolate(flat)" in attrs, (
-                        struct, attrs)
+        plain = shaders.mesh_source("f32", textured, [], "perspective")
+        screen = shaders.mesh_source("f32", textured, [], "screen")
+        assert "@interpolate(linear)" not in plain + screen and "_screen" not in plain
+        for shading, (_, struct, _) in shaders.SHADINGS.items():
+            body = re.search(rf"struct {struct}_screen {{(.*?)\n}}", screen, re.S).group(1)
+            persp = re.findall(r"@interpolate\(perspective\) (\w+):", body)
+            assert persp[-1] == "screen_w" and len(persp) > 1
+            to = re.search(rf"fn to_screen_{struct}\(.*?\n}}", screen, re.S).group(0)
+            back = re.search(rf"fn from_screen_{struct}\(.*?\n}}", screen, re.S).group(0)
+            for name in persp[:-1]:
+                assert f"o.{name} * w" in to and f"s.{name} / s.screen_w" in back, name
+            assert f"fn vs_{shading}(v: " in screen and f"-> {struct}_screen" in screen
+            assert f"fn fs_{shading}(f_screen: {struct}_screen" in screen
 
 
 @pytest.mark.parametrize("shading", ["gouraud", "phong", "flat"])

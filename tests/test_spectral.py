@@ -339,7 +339,8 @@ def test_render_time_errors(renderer, tmp_path):
     checker = Path(__file__).resolve().parent / "data" / "checker.png"
     s["meshes"][0]["material"] = {"diffuse_texture": str(checker)}
     for render in (renderer.render, render_reference):
-        with pytest.raises(SceneError, match=r"meshes\.0: textures need render.color 'rgb'"):
+        with pytest.raises(SceneError,
+                           match=r"meshes\.0: textures and alpha_mode 'mask' need render.color"):
             render(s)
     s = ies_scene("phong", {"ies": "missing.ies"})
     with pytest.raises(SceneError, match=r"lights\.0\.distribution\.ies: cannot read"):

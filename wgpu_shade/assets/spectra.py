@@ -124,8 +124,9 @@ def check_rgb_only(render: RenderSettings, where: str, textured: bool) -> None:
     """Textures are RGB only: with spectral colour, an error at ``where`` (texels are not
     upsampled to spectra; per-vertex colours are, see colorimetry.vertex_color_basis)."""
     if render.spectral_bins and textured:
-        raise SceneError(f"{where}: textures need render.color 'rgb' (got {render.color!r}; "
-                         f"spectral textures are not supported)")
+        raise SceneError(f"{where}: textures and alpha_mode 'mask' need render.color 'rgb' "
+                         f"(got {render.color!r}; the texture shaders, which also run the mask "
+                         f"test, are RGB only)")
 
 
 def prepare(scene: Scene) -> Scene:

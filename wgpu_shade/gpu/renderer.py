@@ -42,7 +42,7 @@ from . import bindings, readback, shaders
 from . import device as gpu
 from .chunks import CHUNK_S, Chunks, Draw, Stop
 from .frame import Frame, FrameVariant, GpuMesh, MaterialPairs, MeshVariant, model_matrices
-from .memo import SceneMemo
+from .memo import MAX_PLANS, SceneMemo
 from .meshes import MeshCache, TextureCache
 from .passes import PASSES, TransparencyPass, opaque_pass, pass_for, resolve_pass
 from .pipelines import (
@@ -77,7 +77,9 @@ class Renderer:
                  max_pipelines: int | None = 256,
                  target_cache_bytes: int | None = 512 * MiB,
                  max_texels: int | None = None,
-                 max_draw_records: int = MAX_DRAW_RECORDS, instancing: bool = True):
+                 max_draw_records: int = MAX_DRAW_RECORDS, instancing: bool = True,
+                 max_specialized_modules: int = MAX_SPECIALIZED_MODULES,
+                 max_memo_entries: int = MAX_PLANS):
         """``max_cached_meshes`` / ``mesh_cache_bytes``: meshes kept on the device and the
         bytes of their buffers; ``max_cached_textures`` / ``texture_cache_bytes``: textures on
         the device and the bytes of their mip levels; ``max_pipelines``: compiled pipelines
@@ -87,7 +89,9 @@ class Renderer:
         textures.MAX_TEXTURE_SIDE either way).  ``max_draw_records``: meshes a frame may draw
         (one draw record each, in one storage buffer; at most what the device's storage
         binding size holds).  ``instancing``: meshes in a row sharing their buffers are one
-        instanced draw (False: one draw a mesh; the same image)."""
+        instanced draw (False: one draw a mesh; the same image).  ``max_specialized_modules``:
+        value-specialised shader modules kept (render.specialize = values; their pipelines go
+        with them); ``max_memo_entries``: parsed scenes and plans kept (gpu.memo)."""
         self.max_texels = max_texels
         self.instancing = instancing
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
@@ -114,10 +118,10 @@ class Renderer:
                                                     for name, cls in PASSES.items()}
         self._modules: dict = {}
         # render.specialize = values: key -> plan.baked.Values, and their modules
-        self._values = LruCache("specialized_values", None, MAX_SPECIALIZED_MODULES)
-        self._specialized = LruCache("specialized_modules", None, MAX_SPECIALIZED_MODULES,
+        self._values = LruCache("specialized_values", None, max_specialized_modules)
+        self._specialized = LruCache("specialized_modules", None, max_specialized_modules,
                                      on_evict=lambda _, module: self.pipelines.forget(module))
-        self.memo = SceneMemo()
+        self.memo = SceneMemo(max_memo_entries, max_plans=max_memo_entries)
         self.composite_module = self.device.create_shader_module(
             code=shaders.composite_source())
 
