@@ -174,6 +174,20 @@ def segment(seed: int, index: int, steps: int = STEPS_PER_SEGMENT) -> Iterator[S
         yield step
 
 
+def texts(steps: list[Step]) -> list[str]:
+    """Each step's scene as JSON text, the in-place edits applied (what a front end that takes
+    JSON, the service or a batch, is sent for the same sequence)."""
+    out, scene = [], None
+    for step in steps:
+        if step.scene is not None:
+            scene = Scene.parse(step.scene)
+        else:
+            scene = (scene or Scene()).model_copy(deep=True)
+            IN_PLACE[step.inplace[0]](scene, step.inplace[1])
+        out.append(scene.model_dump_json(exclude_unset=True))
+    return out
+
+
 # -- running ----------------------------------------------------------------------------------
 @dataclass
 class Difference:
@@ -195,6 +209,7 @@ class Tally:
     frames: int = 0
     reference_checked: int = 0
     reference_skipped: int = 0
+    refused: int = 0  # frames both renderers refused alike (an edit the schema does not take)
     modes: dict[str, int] = field(default_factory=dict)  # frames per mode key
     worst: dict[str, int] = field(default_factory=dict)  # largest reference LSB per mode
 
@@ -280,13 +295,19 @@ def play(steps: list[Step], draw: Callable[[Scene], Image], tally: Tally | None 
         else:
             scene = last.scene if last is not None and last.scene is not None else Scene()
             IN_PLACE[step.inplace[0]](scene, step.inplace[1])
-        last = draw(scene)
-        drawn.append((scene.model_dump_json(exclude_unset=True), last))  # (as it is now)
+        text = scene.model_dump_json(exclude_unset=True)  # (as it is now)
+        last = _outcome(draw, scene)
+        drawn.append((text, last))
+        last = last if isinstance(last, Image) else None
     for k, (text, img) in enumerate(drawn):
-        what = identical(img, fresh(text))
+        want = _outcome(fresh, text)
+        what = (identical(img, want) if isinstance(img, Image) and isinstance(want, Image)
+                else "" if img == want else f"outcomes: {img!r} against {want!r}")
         if what:
             return Difference(steps[:k + 1], f"long-lived vs fresh: {what}", f"{where}:{k}")
-        if tally is not None:
+        if tally is not None and not isinstance(img, Image):
+            tally.refused += 1
+        elif tally is not None:
             tally.frames += 1
             scene = Scene.parse(text)
             key = mode_key(scene)
@@ -296,6 +317,14 @@ def play(steps: list[Step], draw: Callable[[Scene], Image], tally: Tally | None 
                 if what:
                     return Difference([Step(text)], what, f"{where}:{k}")
     return None
+
+
+def _outcome(draw: Callable, scene: Scene | str) -> Image | str:
+    """The image, or the error a scene is refused with (which both renderers must agree on)."""
+    try:
+        return draw(scene)
+    except ValueError as e:  # SceneError and pydantic's: a refusal, named
+        return f"{type(e).__name__}: {e}"
 
 
 def _reference(scene: Scene, tally: Tally) -> str:

@@ -72,16 +72,17 @@ def material(rng: random.Random, translucent: bool, textured: bool, spectral: bo
 def clip_triangle(rng: random.Random, plane: str, near: float, far: float) -> dict:
     """An inline triangle (eye space, camera at the origin looking down -z: the mesh's
     transform is the camera's inverse, set by the caller) across one clip plane."""
-    z = -rng.uniform(near * 2, min(far / 2, 8))
-    big = abs(z) * rng.uniform(1.5, 6)
+    z = -rng.uniform(max(near * 4, 1.5), max(min(far / 4, 4), near * 5))
+    s = abs(z) * rng.uniform(0.3, 0.5)  # inside the frame at depth z for fovy >= 45
+    big = abs(z) * rng.uniform(3, 8)  # well outside it
     corners = {
-        "left": [[-big, -0.5, z], [0.3, -0.4, z], [0.1, 0.6, z - 0.5]],
-        "right": [[big, -0.5, z], [0.1, 0.6, z - 0.5], [-0.3, -0.4, z]],
-        "bottom": [[-0.5, -big, z], [0.5, 0.2, z], [-0.4, 0.3, z - 0.4]],
-        "top": [[-0.5, big, z], [-0.4, -0.3, z - 0.4], [0.5, -0.2, z]],
-        "near": [[-0.6, -0.4, -near * 0.3], [0.7, -0.3, z], [0.0, 0.6, z * 1.3]],
-        "far": [[-0.6, -0.4, z], [0.7, -0.3, -far * 1.5], [0.0, 0.6, z * 0.8]],
-        "eye": [[-0.6, -0.5, near * 3], [0.8, -0.3, z], [-0.1, 0.7, z * 1.5]],
+        "left": [[-big, -s, z], [s, -s, z], [0.0, s, z]],
+        "right": [[big, -s, z], [0.0, s, z], [-s, -s, z]],
+        "bottom": [[-s, -big, z], [s, 0.0, z], [-s, s, z]],
+        "top": [[-s, big, z], [-s, -s, z], [s, 0.0, z]],
+        "near": [[-s, -s, -near * 0.3], [s, -s, z], [0.0, s, z]],
+        "far": [[-s, -s, z], [s, -s, z], [0.0, 0.0, -far * 1.5]],
+        "eye": [[0.2 * s, -s, 0.5 * abs(z)], [s, s, z], [-s, 0.5 * s, z]],
     }[plane]
     return {"vertices": [[round(c, 4) for c in v] for v in corners], "faces": [[0, 1, 2]],
             "uvs": [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
