@@ -44,6 +44,10 @@ def report(state: dict, path: Path) -> None:
                      f"{_tol(D.TOLERANCE.get(k))} |" for k, n in sorted(state["modes"].items()))
     diffs = "\n".join(f"- `{d['where']}`: {d['what']} ({len(d['steps'])} steps after "
                       f"shrinking)" for d in state["differences"]) or "- none"
+    per_frame = state["wall_s"] / max(state["frames"], 1)
+    fresh_diffs = sum(d["what"].startswith("long-lived") for d in state["differences"])
+    every, checked = state.get("reference_every", "?"), state["reference_checked"]
+    skipped = state["reference_skipped"]
     path.write_text(f"""# Differential soak
 
 `python benchmarks/soak.py --frames {state['frames']}` (seed {state['seed']}; resumable, see the
@@ -59,9 +63,9 @@ depth).
 | frames | {state['frames']} |
 | segments | {state['segments']} |
 | runs (resumed) | {state['runs']} |
-| wall time | {state['wall_s']:.0f} s ({state['wall_s'] / max(state['frames'], 1):.3f} s a frame, the fresh renders and reference included) |
-| differences from a fresh Renderer | {sum(d['what'].startswith('long-lived') for d in state['differences'])} |
-| reference checks (every {state.get('reference_every', '?')}th frame) | {state['reference_checked']} checked, {state['reference_skipped']} of modes with no fixed bound |
+| wall time | {state['wall_s']:.0f} s ({per_frame:.3f} s a frame, fresh renders included) |
+| differences from a fresh Renderer | {fresh_diffs} |
+| reference checks (a segment's {every}th frames) | {checked}; {skipped} skipped (no bound) |
 
 Frames per mode (the tolerance-table key a frame is checked under, its least exact feature
 first), the largest difference from the float64 reference seen, and the tolerance (LSB, share
