@@ -79,6 +79,7 @@ nav:
       - Transparency: guides/transparency.md
       - Spectral colour and intensity diagrams: guides/spectral.md
       - Precision, depth and the extremes: guides/precision.md
+      - "Trust: long-lived equals fresh": guides/trust.md
       - Textures and assets: guides/textures-assets.md
       - The service: guides/service.md
       - Batch and Ray: guides/batch.md
@@ -102,6 +103,7 @@ nav:
       - Batch throughput: benchmarks/batch.md
       - Spectral colour: benchmarks/spectral.md
       - Service throughput: benchmarks/service.md
+      - Differential soak: benchmarks/soak.md
   - Reference:
       - Python API: reference/api.md
       - batch: reference/batch.md

@@ -84,6 +84,14 @@ def _tol(t) -> str:
     return "not checked (no fixed bound)" if t is None else f"{t[0]} LSB, {100 * t[1]:g}%"
 
 
+def _fails(steps: list, profile: str) -> bool:
+    """Whether ``steps`` still show a difference (or a crash) on a new long-lived renderer."""
+    try:
+        return D.play(steps, D.kept(profile)) is not None
+    except Exception:
+        return True
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=5000)
@@ -104,9 +112,12 @@ def main() -> None:
         tally = D.Tally()
         where = f"{args.seed}:{seg}:{name}"
         steps = list(D.segment(args.seed, seg))
-        diff = D.play(steps, draws[name], tally, args.reference_every, where)
+        try:
+            diff = D.play(steps, draws[name], tally, args.reference_every, where)
+        except Exception as e:  # a crash is a finding too: kept, and the soak goes on
+            diff = D.Difference(steps, f"crash: {type(e).__name__}: {e}", where)
         if diff is not None:
-            diff = D.shrink(diff, lambda s, name=name: D.play(s, D.kept(name)) is not None)
+            diff = D.shrink(diff, lambda s, name=name: _fails(s, name))
             state["differences"].append(diff.to_json())
             print("difference:", diff.where, diff.what, flush=True)
             draws[name] = D.kept(name)  # a fresh long-lived one for the segments after

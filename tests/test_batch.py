@@ -302,7 +302,8 @@ def test_batch_tune_applies_one_choice_to_every_scene(tmp_path, renderer):
         (folder / f"s{i}.json").write_text(json.dumps(tune_scene(x)))
     out = tmp_path / "out"
     budget = {"max_rmse": 1.0, "knobs": ["shading", "msaa", "tessellation"],
-              "truth_subdivisions": 4, "frames": 3, "tune_size": 64}
+              "truth_subdivisions": 4, "frames": 3, "tune_size": 64,
+              "clock": "model"}  # a deterministic cost: the choice holds on a loaded machine
     s = wgpu_shade.batch(folder, out, workers=0, tune=budget, tune_sample=2)
     assert s.exit_code == 0 and s.rendered == 3
     report = json.loads((out / "tune.json").read_text())

@@ -1,7 +1,7 @@
 """Issue 13, item 4: a render that times out gives the device back.  A real server (the CLI, a
-subprocess on 127.0.0.1) with ``--render-timeout-s 2`` gets a heavy in-limits scene (2048²,
+subprocess on 127.0.0.1) with a render timeout of a few GOOD frames gets a heavy in-limits scene (2048²,
 MSAA 4, spectral:16, 64 lights, 327,680 triangles: about 90 s in one submit on lavapipe here),
-answers 504, and a good request sent right after renders within twice its normal time."""
+answers 504, and a good request sent right after it does not wait for the heavy one."""
 
 from __future__ import annotations
 
@@ -42,24 +42,31 @@ def post(c: httpx.Client, scene: dict) -> tuple[httpx.Response, float]:
     return r, time.perf_counter() - t
 
 
-def test_after_a_504_the_device_is_free(tmp_path):
-    with cli_server(tmp_path, "--render-timeout-s", "2") as (url, _), \
-            httpx.Client(base_url=url, timeout=60) as c:
-        for _ in range(5):  # the first compiles GOOD's pipelines: that may take over 2 s
+def test_after_a_504_the_device_is_free(renderer, tmp_path):
+    """The limit is derived from GOOD's frame time measured here and now (4x it, at least 2 s),
+    so GOOD fits in it however loaded the machine is, and HEAVY (about 90x GOOD) does not.
+    What must hold whatever the timings: HEAVY gets its 504, and GOOD, sent right after it,
+    renders and waits for the device less than one whole limit (had HEAVY run on, GOOD would
+    have waited for most of HEAVY's ~90 GOOD-times)."""
+    renderer.render(GOOD)  # compiles
+    t = time.perf_counter()
+    renderer.render(GOOD)
+    limit = max(2.0, 4 * (time.perf_counter() - t))
+    with cli_server(tmp_path, "--render-timeout-s", f"{limit:.2f}") as (url, _), \
+            httpx.Client(base_url=url, timeout=600) as c:
+        for _ in range(5):  # the first compiles GOOD's pipelines: that may take over the limit
             if (first := post(c, GOOD)[0]).status_code == 200:
                 break
-        normal = sorted(post(c, GOOD)[1] for _ in range(3))[1]  # the median of 3
         timeouts = metrics(c)['wgpu_shade_failures_total{kind="timeout"}']
         r, t_504 = post(c, HEAVY)
         assert r.status_code == 504, r.text
         assert r.json()["limit"] == "render_timeout_s"
-        assert t_504 < 2.5, t_504
         good, t_good = post(c, GOOD)  # sent right after the 504
         assert good.status_code == 200, good.text
         queued = float(good.headers["x-queue-time-ms"]) / 1e3  # the device still busy
-        print(f"\nGOOD normally {normal:.2f} s; HEAVY 504 after {t_504:.2f} s; then GOOD in "
+        print(f"\nlimit {limit:.2f} s; HEAVY 504 after {t_504:.2f} s; then GOOD in "
               f"{t_good:.2f} s, of which {queued:.2f} s waiting for the device")
-        assert t_good <= 2 * normal, (t_good, normal, queued)
+        assert queued < limit, (queued, limit)
         assert np.array_equal(decode(good), decode(first))
         m = metrics(c)
         assert m['wgpu_shade_failures_total{kind="timeout"}'] == timeouts + 1

@@ -29,7 +29,8 @@ from wgpu_shade.tuning import (
 from wgpu_shade.tuning.knobs import shading
 from wgpu_shade.tuning.plot import pareto_plot
 
-QUIET = {"log": lambda _msg: None}
+# the deterministic cost model (api.estimated_frame_s): choices that no load on the machine changes
+QUIET = {"log": lambda _msg: None, "clock": "model"}
 
 
 def sphere_scene(size: int, subdivisions: int, specular: float, shininess: float,

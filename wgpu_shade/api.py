@@ -91,6 +91,18 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
+def estimated_frame_s(scene: Scene | dict | str | Path) -> float:
+    """The opaque frame's time on lavapipe as plan.cost models it (every mesh over the whole
+    image, its triangles, samples, lights and bins): a deterministic cost, what the tuner's
+    ``clock="model"`` compares (a search that no load on the machine can change)."""
+    from .plan.cost import draw_s
+
+    s = Scene.parse(scene)
+    r = s.render
+    return sum(draw_s(s, r.width * r.height, triangle_count(m, s.base_dir, f"meshes.{i}"),
+                      r.msaa) for i, m in enumerate(s.meshes))
+
+
 def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
     """(bytes, entries) budgets of the process's asset caches, by name: ``textures`` (decoded
     textures' mip levels), ``mesh_files`` (loaded glTF files), ``file_expansions`` (mesh files
@@ -100,5 +112,5 @@ def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
 
 
 __all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout", "Renderer", "Scene",
-           "SceneError", "configure_caches", "prepare", "render", "render_reference", "resolved",
+           "SceneError", "configure_caches", "estimated_frame_s", "prepare", "render", "render_reference", "resolved",
            "triangle_count"]

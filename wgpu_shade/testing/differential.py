@@ -80,7 +80,8 @@ def _replace_light(s: Scene, arg: str) -> None:
 
 
 def _replace_material(s: Scene, arg: str) -> None:
-    s.materials[next(iter(s.materials))] = Material.model_validate_json(arg)
+    if s.materials:
+        s.materials[next(iter(s.materials))] = Material.model_validate_json(arg)
 
 
 def _drop_mesh(s: Scene, _arg: str) -> None:

@@ -77,9 +77,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"{knob_defs.TRUTH_SUBDIVISIONS})")
     p.add_argument("--truth-bins", type=_limit("truth_bins"), default=knob_defs.TRUTH_BINS,
                    help=f"spectral bins of the truth (default {knob_defs.TRUTH_BINS})")
-    p.add_argument("--clock", choices=["auto", "cpu", "wall"], default="auto",
+    p.add_argument("--clock", choices=["auto", "cpu", "wall", "model"], default="auto",
                    help="which frame time to compare (auto: CPU time on a CPU adapter such as "
-                        "lavapipe, wall time on a GPU)")
+                        "lavapipe, wall time on a GPU; model: plan.cost's estimate, no timing)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..api import Renderer, render_reference
+from ..api import Renderer, estimated_frame_s, render_reference
 from ..image import to_8bit
 from ..scene import Scene, SceneError
 from .knobs import Knob, apply_to_dict, scene_data
@@ -79,13 +79,15 @@ def errors(img: np.ndarray, truth: np.ndarray, output: str) -> dict[str, Any]:
 
 
 WARMUP = 2  # untimed frames a candidate: pipelines compiled, meshes uploaded, caches warm
-CLOCKS = ("auto", "cpu", "wall")
+CLOCKS = ("auto", "cpu", "wall", "model")
 
 
 def clock_for(clock: str, adapter: dict) -> str:
     """``auto``: the process's CPU time on a CPU adapter (lavapipe renders on this process's
     threads, so it is the frame's cost, and other processes' load does not enter it), wall
-    time on a GPU (whose work the CPU time would miss)."""
+    time on a GPU (whose work the CPU time would miss).  ``model``: no clock, plan.cost's
+    estimate (api.estimated_frame_s): deterministic, for tests and for a machine too busy to
+    time on."""
     if clock not in CLOCKS:
         raise ValueError(f"clock: must be one of {', '.join(CLOCKS)} (got {clock!r})")
     if clock != "auto":
@@ -168,6 +170,10 @@ class Measurer:
         time is then the median of all its frames."""
         cands = [c for c in cands if c.ok]
         scenes = [self.scene_at(c.settings, self.full) for c in cands]
+        if self.clock == "model":
+            for c, s in zip(cands, scenes, strict=True):
+                c.ms = c.wall_ms = c.cpu_ms = 1e3 * estimated_frame_s(s)
+            return
         for s in scenes:  # pipelines compiled, meshes uploaded, caches warm
             for _ in range(WARMUP):
                 self.renderer.render(s)
