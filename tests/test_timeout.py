@@ -1,6 +1,6 @@
 """Issue 13, item 4: a render that times out gives the device back.  A real server (the CLI, a
-subprocess on 127.0.0.1) with a render timeout of a few GOOD frames gets a heavy in-limits scene (2048²,
-MSAA 4, spectral:16, 64 lights, 327,680 triangles: about 90 s in one submit on lavapipe here),
+subprocess on 127.0.0.1) with a render timeout of a few GOOD frames gets a heavy in-limits
+scene (2048², MSAA 4, spectral:16, 64 lights, 327,680 triangles: about 90 s in one submit),
 answers 504, and a good request sent right after it does not wait for the heavy one."""
 
 from __future__ import annotations

@@ -112,5 +112,5 @@ def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
 
 
 __all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout", "Renderer", "Scene",
-           "SceneError", "configure_caches", "estimated_frame_s", "prepare", "render", "render_reference", "resolved",
-           "triangle_count"]
+           "SceneError", "configure_caches", "estimated_frame_s", "prepare", "render",
+           "render_reference", "resolved", "triangle_count"]
