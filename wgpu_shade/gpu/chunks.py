@@ -173,3 +173,91 @@ class Chunks:
 def _clip(r: Rect, to: Rect) -> Rect:
     x, y = max(r[0], to[0]), max(r[1], to[1])
     return x, y, min(r[0] + r[2], to[0] + to[2]) - x, min(r[1] + r[3], to[1] + to[3]) - y
+
+
+@dataclass(frozen=True)
+class Part:
+    """One submit of a transparency pass: its draws scissored to ``rect`` (None: the whole
+    target), steps ``steps`` (first, end) of the pass's sequential ones (a peel's layers; None:
+    all); ``first`` clears what the pass accumulates, ``last`` composites it."""
+
+    rect: Rect | None = None
+    steps: tuple[int, int] | None = None
+    first: bool = True
+    last: bool = True
+
+
+WHOLE = Part()
+SIDES = (64, 32, 16, 8, 4, 2, 1)  # tile sides a transparency pass may be cut into
+
+
+class PassParts:
+    """The parts of a transparency pass over ``rect``: ``steps`` sequential steps (each draws
+    every transparent mesh once: ``fixed_s`` of vertices and setup wherever it is scissored,
+    and ``area_s`` spread over the rectangle).  Each pixel's result depends only on its own
+    fragments, in draw order, so the pass is cut into rectangles of tiles (one tile's steps
+    may be cut too, done before the next tile starts) and the image is that of one submit.
+    ``for part in parts: ...; parts.took(seconds)``, as :class:`Chunks`."""
+
+    def __init__(self, rect: Rect, steps: int, fixed_s: float, area_s: float,
+                 chunk_s: float) -> None:
+        self.rect, self.steps, self.fixed_s, self.area_s = rect, steps, fixed_s, area_s
+        self.chunk_s, self.scale, self.count = chunk_s, 1.0, 0
+        self._cost = 0.0
+        pixels = max(rect[2] * rect[3], 1)
+        self.side = next((s for s in SIDES if fixed_s + area_s * s * s / pixels
+                          <= chunk_s), 1)
+        self._tile_s = area_s * self.side ** 2 / pixels  # one tile, one step
+
+    @property
+    def cost_s(self) -> float:
+        return self.steps * (self.fixed_s + self.area_s)
+
+    @property
+    def single(self) -> bool:
+        return self.cost_s <= self.chunk_s
+
+    def took(self, seconds: float) -> None:
+        if self._cost > 0:
+            ratio = min(max(seconds / self._cost, 1e-3), 1e3)
+            self.scale = ratio if self.count == 1 else math.sqrt(self.scale * ratio)
+
+    def __iter__(self) -> Iterator[Part]:
+        x, y, w, h = self.rect
+        s = self.side
+        cols, rows = -(-w // s), -(-h // s)
+        t, total = 0, cols * rows
+        while t < total:
+            budget = self.chunk_s / self.scale
+            row, col = divmod(t, cols)
+            per_tile = self.steps * self._tile_s
+            k = max(1, math.floor((budget / self.steps - self.fixed_s) / self._tile_s)
+                    if self._tile_s > 0 else total)
+            if self.steps > 1 and self.steps * (self.fixed_s + self._tile_s) > budget:
+                t += 1
+                yield from self._steps((x + col * s, y + row * s, s, s), budget, t >= total)
+                continue
+            if col == 0 and k >= cols:  # whole rows of tiles
+                n = min(k // cols, rows - row)
+                r, used = (x, y + row * s, cols * s, n * s), n * cols
+            else:
+                n = min(k, cols - col)
+                r, used = (x + col * s, y + row * s, n * s, s), n
+            self._cost = self.steps * self.fixed_s + used * per_tile
+            t += used
+            yield self._part(_clip(r, self.rect), None, t >= total)
+
+    def _steps(self, tile: Rect, budget: float, last_tile: bool) -> Iterator[Part]:
+        """One tile, its steps cut into runs within ``budget``."""
+        j = 0
+        while j < self.steps:
+            n = max(1, math.floor(budget / (self.fixed_s + self._tile_s)))
+            end = min(j + n, self.steps)
+            self._cost = (end - j) * (self.fixed_s + self._tile_s)
+            yield self._part(_clip(tile, self.rect), (j, end), last_tile and end == self.steps)
+            j, budget = end, self.chunk_s / self.scale
+
+    def _part(self, rect: Rect, steps: tuple[int, int] | None, last: bool) -> Part:
+        first = self.count == 0
+        self.count += 1
+        return Part(rect, steps, first, last)

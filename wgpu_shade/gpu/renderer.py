@@ -40,7 +40,7 @@ from ..plan.cost import draw_s
 from ..scene import Scene, SceneError
 from . import bindings, readback, shaders
 from . import device as gpu
-from .chunks import CHUNK_S, Chunks, Draw, Stop
+from .chunks import CHUNK_S, Chunks, Draw, PassParts, Stop
 from .frame import Frame, FrameVariant, GpuMesh, MaterialPairs, MeshVariant, model_matrices
 from .memo import MAX_PLANS, SceneMemo
 from .meshes import MeshCache, TextureCache
@@ -316,12 +316,14 @@ class Renderer:
     def _submit(self, frame: Frame, tpass: TransparencyPass, stop: Stop) -> None:
         """Record and submit the frame: the opaque pass, the transparency pass, the 1-sample
         depth pass under MSAA, the copies to the readback buffers.  With ``stop`` active, an
-        opaque pass estimated over ``stop.chunk_s`` goes first, chunk by chunk."""
+        opaque pass estimated over ``stop.chunk_s`` goes first, chunk by chunk, and so does a
+        transparency pass (in parts: gpu.chunks.PassParts)."""
         depth = None
         if frame.depth_target is not frame.target:
             depth = replace(frame, transparent=[], target=frame.depth_target, samples=1,
                             variant=replace(frame.variant, samples=1))
         chunked = [False, False]
+        parts = None
         if stop.active:
             stop.check()
             for k, f in enumerate((frame, depth)):
@@ -331,17 +333,56 @@ class Renderer:
                     if not chunks.single:
                         self._chunked(f, chunks, stop)
                         chunked[k] = True
+            if frame.transparent:
+                parts = self._parts(frame, tpass, stop.chunk_s)
         enc = self.device.create_command_encoder()
         if not chunked[0]:
             opaque_pass(self, enc, frame)
         elif frame.samples > 1:
             resolve_pass(enc, frame)
-        if frame.transparent:
+        if frame.transparent and parts is None:
             tpass.encode(frame, enc)
+        elif parts is not None:  # the opaque image first, then the parts, each waited for
+            self.device.queue.submit([enc.finish()])
+            self._in_parts(frame, tpass, parts, stop)
+            enc = self.device.create_command_encoder()
         if depth is not None and not chunked[1]:
             opaque_pass(self, enc, depth)
         readback.copy_out(enc, frame)
         self.device.queue.submit([enc.finish()])
+
+    @staticmethod
+    def _parts(frame: Frame, tpass: TransparencyPass, chunk_s: float) -> PassParts | None:
+        """The transparency pass's parts, None if it is estimated under ``chunk_s``: each step
+        draws the transparent meshes once (plan.cost: their triangles wherever the part is,
+        their pixels spread over the pass's rectangle), times the pass's cost factor."""
+        which = frame.transparent
+        tris = frame.triangles()[which]
+        rects = frame.screen_rects(which)
+        fixed = tpass.cost_factor * float(np.sum(draw_s(frame.scene, 0, tris, 1)))
+        area = tpass.cost_factor * float(np.sum(draw_s(frame.scene, rects[:, 2] * rects[:, 3],
+                                                       np.zeros_like(tris), 1)))
+        rect = frame.transparent_rect()
+        parts = PassParts(rect, tpass.steps(frame), fixed, area, chunk_s)
+        return None if parts.single or rect[2] * rect[3] == 0 else parts
+
+    def _in_parts(self, frame: Frame, tpass: TransparencyPass, parts: PassParts,
+                  stop: Stop) -> None:
+        for part in parts:
+            stop.check()
+            t = time.perf_counter()
+            enc = self.device.create_command_encoder()
+            tpass.encode(frame, enc, part)
+            self._wait(enc)
+            parts.took(time.perf_counter() - t)
+        frame.info["transparency_parts"] = frame.info.get("transparency_parts", 0) + parts.count
+
+    def _wait(self, enc) -> None:
+        """Submit ``enc`` and wait for it (mapping the fence waits for the queue)."""
+        enc.clear_buffer(self._fence)
+        self.device.queue.submit([enc.finish()])
+        self._fence.map_sync(wgpu.MapMode.READ)  # (queue.on_submitted_work_done_sync
+        self._fence.unmap()  # fails in wgpu-py 0.32: its callback's type is out of date)
 
     @staticmethod
     def _draws(frame: Frame, chunk_s: float) -> list[Draw] | None:
@@ -366,10 +407,7 @@ class Renderer:
             t = time.perf_counter()
             enc = self.device.create_command_encoder()
             opaque_pass(self, enc, frame, chunk)
-            enc.clear_buffer(self._fence)  # mapping it waits for this submit
-            self.device.queue.submit([enc.finish()])
-            self._fence.map_sync(wgpu.MapMode.READ)  # (queue.on_submitted_work_done_sync
-            self._fence.unmap()  # fails in wgpu-py 0.32: its callback's type is out of date)
+            self._wait(enc)
             chunks.took(time.perf_counter() - t)
         frame.info["chunks"] = frame.info.get("chunks", 0) + chunks.count
 

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 from ...scene import SceneError
 from ..bindings import Group
+from ..chunks import WHOLE, Part
 from ..frame import Frame, back_to_front
 from ..pipelines import CompositeVariant
 from ..shaders import ShaderPart
@@ -40,6 +41,9 @@ class TransparencyPass:
     name: ClassVar[str]
     shader: ClassVar[ShaderPart | None] = None  # its WGSL, bind group and fragment outputs
     features: ClassVar[tuple[str, ...]] = ()  # device features the mode needs
+    # one step's cost against one shaded draw of the transparent meshes (plan.cost), for
+    # cutting the pass into parts (gpu.chunks.PassParts) when the frame may be stopped
+    cost_factor: ClassVar[float] = 1.0
 
     def __init__(self, renderer: Renderer) -> None:
         self.renderer = renderer
@@ -57,8 +61,14 @@ class TransparencyPass:
         frame.target.state[(self.name, *variant)] = state
         return state
 
-    def encode(self, frame: Frame, enc) -> None:
-        """Record the passes that put ``frame.transparent`` over the opaque image."""
+    def steps(self, frame: Frame) -> int:
+        """The pass's sequential steps, each drawing every transparent mesh (peel: layers)."""
+        return 1
+
+    def encode(self, frame: Frame, enc, part: Part = WHOLE) -> None:
+        """Record the passes that put ``frame.transparent`` over the opaque image, or the
+        ``part`` of them: its draws scissored to ``part.rect``, its steps only, clearing only
+        when ``part.first``, compositing only when ``part.last``."""
 
     def needs_rerun(self, frame: Frame) -> bool:
         """After the frame was submitted: whether it must be rendered again."""
@@ -102,3 +112,9 @@ class SortedPass(TransparencyPass):
     def split(self, frame: Frame, transparent: list[int]) -> None:
         frame.blended = back_to_front(frame.plan, frame.models, transparent)
         frame.opaque = frame.opaque + frame.blended
+
+
+def scissor(pass_, part: Part) -> None:
+    """A part's rectangle on the pass (none: the whole target)."""
+    if part.rect is not None:
+        pass_.set_scissor_rect(*part.rect)

@@ -19,10 +19,11 @@ import wgpu
 from ...plan.structs import wgsl_source
 from ...scene import SceneError
 from ..bindings import EXACT, EXACT_32, RESOLVE
+from ..chunks import WHOLE, Part
 from ..frame import Frame, back_to_front
 from ..pipelines import PassVariant
 from ..shaders import FragmentOutput, ShaderPart
-from .base import TransparencyPass, register
+from .base import TransparencyPass, register, scissor
 
 _U = wgpu.BufferUsage
 # node sizes in bytes, by "full" (f32 colour), from the layout's one statement in structs.wgsl
@@ -62,6 +63,7 @@ SHADERS = {(sub, wide): ShaderPart(
 class ExactPass(TransparencyPass):
     name = "exact"
     features = ("primitive-index",)
+    cost_factor = 1.5  # the lists' stores, and their resolve
 
     @property  # type: ignore[override]  # per device: whether it has subgroups
     def shader(self) -> ShaderPart:
@@ -104,12 +106,13 @@ class ExactPass(TransparencyPass):
                                                 list_nodes=st["nodes"], resolve=params)
         st["bytes"] = 4 * w * h + st["node_bytes"] * st["capacity"]
 
-    def encode(self, frame: Frame, enc) -> None:
+    def encode(self, frame: Frame, enc, part: Part = WHOLE) -> None:
         st = self._state(frame)
         full = full_nodes(frame)
-        _check_order(frame)
-        enc.clear_buffer(st["heads"])
-        enc.clear_buffer(st["count"])
+        if part.first:
+            _check_order(frame)
+            enc.clear_buffer(st["heads"])
+            enc.clear_buffer(st["count"])
         # the opaque depth, read-only: the shader also samples it (see oit_exact.wgsl)
         pass_ = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
             "view": frame.target.depth_view, "depth_read_only": True})
@@ -123,11 +126,13 @@ class ExactPass(TransparencyPass):
         # to back, which the resolve's insertion sort takes in about one comparison a node
         # (-5 % at 16 layers, -22 % at 64); the order of equal depths does not depend on it
         which = back_to_front(frame.plan, frame.models, frame.transparent)
+        scissor(pass_, part)
         self.renderer.draw_meshes(pass_, frame, which, pv)
         pass_.end()
-        self.composite(frame, enc, "fs_exact_full" if full else "fs_exact", RESOLVE,
-                       st["resolve_bind"])
-        enc.copy_buffer_to_buffer(st["count"], 0, st["count_read"], 0, 4)
+        if part.last:
+            self.composite(frame, enc, "fs_exact_full" if full else "fs_exact", RESOLVE,
+                           st["resolve_bind"])
+            enc.copy_buffer_to_buffer(st["count"], 0, st["count_read"], 0, 4)
 
     def needs_rerun(self, frame: Frame) -> bool:
         """Read the fragment count; grow the pool and ask for another render if it overflowed."""

@@ -6,10 +6,11 @@ from __future__ import annotations
 import wgpu
 
 from ..bindings import WEIGHTED_COMPOSITE
+from ..chunks import WHOLE, Part
 from ..frame import Frame
 from ..pipelines import PassVariant
 from ..shaders import FragmentOutput, ShaderPart
-from .base import TransparencyPass, register
+from .base import TransparencyPass, register, scissor
 
 _T = wgpu.TextureUsage
 WEIGHTED = FragmentOutput("_weighted", "WeightedOut",
@@ -40,21 +41,24 @@ class WeightedPass(TransparencyPass):
                 reveal_tex=reveal.create_view()),
             "bytes": size[0] * size[1] * (16 + 4 if f32 else 8 + 2)}, f32)
 
-    def encode(self, frame: Frame, enc) -> None:
+    def encode(self, frame: Frame, enc, part: Part = WHOLE) -> None:
         st = self._state(frame)
         fa, fr = st["formats"]
+        load = "clear" if part.first else "load"
         pass_ = enc.begin_render_pass(
             color_attachments=[
-                {"view": st["accum"], "clear_value": (0, 0, 0, 0), "load_op": "clear",
+                {"view": st["accum"], "clear_value": (0, 0, 0, 0), "load_op": load,
                  "store_op": "store"},
-                {"view": st["reveal"], "clear_value": (1, 1, 1, 1), "load_op": "clear",
+                {"view": st["reveal"], "clear_value": (1, 1, 1, 1), "load_op": load,
                  "store_op": "store"}],
             depth_stencil_attachment={"view": frame.target.depth_view, "depth_load_op": "load",
                                       "depth_store_op": "store"},
         )
         pv = PassVariant(WEIGHTED.suffix, ((fa, "add"), (fr, "reveal")),
                          (frame.scene.render.depth_test, False))
+        scissor(pass_, part)
         self.renderer.draw_meshes(pass_, frame, frame.transparent, pv)
         pass_.end()
-        self.composite(frame, enc, "fs_weighted", WEIGHTED_COMPOSITE, st["bind"])
+        if part.last:
+            self.composite(frame, enc, "fs_weighted", WEIGHTED_COMPOSITE, st["bind"])
         frame.info["oit_memory_bytes"] = st["bytes"]
