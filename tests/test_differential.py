@@ -105,3 +105,32 @@ def test_generator_covers_the_schema():
     assert seen["shading"] == {"flat", "gouraud", "phong"} and len(seen["interp"]) == 2
     assert seen["kind"] == {"directional", "point", "spot"}
     assert set(wgpu_shade.scene.ATTENUATION_FORMS) <= seen["att"]
+
+
+def test_shrink_keeps_only_what_the_difference_needs():
+    """The shrinker on a made-up difference that needs one earlier step and one light."""
+    full = {"lights": [{"position": [0, 0, 1, 0]}] * 3, "meshes": [{"primitive": "cube"}] * 3,
+            "render": {"width": 8, "shading": "flat"}}
+    steps = [D.Step(json.dumps(full)) for _ in range(6)]
+    steps[2] = D.Step(json.dumps({"marker": 1}))
+
+    def reproduces(s: list) -> bool:
+        return (any("marker" in x.scene for x in s[:-1])
+                and len(json.loads(s[-1].scene).get("lights", [])) >= 1)
+
+    small = D.shrink(D.Difference(steps, "made up"), reproduces)
+    assert [json.loads(s.scene) for s in small.steps] == [
+        {"marker": 1}, {"lights": [{"position": [0, 0, 1, 0]}], "meshes": [{"primitive": "cube"}],
+                        "render": {}}]
+
+
+def test_soak_finding_orthographic_depth_range_is_left_out_of_the_reference_check():
+    """Seed 24, segment 252, step 5 of the soak: an orthographic camera with far = 5e5 (reversed
+    Z, linear depth) cannot tell a cube face from a sphere 0.03 behind it in f32; the GPU and the
+    float64 reference picked different surfaces at one pixel (194 LSB).  Depth precision, not a
+    renderer defect: such frames are checked long-lived against fresh only."""
+    text = D.texts(list(D.segment(24, 252)))[5]
+    scene = wgpu_shade.Scene.parse(text)
+    assert D.depth_limited(scene) and D.mode_key(scene) == "depth_range"
+    assert D.TOLERANCE["depth_range"] is None
+    assert not D.depth_limited(scene.set("camera.far", 50.0))

@@ -129,6 +129,7 @@ def test_chunks_change_no_pixel(renderer, name, scene, split, monkeypatch):
         chunk_s = cost.draw_s(scene, r.width * r.height, triangles, r.msaa) / 8
     else:
         monkeypatch.setattr(chunks, "BIG", 0.0)
+        monkeypatch.setattr(chunks, "SIDES", (64,))  # transparency parts: tiles of 64 too
         chunk_s = 1e-9
     chunked = renderer.render(scene, timeout_s=600, chunk_s=chunk_s)
     assert chunked.info["chunks"] >= 2
@@ -137,3 +138,70 @@ def test_chunks_change_no_pixel(renderer, name, scene, split, monkeypatch):
         assert (a is None) == (b is None)
         if a is not None:
             assert np.array_equal(a, b, equal_nan=True)
+
+
+def _transparent(mode: str, n_lights: int = 8) -> dict:
+    return {"render": {"width": 200, "height": 150, "transparency": mode},
+            "lights": lights(n_lights),
+            "materials": {"a": {"diffuse": [0.8, 0.2, 0.2, 0.5]},
+                          "b": {"diffuse": [0.2, 0.8, 0.2, 0.4]}},
+            "meshes": [{"primitive": "sphere", "subdivisions": 3, "material": "a",
+                        "transform": {"translate": [-0.4, 0, 0]}},
+                       {"primitive": "sphere", "subdivisions": 3, "material": "b",
+                        "transform": {"translate": [0.4, 0, 0.3]}},
+                       {"primitive": "cube", "size": 3, "transform": {"translate": [0, 0, -2]}}]}
+
+
+@pytest.mark.parametrize(("mode", "chunk_s"), [("weighted", 8e-4), ("peel:4", 3e-3),
+                                               ("exact", 2e-3)])
+def test_transparency_parts_change_no_pixel(renderer, mode, chunk_s):
+    """Issue 25, item 1: a transparency pass of a frame that may be stopped goes in parts
+    (rectangles of tiles, a peel's layers), each submitted and waited for; the image is the
+    one-submit image, bit for bit."""
+    scene = _transparent(mode)
+    whole = renderer.render(scene)
+    parts = renderer.render(scene, timeout_s=600, chunk_s=chunk_s)
+    assert parts.info["transparency_parts"] >= 4, parts.info
+    assert np.array_equal(parts.color, whole.color)
+
+
+def test_pass_parts_cover_every_pixel_and_step_once_within_the_budget():
+    """gpu.chunks.PassParts, whatever the measured times do to its scale: each pixel of the
+    rectangle in each step exactly once, one first part and one last, and each part estimated
+    within the budget of its moment unless it is the smallest unit (one pixel, one step)."""
+    import random
+
+    rng = random.Random(25)
+    for _ in range(300):
+        rect = (rng.randint(0, 50), rng.randint(0, 50), rng.randint(1, 300), rng.randint(1, 200))
+        steps = rng.choice([1, 2, 4, 7])
+        fixed, area = rng.choice([0.0, 1e-4, 1e-3]), rng.uniform(1e-3, 5)
+        pp = chunks.PassParts(rect, steps, fixed, area, 0.25)
+        cover = np.zeros((rect[3], rect[2], steps), int)
+        seen = []
+        for part in pp:
+            budget = pp.chunk_s / pp.scale
+            x, y, w, h = part.rect
+            j, e = part.steps or (0, steps)
+            cover[y - rect[1]:y - rect[1] + h, x - rect[0]:x - rect[0] + w, j:e] += 1
+            est = (e - j) * (fixed + area * w * h / (rect[2] * rect[3]))
+            unit = (e - j == 1 or part.steps is None and steps == 1) and \
+                w <= pp.side and h <= pp.side
+            assert est <= budget * (1 + 1e-9) or unit, (part, est, budget)
+            seen.append(part)
+            pp.took(rng.uniform(0.01, 1.0))
+        assert (cover == 1).all()
+        assert [p.first for p in seen].count(True) == 1 and seen[0].first
+        assert [p.last for p in seen].count(True) == 1 and seen[-1].last
+
+
+def test_a_frame_stopped_in_its_transparency_pass_leaves_the_renderer_exact(renderer):
+    """A heavy exact-transparency frame (its pass alone estimated far over the limit) stops
+    with RenderTimeout, and the next frame is a fresh Renderer's."""
+    heavy = _transparent("exact", 64)
+    heavy["render"].update(width=1024, height=1024, color="spectral:16")
+    with pytest.raises(RenderTimeout):
+        renderer.render(heavy, timeout_s=0.3)
+    small = _transparent("exact")
+    assert np.array_equal(renderer.render(small).color,
+                          Renderer(adapter=ADAPTER).render(small).color)

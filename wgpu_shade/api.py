@@ -8,8 +8,9 @@ import threading
 from pathlib import Path
 
 from . import assets
-from .assets import cache, framing, geometry
-from .gpu import ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
+from .assets import cache, counts, framing, geometry
+from .assets.counts import Counts
+from .gpu import DeviceError, ForkedDeviceError, NoAdapterError, Renderer, RenderTimeout
 from .image import Image
 from .scene import Mesh, Scene, SceneError
 
@@ -91,6 +92,14 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
+def scene_counts(scene: Scene | dict | str | Path) -> Counts:
+    """The triangles and vertices the scene's meshes will have, counted without building any
+    (primitives from their subdivisions, files from their headers or lines: for OBJ its ``v``
+    and ``f`` lines): what a limit is checked on before the work (a lower bound for files whose
+    polygons or instances the header does not show)."""
+    return counts.scene_counts(Scene.parse(scene))
+
+
 def estimated_frame_s(scene: Scene | dict | str | Path) -> float:
     """The opaque frame's time on lavapipe as plan.cost models it (every mesh over the whole
     image, its triangles, samples, lights and bins): a deterministic cost, what the tuner's
@@ -111,6 +120,7 @@ def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
     cache.configure(**budgets)
 
 
-__all__ = ["ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout", "Renderer", "Scene",
-           "SceneError", "configure_caches", "estimated_frame_s", "prepare", "render",
-           "render_reference", "resolved", "triangle_count"]
+__all__ = ["DeviceError", "ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout",
+           "Renderer", "Scene", "SceneError", "configure_caches", "estimated_frame_s",
+           "prepare", "render", "render_reference", "resolved", "scene_counts",
+           "triangle_count"]

@@ -74,7 +74,16 @@ def embedded_image(path: Path, geometry: str, where: str):
                     None)
     if image is None:
         raise SceneError(f"{where}: {path.name} has no base colour texture for {geometry!r}")
+    if not _is_image(image):  # what the file's material names is not an image
+        raise SceneError(f"{where}: in {path.name}, {geometry!r}'s baseColorTexture is not "
+                         f"an image")
     return image
+
+
+def _is_image(obj: object) -> bool:
+    from PIL import Image as PILImage
+
+    return isinstance(obj, PILImage.Image)
 
 
 def _channel_means(image, where: str) -> tuple[float, float]:
@@ -144,8 +153,12 @@ def _primitive(path: Path, part: meshfiles.Part) -> tuple[str, Material, Mesh]:
     f = part.faces
     if np.linalg.det(part.matrix[:3, :3]) < 0:
         f = f[:, ::-1]  # a mirroring node keeps its faces' winding facing out
-    texture = None
-    if getattr(mat, "baseColorTexture", None) is not None and uv is not None:
+    texture, image = None, getattr(mat, "baseColorTexture", None)
+    if image is not None and not _is_image(image):
+        name = getattr(mat, "name", None) or part.name
+        raise SceneError(f"{Path(path).name}: material {name!r}: baseColorTexture does not "
+                         f"name an image of the file")
+    if image is not None and uv is not None:
         texture = f"{Path(path).resolve()}#{part.name}"  # absolute: joined once
     if hasattr(mat, "baseColorFactor"):
         name = getattr(mat, "name", None) or part.name

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..api import prepare, triangle_count
+from ..api import prepare, scene_counts, triangle_count
 from ..encode import needs
 from ..scene import MAX_MATERIALS, Scene, SceneError
 from ..scene.paths import scrub
@@ -265,7 +265,14 @@ def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Sce
     prepares it again, from the same caches)."""
     try:
         scene = Scene.parse(data, base_dir=base_dir)
+        # counted before anything is built: a scene of too many triangles costs milliseconds
+        counted = scene_counts(scene).triangles
+        if counted > cfg.max_triangles:
+            raise over_limit("max_triangles", counted, cfg.max_triangles,
+                             "triangles (counted from the scene and its files' headers)")
         prepared = prepare(scene)
+    except ApiError:
+        raise
     except RecursionError:
         raise invalid("scene nested too deeply") from None
     except SceneError as e:

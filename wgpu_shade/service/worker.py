@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from ..api import RenderTimeout
+from ..api import DeviceError, RenderTimeout
 from ..scene import Scene, SceneError
 
 if TYPE_CHECKING:
@@ -172,12 +172,15 @@ class RenderWorker:
             img = self._render(job)
         except (SceneError, DeviceUnavailable, RenderTimeout) as e:
             job.future.set_exception(e)  # a stopped render leaves the device as it was
-        except Exception as e:
+        except DeviceError as e:  # the device failing: the only kind that resets it
             log.exception("render failed; making a new device")
             self.resets += 1
             self._metrics.device_reset()
             self._reset()  # before replying: the next request finds the new device
             job.future.set_exception(RenderFailed(f"{type(e).__name__}: {e}"))
+        except Exception as e:  # a bug, not the device: a 500 internal_error, no reset
+            log.exception("render failed (not the device)")
+            job.future.set_exception(e)
         else:
             self.mean_job_s += 0.1 * (time.perf_counter() - job.started - self.mean_job_s)
             job.future.set_result(img)

@@ -41,13 +41,15 @@ PROFILES: dict[str, dict] = {"small": SMALL,
 # msaa within EDGE_PX_MSAA) may differ by more than LSB.  msaa's share: a sample can see an
 # occluder's edge that the visible triangle's edge distance does not know of.  None: the mode's
 # error has no fixed bound (weighted blending; sorted on cyclic overlaps; peel:N short of the
-# depth complexity; f16 arithmetic), measured by its own error measure elsewhere
+# depth complexity; f16 arithmetic; a depth range the f32 depth buffer cannot resolve, see
+# depth_limited), measured by its own error measure elsewhere
 # (docs/guides/transparency.md, docs/guides/precision.md), not here.
 EDGE_PX_MSAA = 0.75
+DEPTH_RANGE = 1e4  # see depth_limited
 TOLERANCE: dict[str, tuple[int, float] | None] = {
     "f32": (2, 0.0), "f64": (2, 0.0), "exact": (2, 0.0), "spectral": (3, 0.0),
     "textured": (3, 0.0), "msaa": (2, 0.01),
-    "f16": None, "weighted": None, "sorted": None, "peel": None}
+    "f16": None, "weighted": None, "sorted": None, "peel": None, "depth_range": None}
 
 
 # -- steps ---------------------------------------------------------------------------------
@@ -246,6 +248,8 @@ def mode_key(scene: Scene) -> str:
     t = scene.transparency.mode
     if r.precision == "f16":
         return "f16"
+    if depth_limited(scene):
+        return "depth_range"
     if t in ("weighted", "sorted", "peel"):
         return t
     if r.spectral_bins:
@@ -256,6 +260,18 @@ def mode_key(scene: Scene) -> str:
     if r.msaa > 1:
         return "msaa"
     return "exact" if t == "exact" else r.precision
+
+
+def depth_limited(scene: Scene) -> bool:
+    """Whether the f32 depth buffer cannot tell apart surfaces a few hundredths apart: an
+    orthographic camera over a depth range of more than 1e4 (its depth is linear; reversed-Z
+    does not help it), or a perspective one with far/near over 1e4 without reversed-Z.  Found
+    by the soak (seed 24, segment 252): a cube face and a sphere 0.03 apart at far = 5e5, the
+    GPU's depth test picked the other surface than the float64 reference (194 LSB)."""
+    cam = scene.camera
+    if cam.projection == "orthographic":
+        return cam.far - cam.near > DEPTH_RANGE
+    return not scene.reversed_z and cam.far / cam.near > DEPTH_RANGE
 
 
 def _materials(scene: Scene) -> list[Material]:
@@ -345,3 +361,58 @@ def _reference(scene: Scene, tally: Tally) -> str:
     over = float(np.mean(diff > max_lsb))
     return "" if over <= share else (f"reference: {lsb} LSB, {100 * over:.2f}% of "
                                      f"{diff.size} pixels over {max_lsb} LSB ({key})")
+
+
+# -- shrinking --------------------------------------------------------------------------------
+def shrink(diff: Difference, reproduces: Callable[[list[Step]], bool],
+           budget: int = 200) -> Difference:
+    """The steps of ``diff`` made fewer (delta debugging over the steps before the last one),
+    then the last scene made smaller (a light, a mesh, the fog, the light model or a render
+    option left out at a time), while ``reproduces(steps)`` still holds; at most ``budget``
+    tries."""
+    steps, tries = list(diff.steps), 0
+    chunk = max(1, (len(steps) - 1) // 2)
+    while chunk >= 1 and tries < budget and len(steps) > 1:
+        for lo in range(0, len(steps) - 1, chunk):
+            trial = steps[:lo] + steps[min(lo + chunk, len(steps) - 1):]
+            tries += 1
+            if len(trial) < len(steps) and reproduces(trial):
+                steps = trial
+                break
+        else:
+            chunk //= 2
+    while tries < budget and steps[-1].scene is not None:
+        for cut in _scene_cuts(json.loads(steps[-1].scene)):
+            tries += 1
+            trial = steps[:-1] + [Step(json.dumps(cut))]
+            if reproduces(trial):
+                steps = trial
+                break
+            if tries >= budget:
+                break
+        else:
+            break
+    return Difference(steps, diff.what, diff.where)
+
+
+def _scene_cuts(d: dict) -> Iterator[dict]:
+    """The scene with one part left out: a light, a mesh (one stays), the fog, the light
+    model, a render option."""
+    def without(*path) -> dict:
+        trial = json.loads(json.dumps(d))
+        node = trial
+        for key in path[:-1]:
+            node = node[key]
+        node.pop(path[-1])
+        return trial
+
+    for i in reversed(range(len(d.get("lights", [])))):
+        yield without("lights", i)
+    meshes = d.get("meshes", [])
+    for i in reversed(range(len(meshes) if len(meshes) > 1 else 0)):
+        yield without("meshes", i)
+    for key in ("fog", "light_model"):
+        if key in d:
+            yield without(key)
+    for key in d.get("render", {}):
+        yield without("render", key)
