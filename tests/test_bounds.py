@@ -138,7 +138,7 @@ def reset_peak(pid: int) -> float:
 
 
 def upload(c: httpx.Client, scene: dict, files: dict[str, bytes]) -> httpx.Response:
-    return c.post("/render", data={"scene": json.dumps(scene)},
+    return c.post("/render", data={"scene": json.dumps(scene)}, headers={"X-Wgpu-Shade": "1"},
                   files=[("files", (name, data)) for name, data in files.items()])
 
 

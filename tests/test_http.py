@@ -91,7 +91,7 @@ def failures(c: httpx.Client, **headers: str) -> dict[str, float]:
 def _send_part_and_close(host: str, port: int, content_type: str) -> None:
     """The issue's request: Content-Length 405, 50 bytes of it sent, then the socket closed."""
     with socket.create_connection((host, port), timeout=10) as s:
-        s.sendall(b"POST /render HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+        s.sendall(b"POST /render HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Wgpu-Shade: 1\r\n"
                   + f"Content-Type: {content_type}\r\n".encode()
                   + b"Content-Length: 405\r\n\r\n" + b'{"render": {"width": 16, ' + b" " * 25)
         time.sleep(0.2)

@@ -223,7 +223,7 @@ UPLOADS = {
 
 
 def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
-    return {"data": {"scene": json.dumps(scene)},
+    return {"data": {"scene": json.dumps(scene)}, "headers": {"X-Wgpu-Shade": "1"},
             "files": [("files", (n, d, "application/octet-stream")) for n, d in files.items()]}
 
 
@@ -317,7 +317,8 @@ def test_no_base_dir_and_bad_upload_names(client):
     for bad in ("../box.obj", "/tmp/box.obj", ".hidden.obj", "box.exe", "a b.obj"):
         r = client.post("/render", **_multipart({"meshes": [{"file": "box.obj"}]}, {bad: OBJ}))
         assert r.status_code == 422 and "uploaded file name" in r.json()["detail"], bad
-    r = client.post("/render", files=[("files", ("box.obj", OBJ))])
+    r = client.post("/render", files=[("files", ("box.obj", OBJ))],
+                    headers={"X-Wgpu-Shade": "1"})
     assert r.status_code == 422 and "'scene'" in r.json()["detail"]
 
 
@@ -398,7 +399,7 @@ def test_scene_limits(client, scene, limit):
 def test_body_and_upload_limits(client):
     big = b'{"x": "' + b"a" * (1 << 20) + b'"}'
     for content in (big, iter([big[:1000], big[1000:]])):  # with Content-Length, and chunked
-        r = client.post("/render", content=content)
+        r = client.post("/render", content=content, headers={"content-type": "application/json"})
         assert r.status_code == 413 and r.json()["limit"] == "max_body_bytes", r.text
     many = {f"m{i}.stl": UPLOADS["ball.stl"][:100] for i in range(4)}
     r = client.post("/render", **_multipart(SMALL, many))

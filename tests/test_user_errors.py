@@ -57,7 +57,7 @@ KHR_REPROS = {
 
 
 def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
-    return {"data": {"scene": json.dumps(scene)},
+    return {"data": {"scene": json.dumps(scene)}, "headers": {"X-Wgpu-Shade": "1"},
             "files": [("files", (n, d, "application/octet-stream")) for n, d in files.items()]}
 
 

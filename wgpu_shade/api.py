@@ -92,11 +92,11 @@ def triangle_count(mesh: Mesh, base_dir: str | Path | None = None, where: str = 
     return geometry.build(mesh, None if base_dir is None else str(base_dir), where).n_triangles
 
 
-def scene_counts(scene: Scene | dict | str | Path) -> Counts:
-    """The triangles and vertices the scene's meshes will have, counted without building any
-    (primitives from their subdivisions, files from their headers or lines: for OBJ its ``v``
-    and ``f`` lines): what a limit is checked on before the work (a lower bound for files whose
-    polygons or instances the header does not show)."""
+def scene_counts(scene: Scene | dict | str | Path) -> list[Counts]:
+    """The triangles and vertices each of the scene's meshes will have, counted without building
+    any (primitives from their subdivisions, files from their headers or lines: for OBJ its
+    ``v`` and ``f`` lines): what a limit is checked on before the work (a lower bound for files
+    whose polygons or instances the header does not show)."""
     return counts.scene_counts(Scene.parse(scene))
 
 

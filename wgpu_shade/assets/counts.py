@@ -55,12 +55,9 @@ def mesh_counts(mesh: Mesh, base_dir: str | None, where: str) -> Counts:
                   0 if mesh.vertices is None else len(mesh.vertices))
 
 
-def scene_counts(scene: Scene) -> Counts:
-    """Every mesh's counts, summed: nothing built, no file parsed."""
-    total = Counts()
-    for i, m in enumerate(scene.meshes):
-        total += mesh_counts(m, scene.base_dir, f"meshes.{i}")
-    return total
+def scene_counts(scene: Scene) -> list[Counts]:
+    """Each mesh's counts: nothing built, no file parsed."""
+    return [mesh_counts(m, scene.base_dir, f"meshes.{i}") for i, m in enumerate(scene.meshes)]
 
 
 def file_counts(path: Path) -> Counts:
@@ -71,8 +68,8 @@ def file_counts(path: Path) -> Counts:
         return Counts()
     try:
         return reader(path)
-    except (OSError, ValueError, KeyError, TypeError, IndexError, struct.error):
-        return Counts()  # malformed: the loader says what is wrong with it
+    except Exception:  # malformed, in any of many ways: the loader says what is wrong with it
+        return Counts()
 
 
 def _obj(path: Path) -> Counts:
@@ -139,10 +136,17 @@ def _gltf(path: Path) -> Counts:
         for p in meshes[k].get("primitives", []):
             if p.get("mode", 4) != 4:  # not a triangle list: the loader decides
                 continue
-            n_pos = int(accessors[p["attributes"]["POSITION"]]["count"])
-            n_idx = int(accessors[p["indices"]]["count"]) if "indices" in p else n_pos
+            n_pos = _count(accessors[p["attributes"]["POSITION"]])
+            n_idx = _count(accessors[p["indices"]]) if "indices" in p else n_pos
             total += Counts(math.floor(n_idx / 3), n_pos)
     return total
+
+
+def _count(accessor: dict) -> int:
+    n = accessor["count"]
+    if not isinstance(n, int) or isinstance(n, bool) or n < 0:
+        raise ValueError("not a count")  # a malformed file: the loader says so
+    return n
 
 
 _READERS = {".obj": _obj, ".ply": _ply, ".off": _off, ".stl": _stl, ".gltf": _gltf,

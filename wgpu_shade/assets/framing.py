@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scene import Camera, Light, Mesh, Scene
+from ..scene import Camera, Light, Mesh, Scene, SceneError
 from ..scene.paths import resolve
 from . import geometry, meshfiles
 
@@ -33,6 +33,7 @@ FOVY = 45.0
 FILL = 0.9  # the box's corners within the middle 90 % of the frame's width and height
 AZIMUTH, ELEVATION = 45.0, 30.0  # degrees: the three-quarter view
 BOX_CACHE_ENTRIES = 64  # mesh files whose boxes are kept (two 3-vectors each)
+MAX_FRAMED = 1e30  # a box with a larger coordinate is refused: its camera would not be finite
 HEADLIGHT = Light(position=(0.0, 0.0, 1.0, 0.0), space="camera")
 
 
@@ -112,7 +113,14 @@ def defaults(written: Scene, prepared: Scene) -> dict:
     fit, light = wants(written)
     out: dict = {}
     if fit and (box := bounds(prepared)) is not None:
-        out["camera"] = fitted_camera(*box, prepared.render.width / prepared.render.height)
+        aspect = prepared.render.width / prepared.render.height
+        with np.errstate(all="ignore"):
+            fine = np.all(np.isfinite(box)) and np.all(np.abs(box) < MAX_FRAMED)
+        if not fine:  # (a camera fitted to it would not be finite)
+            raise SceneError(f"meshes: their box {box[0].tolist()} .. {box[1].tolist()} is too "
+                             f"large to fit a camera to (coordinates up to {MAX_FRAMED:g}); "
+                             f"give a camera")
+        out["camera"] = fitted_camera(*box, aspect)
     if light and not prepared.lights:  # a glTF file's lights light it already
         out["lights"] = [HEADLIGHT]
     return out

@@ -32,6 +32,7 @@ from pydantic import (
     ConfigDict,
     Field,
     PlainSerializer,
+    Strict,
     ValidationError,
     WithJsonSchema,
     model_validator,
@@ -57,9 +58,21 @@ def _finite(v: float) -> float:
     return v
 
 
-Finite = Annotated[float, AfterValidator(_finite)]
-NonNeg = Annotated[float, AfterValidator(_finite), Field(ge=0)]
-Unit = Annotated[float, AfterValidator(_finite), Field(ge=0, le=1)]
+def _number(v: Any) -> Any:
+    """Numbers are numbers: a boolean or a string is refused, not read as 1 or as "64" (field
+    by field; model-wide strict mode would refuse the JSON lists the schema holds as tuples)."""
+    if isinstance(v, (bool, np.bool_)):
+        raise ValueError("must be a number, not a boolean")
+    if isinstance(v, (str, bytes)):
+        raise ValueError("must be a number, not a string")
+    return v
+
+
+Number = BeforeValidator(_number)
+Finite = Annotated[float, Number, AfterValidator(_finite)]
+NonNeg = Annotated[float, Number, AfterValidator(_finite), Field(ge=0)]
+Unit = Annotated[float, Number, AfterValidator(_finite), Field(ge=0, le=1)]
+Bool = Annotated[bool, Strict()]  # true or false, not 1 or "yes"
 
 
 def _listed(v: Any) -> Any:
@@ -118,14 +131,14 @@ class Camera(_Model):
     """The point looked at (gluLookAt's center); must differ from eye."""
     up: Vec3 = (0.0, 1.0, 0.0)
     """Up direction (gluLookAt's up); not parallel to center − eye."""
-    fovy: Annotated[float, Field(gt=0, lt=180)] = 45.0
+    fovy: Annotated[float, Number, Field(gt=0, lt=180)] = 45.0
     """Perspective: vertical field of view in degrees; the horizontal one follows from width /
     height."""
     near: Finite = 0.1
     """Near clipping distance in front of the eye (> 0 for perspective; < far)."""
     far: Finite = 100.0
     """Far clipping distance in front of the eye (> near)."""
-    height: Annotated[float, Field(gt=0)] = 2.0
+    height: Annotated[float, Number, Field(gt=0)] = 2.0
     """Orthographic: height of the view volume in world units (its width follows from width /
     height); ignored when left/right/bottom/top are given."""
     left: Finite | None = None
@@ -467,10 +480,10 @@ class LightModel(_Model):
 
     ambient: RGBA = (0.2, 0.2, 0.2, 1.0)
     """Global ambient light I_a (glLightModel's LIGHT_MODEL_AMBIENT), times each material's k_a."""
-    local_viewer: bool | None = None
+    local_viewer: Bool | None = None
     """Specular view vector from the surface point to the eye (true) or the constant (0, 0, 1) of
     an infinite viewer (false); left out it depends on the profile."""
-    two_side: bool = False
+    two_side: Bool = False
     """Light back faces with the flipped normal and the back material (glLightModel's TWO_SIDE)."""
 
 
@@ -544,7 +557,7 @@ def _rows(name: str, widths: tuple[int, ...], integer: bool = False):
             a = np.asarray(v.tolist() if isinstance(v, np.ndarray) and v.dtype == object else v)
         except (ValueError, TypeError):
             a = None
-        if a is None or a.dtype.kind not in "iufb" or (a.size and a.ndim != 2):
+        if a is None or a.dtype.kind not in "iuf" or (a.size and a.ndim != 2):
             raise ValueError(f"{name} must be a list of rows of {' or '.join(map(str, widths))} "
                              f"numbers")
         a = a.reshape(0, widths[0]) if a.size == 0 else a
@@ -632,15 +645,15 @@ class Mesh(_Model):
     """A built-in shape, centred at the origin: sphere (icosphere of ``radius``), cube (edge
     ``size``, faces on the axes), plane (z = 0 facing +z, edge ``size``) or torus (ring of
     ``radius`` about +z in the xy plane, tube ``tube_radius``)."""
-    subdivisions: Annotated[int, Field(ge=0, le=8)] | None = None
+    subdivisions: Annotated[int, Number, Field(ge=0, le=8)] | None = None
     """Primitive detail n: sphere 20·4^n triangles (default 3); plane 2^n cells a side (default:
     one cell, two triangles; at most 2^8 = 256); torus 6·2^n quads around the ring × 3·2^n around
     the tube, n capped at 5 (default 3); the cube ignores it."""
-    radius: Annotated[float, Field(gt=0)] = 1.0
+    radius: Annotated[float, Number, Field(gt=0)] = 1.0
     """Sphere radius; torus ring radius (centre of the tube)."""
-    tube_radius: Annotated[float, Field(gt=0)] = 0.35
+    tube_radius: Annotated[float, Number, Field(gt=0)] = 0.35
     """Torus tube radius."""
-    size: Annotated[float, Field(gt=0)] = 2.0
+    size: Annotated[float, Number, Field(gt=0)] = 2.0
     """Cube edge length; plane edge length (the plane spans ±size/2 in x and y)."""
     model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True,
                               use_attribute_docstrings=True)
@@ -659,7 +672,7 @@ class Mesh(_Model):
     file: str | None = None
     """A mesh file: OBJ (+ MTL), glTF / GLB, PLY, STL, ... via trimesh; relative to the scene
     file; an OBJ with materials is split into one mesh per material."""
-    file_lights: bool = True
+    file_lights: Bool = True
     """Whether a glTF file's KHR_lights_punctual lights join the scene's lights."""
     polygons: PolygonIds | None = None
     """One integer per inline face: faces with the same number are one polygon, counted once by
@@ -676,7 +689,7 @@ class Mesh(_Model):
     """The model transform (matrix, or translate · rotate · scale)."""
     cull: Literal["none", "back", "front"] | None = None
     """Overrides render.cull for this mesh (glTF doubleSided sets it)."""
-    two_side: bool | None = None
+    two_side: Bool | None = None
     """Overrides light_model.two_side for this mesh."""
 
     @model_validator(mode="after")
@@ -753,9 +766,9 @@ class RenderSettings(_Model):
     """How the frame is rendered: image size, shading, specular model, profile, depth, culling,
     transparency and colour.  Fields left out as null take the ``profile``'s defaults."""
 
-    width: Annotated[int, Field(ge=1, le=16384)] = 512
+    width: Annotated[int, Number, Field(ge=1, le=16384)] = 512
     """Image width in pixels."""
-    height: Annotated[int, Field(ge=1, le=16384)] = 512
+    height: Annotated[int, Number, Field(ge=1, le=16384)] = 512
     """Image height in pixels."""
     background: RGBA | None = None
     """Clear colour (RGB or RGBA); left out it depends on the profile."""
@@ -779,9 +792,9 @@ class RenderSettings(_Model):
     profile: Literal["standard", "gl"] = "standard"
     """standard, or gl (OpenGL 2.1 to the letter: its defaults, clamping and flat-shading rule);
     decides the defaults of the fields left out."""
-    hdr: bool = Field(False, description="also return float32 colour (linear, unclamped)")
-    depth: bool = Field(False, description="also return the depth buffer")
-    clamp_color: bool | None = None
+    hdr: Bool = Field(False, description="also return float32 colour (linear, unclamped)")
+    depth: Bool = Field(False, description="also return the depth buffer")
+    clamp_color: Bool | None = None
     """Clamp lit colours to [0, 1] where fixed-function OpenGL does (per vertex before
     interpolation); left out it depends on the profile."""
     cull: Literal["none", "back", "front"] = "none"
@@ -791,9 +804,9 @@ class RenderSettings(_Model):
     depth_test: Literal["less", "less-equal", "greater", "greater-equal", "equal",
                         "not-equal", "always", "never"] = "less"
     """Depth comparison (less: nearer passes), whatever reversed_z does."""
-    depth_write: bool = True
+    depth_write: Bool = True
     """Whether opaque meshes write depth."""
-    specialize: Literal["values"] | bool = Field(
+    specialize: Literal["values"] | Bool = Field(
         True, description="true: shaders specialised to the kinds of light, attenuation forms "
         "and specular the scene uses; false: an ubershader, every feature-presence switch on "
         "(behaviour switches: fog mode, two-sided, viewer, specular model, clamping stay "
@@ -803,7 +816,7 @@ class RenderSettings(_Model):
         "positions stay free)")
     precision: Literal["f16", "f32", "f64"] = Field(
         "f32", description="lighting arithmetic: f16 / f64 need shader-f16 / shader-f64")
-    reversed_z: bool | None = Field(
+    reversed_z: Bool | None = Field(
         None, description="depth 1 at near, 0 at far (default: on; gl profile: off)")
     transparency: Annotated[str, AfterValidator(Transparency.parse),
                             PlainSerializer(str, return_type=str)] | None = Field(
@@ -813,7 +826,7 @@ class RenderSettings(_Model):
     depth."""
     oit_precision: Literal["f16", "f32"] = "f16"
     """Weighted transparency's accumulation targets: f16 (rgba16float) or f32."""
-    oit_max_fragments: Annotated[int, Field(ge=1)] = 1 << 24
+    oit_max_fragments: Annotated[int, Number, Field(ge=1)] = 1 << 24
     """Exact transparency: most fragments kept (the node pool grows to this; beyond it
     info['oit_fragments_lost'] counts the dropped)."""
     color: Annotated[str, AfterValidator(_color_mode)] = Field(

@@ -8,7 +8,7 @@ import os
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from .auth import TOKEN_ENV
+from .auth import HOSTS_ENV, TOKEN_ENV
 from .config import ServiceConfig
 
 if TYPE_CHECKING:
@@ -40,18 +40,23 @@ _FROM_ENV = object()
 
 def create_app(config: ServiceConfig | None = None,
                renderer_factory: Callable[[], Renderer] | None = None,
-               token: str | None = _FROM_ENV) -> FastAPI:  # type: ignore[assignment]
+               token: str | None = _FROM_ENV,  # type: ignore[assignment]
+               allowed_hosts: tuple[str, ...] | None = _FROM_ENV,  # type: ignore[assignment]
+               ) -> FastAPI:
     """The service as an ASGI app; ``uvicorn --factory wgpu_shade.service:create_app`` makes one
     per worker process from the environment.  ``renderer_factory`` is called on the device
     thread (tests pass one that fails on purpose).  With a ``token`` (by default
     ``WGPU_SHADE_TOKEN``; empty: none) every path but the probes needs ``Authorization: Bearer
     <token>``.  The app does not know the address it is served on: ``wgpu-shade serve`` decides
-    the token from it (:func:`.auth.required_token`)."""
+    the token from it (:func:`.auth.required_token`).  Without a token the app refuses what a
+    page of another site could send (:func:`.auth.refusal`), and, with ``allowed_hosts`` (by
+    default ``WGPU_SHADE_ALLOWED_HOSTS``, comma-separated; serve sets the loopback names when
+    it binds to loopback), a Host header not among them (DNS rebinding)."""
     from fastapi import FastAPI
     from starlette.concurrency import run_in_threadpool
 
     from ..api import version
-    from .auth import BearerAuth
+    from .auth import BearerAuth, SameOrigin
     from .explorer import add_explorer
     from .metrics import Metrics
     from .routes import State, add_routes
@@ -62,6 +67,9 @@ def create_app(config: ServiceConfig | None = None,
     if token is _FROM_ENV:
         token = os.environ.get(TOKEN_ENV)
     token = token or None
+    if allowed_hosts is _FROM_ENV:
+        names = os.environ.get(HOSTS_ENV, "")
+        allowed_hosts = tuple(n.strip().lower() for n in names.split(",") if n.strip()) or None
     metrics = Metrics()
     worker = RenderWorker(renderer_factory or _default_factory(cfg), cfg.queue_size, metrics,
                           cfg.render_chunk_s)
@@ -89,4 +97,6 @@ def create_app(config: ServiceConfig | None = None,
                 metrics.failed("unauthorized")
 
         app.add_middleware(BearerAuth, token=token, on_refused=refused)
+    else:  # a token is a header no other site's page can send: only an open server needs this
+        app.add_middleware(SameOrigin, allowed_hosts=allowed_hosts)
     return app

@@ -18,6 +18,7 @@ from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
 TOKEN_ENV = "WGPU_SHADE_TOKEN"
+HOSTS_ENV = "WGPU_SHADE_ALLOWED_HOSTS"  # the Host names an open server answers (serve sets it)
 OPEN_PATHS = frozenset({"/healthz", "/readyz"})  # probes: they render nothing and cost nothing
 # the explorer's page (static HTML, no data): its requests carry the token (explorer.py)
 OPEN_PATHS = OPEN_PATHS | {"/"}
@@ -98,4 +99,69 @@ class BearerAuth:
         await send({"type": "http.response.start", "status": 401, "headers": [
             (b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
             (b"www-authenticate", b"Bearer")]})
+        await send({"type": "http.response.body", "body": body})
+
+
+CSRF_HEADER = "X-Wgpu-Shade"  # the client and the explorer send it: a browser page of another
+# origin cannot without a CORS preflight, which this server never grants
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+_GUARDED = ("POST",)  # the one state-changing method a "simple" cross-origin request has
+
+
+def _header(scope: Scope, name: bytes) -> str:
+    for key, value in scope.get("headers", ()):
+        if key.lower() == name:
+            return value.decode("latin-1")
+    return ""
+
+
+def _host_name(host: str) -> str:
+    """A Host header's name, its port cut (``[::1]:8000`` -> ``::1``)."""
+    host = host.strip().lower()
+    if host.startswith("["):
+        return host[1:host.find("]")] if "]" in host else host
+    return host.rsplit(":", 1)[0] if host.count(":") == 1 else host
+
+
+def _loopback_literal(name: str) -> bool:
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
+def refusal(scope: Scope, allowed_hosts: tuple[str, ...] | None) -> tuple[int, str] | None:
+    """Why an open server (no token) refuses a request, or None: a Host that is not its own
+    (a DNS-rebinding page names its own domain, resolved to 127.0.0.1), or a state-changing
+    request a page of another origin could send without a preflight ("simple" requests:
+    text/plain, form posts; JSON and a custom header need one)."""
+    if allowed_hosts is not None:
+        name = _host_name(_header(scope, b"host"))
+        if name not in allowed_hosts and not _loopback_literal(name):
+            return 421, (f"Host {name!r} is not this server's (a server on loopback answers "
+                         f"{', '.join(allowed_hosts)} only)")
+    if scope.get("method") in _GUARDED:
+        kind = _header(scope, b"content-type").split(";")[0].strip().lower()
+        if kind != "application/json" and _header(scope, CSRF_HEADER.lower().encode()) != "1":
+            return 415, (f"send the body as Content-Type: application/json, or add the header "
+                         f"'{CSRF_HEADER}: 1' (multipart uploads): a page of another site "
+                         f"cannot, so it cannot drive this server (got {kind or 'no type'!r})")
+    return None
+
+
+class SameOrigin:
+    """ASGI middleware of an open server (no token): :func:`refusal` as an error reply."""
+
+    def __init__(self, app: ASGIApp, allowed_hosts: tuple[str, ...] | None = None) -> None:
+        self.app, self.allowed_hosts = app, allowed_hosts
+
+    async def __call__(self, scope: Scope, receive: Callable, send: Callable) -> None:
+        why = refusal(scope, self.allowed_hosts) if scope["type"] == "http" else None
+        if why is None:
+            await self.app(scope, receive, send)
+            return
+        status, detail = why
+        body = json.dumps({"error": "invalid_request", "detail": detail}).encode()
+        await send({"type": "http.response.start", "status": status, "headers": [
+            (b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
         await send({"type": "http.response.body", "body": body})

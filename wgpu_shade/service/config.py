@@ -23,6 +23,7 @@ class ServiceConfig:
     # them at render_timeout_s (or when the client goes away): the device is free again by then
     render_chunk_s: float = 0.25
     max_body_bytes: int = 16 << 20
+    body_timeout_s: float = 30.0  # to receive a whole request body (a dripping upload goes)
     max_pixels: int = 2048 * 2048  # render.width * render.height
     max_triangles: int = 1_000_000  # over all meshes
     max_vertices: int = 3_000_000  # inline vertices over all meshes

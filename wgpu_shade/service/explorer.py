@@ -165,7 +165,7 @@ def _run_reference(scene, stack: contextlib.ExitStack, slot: ReferenceSlot) -> I
 async def _gpu_and_reference(request: Request, slot: ReferenceSlot, t0: float) -> dict:
     s = _state(request)
     cfg = s.config
-    body = await read_body(request, cfg.max_body_bytes)
+    body = await read_body(request, cfg.max_body_bytes, cfg.body_timeout_s)
     with contextlib.ExitStack() as stack:
         if request.headers.get("content-type", "").startswith("multipart/form-data"):
             text, files = await read_multipart(request, body, cfg)

@@ -3,8 +3,11 @@ and the prechecked scene with its uploads in a private temporary directory."""
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import math
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -20,12 +23,23 @@ if TYPE_CHECKING:
     from ..scene import Scene
 
 
-async def read_body(request: Request, limit: int) -> bytes:
+async def read_body(request: Request, limit: int, timeout_s: float = math.inf) -> bytes:
+    """The body, at most ``limit`` bytes, all of it within ``timeout_s`` (a 408 past it: a
+    client that drips its upload does not hold a connection for long)."""
     declared = request.headers.get("content-length", "")
     if declared.isdigit() and int(declared) > limit:
         raise over_limit("max_body_bytes", int(declared), limit, "Content-Length", 413)
     chunks, size = [], 0
-    async for chunk in request.stream():
+    deadline = time.monotonic() + timeout_s
+    stream = request.stream().__aiter__()
+    while True:
+        try:
+            chunk = await asyncio.wait_for(stream.__anext__(), deadline - time.monotonic())
+        except StopAsyncIteration:
+            break
+        except TimeoutError:
+            raise ApiError(408, "invalid_request", f"the request body did not arrive within "
+                           f"body_timeout_s ({timeout_s:g} s)", limit="body_timeout_s") from None
         size += len(chunk)
         if size > limit:
             raise over_limit("max_body_bytes", size, limit, "body bytes", 413)

@@ -266,10 +266,13 @@ def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Sce
     try:
         scene = Scene.parse(data, base_dir=base_dir)
         # counted before anything is built: a scene of too many triangles costs milliseconds
-        counted = scene_counts(scene).triangles
-        if counted > cfg.max_triangles:
-            raise over_limit("max_triangles", counted, cfg.max_triangles,
-                             "triangles (counted from the scene and its files' headers)")
+        counted = 0
+        for i, c in enumerate(scene_counts(scene)):
+            counted += c.triangles
+            if counted > cfg.max_triangles:
+                raise over_limit("max_triangles", counted, cfg.max_triangles,
+                                 f"triangles of meshes.0..{i} (counted from the scene and the "
+                                 f"files' headers, before building them)")
         prepared = prepare(scene)
     except ApiError:
         raise
@@ -279,8 +282,8 @@ def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Sce
         raise _invalid(e, base_dir) from None
     except Exception as e:  # not the device's: a file the checks missed is still the user's
         log.warning("scene preparation failed", exc_info=True)
-        raise invalid(f"the scene or one of its files is malformed ({type(e).__name__}: "
-                      f"{_public(e, base_dir)})") from None
+        raise invalid(f"the scene or one of its files is malformed: {_public(e, base_dir)}") \
+            from None
     r = prepared.render
     check_limit(cfg, "max_pixels", r.width * r.height, "render.width * render.height")
     check_limit(cfg, "max_lights", len(prepared.lights),

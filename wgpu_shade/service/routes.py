@@ -111,7 +111,7 @@ def _submit(s: State, make_scene, deadline: float) -> Job:
 
 async def _render(request: Request, s: State, fmt: str, t0: float) -> tuple[Image, Job, bytes]:
     """Read, precheck, queue, wait, encode: the image, its job and its bytes."""
-    body = await read_body(request, s.config.max_body_bytes)
+    body = await read_body(request, s.config.max_body_bytes, s.config.body_timeout_s)
     with contextlib.ExitStack() as stack:
         if request.headers.get("content-type", "").startswith("multipart/form-data"):
             text, files = await read_multipart(request, body, s.config)
@@ -162,7 +162,10 @@ ERROR_SCHEMA = {
         "max": {"type": "number"}, "value": {"type": ["number", "string"]}}}
 ERRORS = {s: {"description": d, "content": {"application/json": {"schema": ERROR_REF}}}
           for s, d in (
-    (400, "malformed body"), (413, "body or uploads over a limit"),
+    (400, "malformed body"), (408, "the body did not arrive within body_timeout_s"),
+    (413, "body or uploads over a limit"),
+    (415, "not application/json, and no X-Wgpu-Shade: 1 header (a server without a token)"),
+    (421, "a Host header not the server's (loopback, without a token)"),
     (422, "invalid scene, or over a limit"), (500, "the device failed (it is recreated)"),
     (503, "queue full (Retry-After) or no device"), (504, "render_timeout_s passed"))}
 MULTIPART = {"type": "object", "required": ["scene"], "properties": {

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import fields, replace
 from typing import TYPE_CHECKING, Any
 
-from .auth import TOKEN_ENV, is_loopback, required_token
+from .auth import HOSTS_ENV, LOOPBACK_HOSTS, TOKEN_ENV, is_loopback, required_token
 from .config import ENV_PREFIX, MULTIPROC_ENV, ServiceConfig
 
 if TYPE_CHECKING:
@@ -53,16 +53,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        help=f"default {f.default} (env {ENV_PREFIX}{f.name.upper()})")
 
 
+def allowed_hosts(host: str) -> tuple[str, ...] | None:
+    """The Host names a server bound to ``host`` answers without a token: on loopback, its
+    own names (a DNS-rebinding page's Host is its domain); elsewhere any (it has a token, or
+    --no-auth opened it on purpose)."""
+    if not is_loopback(host):
+        return None
+    return tuple(dict.fromkeys((*LOOPBACK_HOSTS, host.strip("[]").lower())))
+
+
 def _serve_workers(workers: int, config: ServiceConfig, kw: dict, token: str | None) -> None:
     """Each worker process builds its app (and device) from the environment; their metrics go
     to a fresh directory, made before the workers start and removed when they have ended."""
     import uvicorn
 
     metrics_dir = tempfile.mkdtemp(prefix="wgpu-shade-metrics-")
-    saved = {k: os.environ.get(k) for k in (MULTIPROC_ENV, TOKEN_ENV)}
+    saved = {k: os.environ.get(k) for k in (MULTIPROC_ENV, TOKEN_ENV, HOSTS_ENV)}
     os.environ.update(config.to_env())
     os.environ[MULTIPROC_ENV] = metrics_dir
-    os.environ[TOKEN_ENV] = token or ""  # each worker's create_app reads it
+    os.environ[TOKEN_ENV] = token or ""  # each worker's create_app reads them
+    os.environ[HOSTS_ENV] = ",".join(allowed_hosts(kw["host"]) or ())
     try:
         uvicorn.run("wgpu_shade.service:create_app", factory=True, workers=workers, **kw)
     finally:
@@ -104,7 +114,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1,
     _announce(host, token, required)
     kw = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
     if workers == 1:
-        _run(create_app(config, renderer_factory, token=required), kw)
+        _run(create_app(config, renderer_factory, token=required,
+                        allowed_hosts=allowed_hosts(host)), kw)
     else:
         _serve_workers(workers, config, kw, required)
 
