@@ -37,10 +37,11 @@ PROFILES: dict[str, dict] = {"small": SMALL,
                                            "max_cached_meshes": 1}}
 
 # Reference check: (LSB, share): at most ``share`` of the pixels both renderers see the same
-# surface on (depth within 1e-4; flat shading leaves out centres within 1/256 px of an edge,
-# msaa within EDGE_PX_MSAA) may differ by more than LSB.  msaa's share: a sample can see an
-# occluder's edge that the visible triangle's edge distance does not know of.  None: the mode's
-# error has no fixed bound (weighted blending; sorted on cyclic overlaps; peel:N short of the
+# surface on (depth within 1e-4; centres within 1/256 px of an edge of the visible triangle left
+# out, within EDGE_PX_MSAA under msaa) may differ by more than LSB.  msaa's share: a sample can
+# see an occluder's edge that the visible triangle's edge distance does not know of.  textured:
+# lavapipe filters texels with 8-bit weights (4 LSB seen by the soak, seed 24 segment 302).
+# None: the mode's error has no fixed bound (weighted blending; sorted on cyclic overlaps; peel:N short of the
 # depth complexity; f16 arithmetic; a depth range the f32 depth buffer cannot resolve, see
 # depth_limited), measured by its own error measure elsewhere
 # (docs/guides/transparency.md, docs/guides/precision.md), not here.
@@ -48,7 +49,7 @@ EDGE_PX_MSAA = 0.75
 DEPTH_RANGE = 1e4  # see depth_limited
 TOLERANCE: dict[str, tuple[int, float] | None] = {
     "f32": (2, 0.0), "f64": (2, 0.0), "exact": (2, 0.0), "spectral": (3, 0.0),
-    "textured": (3, 0.0), "msaa": (2, 0.01),
+    "textured": (4, 0.0), "msaa": (2, 0.01),
     "f16": None, "weighted": None, "sorted": None, "peel": None, "depth_range": None}
 
 
@@ -287,10 +288,10 @@ def reference_lsb(scene: Scene, img: Image) -> tuple[int, np.ndarray] | None:
     ref = render_reference(scene)
     depth = img.depth
     mask = (ref.info["mesh_id"] >= 0) & (depth < 1.0) & (np.abs(depth - ref.depth) < 1e-4)
-    if scene.render.msaa > 1:  # a pixel's samples see both sides of an edge near its centre
-        mask &= ref.info["edge_distance"] >= EDGE_PX_MSAA
-    elif scene.render.shading == "flat":  # flat colour jumps at an edge; vertices snap to 1/256
-        mask &= ref.info["edge_distance"] >= 1 / 256
+    # the GPU snaps vertices to 1/256 pixel: a centre that near an edge may be the other
+    # triangle's (whose plane gives it another colour: flat shading, a sharp highlight); under
+    # msaa a pixel's samples see both sides of an edge near its centre
+    mask &= ref.info["edge_distance"] >= (EDGE_PX_MSAA if scene.render.msaa > 1 else 1 / 256)
     if not mask.any():
         return None
     diff = np.abs(img.color.astype(int) - ref.color.astype(int)).max(-1)[mask]
