@@ -41,9 +41,9 @@ PROFILES: dict[str, dict] = {"small": SMALL,
 # out, within EDGE_PX_MSAA under msaa) may differ by more than LSB.  msaa's share: a sample can
 # see an occluder's edge that the visible triangle's edge distance does not know of.  textured:
 # lavapipe filters texels with 8-bit weights (4 LSB seen by the soak, seed 24 segment 302).
-# None: the mode's error has no fixed bound (weighted blending; sorted on cyclic overlaps; peel:N short of the
-# depth complexity; f16 arithmetic; a depth range the f32 depth buffer cannot resolve, see
-# depth_limited), measured by its own error measure elsewhere
+# None: the mode's error has no fixed bound (weighted blending; sorted on cyclic overlaps;
+# peel:N short of the depth complexity; f16 arithmetic; a depth range the f32 depth buffer
+# cannot resolve, see depth_limited), measured by its own error measure elsewhere
 # (docs/guides/transparency.md, docs/guides/precision.md), not here.
 EDGE_PX_MSAA = 0.75
 DEPTH_RANGE = 1e4  # see depth_limited
