@@ -48,6 +48,7 @@ def report(state: dict, path: Path) -> None:
     fresh_diffs = sum(d["what"].startswith("long-lived") for d in state["differences"])
     every, checked = state.get("reference_every", "?"), state["reference_checked"]
     skipped = state["reference_skipped"]
+    nb = " (modes with no fixed bound)"
     path.write_text(f"""# Differential soak
 
 `python benchmarks/soak.py --frames {state['frames']}` (seed {state['seed']}; resumable, see the
@@ -65,7 +66,7 @@ depth).
 | runs (resumed) | {state['runs']} |
 | wall time | {state['wall_s']:.0f} s ({per_frame:.3f} s a frame, fresh renders included) |
 | differences from a fresh Renderer | {fresh_diffs} |
-| reference checks (a segment's {every}th frames) | {checked}; {skipped} skipped (no bound) |
+| reference checks (every {every}th frame of a segment) | {checked}; {skipped} more unchecked{nb} |
 
 Frames per mode (the tolerance-table key a frame is checked under, its least exact feature
 first), the largest difference from the float64 reference seen, and the tolerance (LSB, share

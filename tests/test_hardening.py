@@ -24,6 +24,7 @@ from wgpu_shade.assets import counts, framing, geometry, meshfiles
 from wgpu_shade.service import ServiceConfig
 from wgpu_shade.service.errors import ApiError, public_text
 from wgpu_shade.service.prechecks import precheck, validate
+from wgpu_shade.testing.fuzz import mutate, read_glb, write_glb
 
 from .conftest import ADAPTER
 from .test_http import cli_server
@@ -124,18 +125,6 @@ def test_primitive_counts_are_what_geometry_builds():
 
 # -- item 3: a file's bad content is the user's error; a glTF fuzzer --------------------------
 
-def read_glb(data: bytes) -> tuple[dict, bytes]:
-    length = struct.unpack("<I", data[12:16])[0]
-    return json.loads(data[20:20 + length]), data[20 + length:]
-
-
-def write_glb(doc: dict, rest: bytes) -> bytes:
-    text = json.dumps(doc).encode()
-    text += b" " * (-len(text) % 4)
-    body = struct.pack("<II", len(text), 0x4E4F534A) + text + rest
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
-
-
 def test_a_texture_that_is_not_an_image_is_a_422_without_a_reset(client, renderer):
     """The issue's repro: materials[4].pbrMetallicRoughness.baseColorTexture = "x" gave
     500 render_failed (AttributeError) and a device reset."""
@@ -150,32 +139,6 @@ def test_a_texture_that_is_not_an_image_is_a_422_without_a_reset(client, rendere
         assert "m.glb" in detail and "baseColorTexture" in detail, detail
         assert not INTERNALS.search(detail), detail
         assert _resets(client) == before
-
-
-ODD = [None, True, 0, -1, 7, 1e300, -0.5, "x", "", [], [1, 2], {}, {"index": 99}]
-
-
-def mutate(doc: dict, rng: random.Random) -> dict:
-    """One to three slots of the document (materials, textures, images, samplers, accessors,
-    buffer views, meshes, nodes) given an odd value or deleted."""
-    doc = copy.deepcopy(doc)
-    for _ in range(rng.randint(1, 3)):
-        slots = []
-        stack = [(doc, k) for k in ("materials", "textures", "images", "samplers", "accessors",
-                                    "bufferViews", "meshes", "nodes") if k in doc]
-        while stack:
-            c, k = stack.pop()
-            slots.append((c, k))
-            v = c[k]
-            items = v.items() if isinstance(v, dict) else enumerate(v) \
-                if isinstance(v, list) else ()
-            stack += [(v, kk) for kk, _ in items]
-        container, key = rng.choice(slots)
-        if isinstance(container, dict) and rng.random() < 0.2:
-            del container[key]
-        else:
-            container[key] = copy.deepcopy(rng.choice(ODD))
-    return doc
 
 
 FUZZ_CI = 40  # cases in CI; benchmarks/glb_fuzz.py runs more

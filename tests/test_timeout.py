@@ -167,16 +167,20 @@ def test_transparency_parts_change_no_pixel(renderer, mode, chunk_s):
 
 def test_pass_parts_cover_every_pixel_and_step_once_within_the_budget():
     """gpu.chunks.PassParts, whatever the measured times do to its scale: each pixel of the
-    rectangle in each step exactly once, one first part and one last, and each part estimated
-    within the budget of its moment unless it is the smallest unit (one pixel, one step)."""
+    rectangle in each step exactly once, one first part and one last; one step of each
+    rectangle within the budget it was chosen under (or twice the fixed cost, when that alone
+    fills it) unless it is one pixel; each part as many steps as the budget of its moment
+    holds."""
     import random
 
     rng = random.Random(25)
     for _ in range(300):
         rect = (rng.randint(0, 50), rng.randint(0, 50), rng.randint(1, 300), rng.randint(1, 200))
         steps = rng.choice([1, 2, 4, 7])
-        fixed, area = rng.choice([0.0, 1e-4, 1e-3]), rng.uniform(1e-3, 5)
-        pp = chunks.PassParts(rect, steps, fixed, area, 0.25)
+        fixed = rng.choice([0.0, 1e-4, 1e-3, 0.3])
+        meshes = [((rng.randint(0, 200), rng.randint(0, 150), rng.randint(0, 200),
+                    rng.randint(0, 150)), rng.uniform(0, 3)) for _ in range(rng.randint(1, 6))]
+        pp = chunks.PassParts(rect, steps, fixed, meshes, 0.25)
         cover = np.zeros((rect[3], rect[2], steps), int)
         seen = []
         for part in pp:
@@ -184,12 +188,15 @@ def test_pass_parts_cover_every_pixel_and_step_once_within_the_budget():
             x, y, w, h = part.rect
             j, e = part.steps or (0, steps)
             cover[y - rect[1]:y - rect[1] + h, x - rect[0]:x - rect[0] + w, j:e] += 1
-            est = (e - j) * (fixed + area * w * h / (rect[2] * rect[3]))
-            unit = (e - j == 1 or part.steps is None and steps == 1) and \
-                w <= pp.side and h <= pp.side
-            assert est <= budget * (1 + 1e-9) or unit, (part, est, budget)
+            unit = w * h == 1
+            est = pp._cost
+            per_step = est / (e - j)
+            if j == 0:  # a new rectangle: one step of it fits the budget it was chosen under
+                assert per_step <= max(budget, 2 * fixed) * (1 + 1e-9) or unit, (part, est)
+            # as many of its steps as the budget of the moment holds (at least one)
+            assert est <= max(budget, per_step) * (1 + 1e-9), (part, est, budget)
             seen.append(part)
-            pp.took(rng.uniform(0.01, 1.0))
+            pp.took(rng.uniform(0.01, 1.0) * est)
         assert (cover == 1).all()
         assert [p.first for p in seen].count(True) == 1 and seen[0].first
         assert [p.last for p in seen].count(True) == 1 and seen[-1].last

@@ -188,76 +188,131 @@ class Part:
 
 
 WHOLE = Part()
+MIN_SCALE = 0.25  # see PassParts.took
+PART_SHARE = 0.5  # a part aims at this share of chunk_s: its estimate is coarser than a chunk's
 SIDES = (64, 32, 16, 8, 4, 2, 1)  # tile sides a transparency pass may be cut into
 
 
 class PassParts:
     """The parts of a transparency pass over ``rect``: ``steps`` sequential steps (each draws
-    every transparent mesh once: ``fixed_s`` of vertices and setup wherever it is scissored,
-    and ``area_s`` spread over the rectangle).  Each pixel's result depends only on its own
-    fragments, in draw order, so the pass is cut into rectangles of tiles (one tile's steps
-    may be cut too, done before the next tile starts) and the image is that of one submit.
+    every transparent mesh once: ``fixed_s`` of vertices and setup wherever it is scissored, and
+    each mesh's ``(rect, area_s)``: the cost of its points, spread over its own screen
+    rectangle).  Each pixel's result depends only on its own fragments, in draw order, so the
+    pass is cut into rectangles: runs of 64-pixel tiles (whole rows of them where they fit),
+    a tile too costly alone into smaller squares of it, and a square too costly alone into runs
+    of its steps (done before the next square starts); the image is that of one submit.
     ``for part in parts: ...; parts.took(seconds)``, as :class:`Chunks`."""
 
-    def __init__(self, rect: Rect, steps: int, fixed_s: float, area_s: float,
-                 chunk_s: float) -> None:
-        self.rect, self.steps, self.fixed_s, self.area_s = rect, steps, fixed_s, area_s
-        self.chunk_s, self.scale, self.count = chunk_s, 1.0, 0
+    def __init__(self, rect: Rect, steps: int, fixed_s: float,
+                 meshes: list[tuple[Rect, float]], chunk_s: float) -> None:
+        self.rect, self.steps, self.fixed_s = rect, steps, fixed_s
+        self.chunk_s, self.scale, self.count = PART_SHARE * chunk_s, 1.0, 0
         self._cost = 0.0
-        pixels = max(rect[2] * rect[3], 1)
-        self.side = next((s for s in SIDES if fixed_s + area_s * s * s / pixels
-                          <= chunk_s), 1)
-        self._tile_s = area_s * self.side ** 2 / pixels  # one tile, one step
+        self.grid = _tile_costs(rect, meshes)  # each 64-pixel tile's points, one step
 
     @property
     def cost_s(self) -> float:
-        return self.steps * (self.fixed_s + self.area_s)
+        return self.steps * (self.fixed_s + float(self.grid.sum()))
 
     @property
     def single(self) -> bool:
         return self.cost_s <= self.chunk_s
 
     def took(self, seconds: float) -> None:
+        """The part just drawn took ``seconds``: scale the estimate of the next ones (never
+        below MIN_SCALE: parts over-estimated so far, an empty corner of a mesh's rectangle,
+        make the next ones at most 1/MIN_SCALE times larger)."""
         if self._cost > 0:
-            ratio = min(max(seconds / self._cost, 1e-3), 1e3)
-            self.scale = ratio if self.count == 1 else math.sqrt(self.scale * ratio)
+            ratio = min(max(seconds / self._cost, MIN_SCALE), 1e3)
+            # up at once (the next part is in as dense a region), down by halves in log
+            up = self.count == 1 or ratio > self.scale
+            self.scale = ratio if up else math.sqrt(self.scale * ratio)
+
+    def _room(self) -> float:
+        """What the points of one step of the next part may cost (at least the fixed cost:
+        when that alone fills a chunk, cutting the points finer gains nothing)."""
+        budget = self.chunk_s / self.scale
+        return max(budget - self.fixed_s, self.fixed_s)
 
     def __iter__(self) -> Iterator[Part]:
-        x, y, w, h = self.rect
-        s = self.side
-        cols, rows = -(-w // s), -(-h // s)
-        t, total = 0, cols * rows
-        while t < total:
-            budget = self.chunk_s / self.scale
-            row, col = divmod(t, cols)
-            per_tile = self.steps * self._tile_s
-            k = max(1, math.floor((budget / self.steps - self.fixed_s) / self._tile_s)
-                    if self._tile_s > 0 else total)
-            if self.steps > 1 and self.steps * (self.fixed_s + self._tile_s) > budget:
-                t += 1
-                yield from self._steps((x + col * s, y + row * s, s, s), budget, t >= total)
+        g, (rows, cols) = self.grid, self.grid.shape
+        x, y = self.rect[:2]
+        r = 0
+        while r < rows:
+            n, acc = 0, 0.0
+            while r + n < rows and acc + g[r + n].sum() <= self._room():
+                acc += float(g[r + n].sum())
+                n += 1
+            if n:  # whole rows of tiles
+                yield from self._runs((x, y + r * TILE, cols * TILE, n * TILE), acc,
+                                      r + n == rows)
+                r += n
                 continue
-            if col == 0 and k >= cols:  # whole rows of tiles
-                n = min(k // cols, rows - row)
-                r, used = (x, y + row * s, cols * s, n * s), n * cols
-            else:
-                n = min(k, cols - col)
-                r, used = (x + col * s, y + row * s, n * s, s), n
-            self._cost = self.steps * self.fixed_s + used * per_tile
-            t += used
-            yield self._part(_clip(r, self.rect), None, t >= total)
+            c = 0
+            while c < cols:
+                n, acc = 0, 0.0
+                while c + n < cols and acc + g[r, c + n] <= self._room():
+                    acc += float(g[r, c + n])
+                    n += 1
+                tile = (x + c * TILE, y + r * TILE, max(n, 1) * TILE, TILE)
+                end = r == rows - 1 and c + max(n, 1) == cols
+                if n:
+                    yield from self._runs(tile, acc, end)
+                else:
+                    yield from self._squares(tile, float(g[r, c]), end)
+                c += max(n, 1)
+            r += 1
 
-    def _steps(self, tile: Rect, budget: float, last_tile: bool) -> Iterator[Part]:
-        """One tile, its steps cut into runs within ``budget``."""
-        j = 0
-        while j < self.steps:
-            n = max(1, math.floor(budget / (self.fixed_s + self._tile_s)))
-            end = min(j + n, self.steps)
-            self._cost = (end - j) * (self.fixed_s + self._tile_s)
-            yield self._part(_clip(tile, self.rect), (j, end), last_tile and end == self.steps)
-            j, budget = end, self.chunk_s / self.scale
+    def _squares(self, tile: Rect, cost: float, last: bool) -> Iterator[Part]:
+        """A rectangle too costly for one step alone (its cost spread evenly): squares of it,
+        each cut again while it is still too costly at its moment, down to a pixel."""
+        x, y, w, h = _clip(tile, self.rect)
+        per_pixel = cost / max(w * h, 1)
+        side = next((s for s in SIDES if s < max(w, h) and per_pixel * s * s <= self._room()),
+                    1)
+        for j in range(0, h, side):
+            for i in range(0, w, side):
+                sq = (x + i, y + j, min(side, w - i), min(side, h - j))
+                end = last and j + side >= h and i + side >= w
+                sq_cost = per_pixel * sq[2] * sq[3]
+                if sq_cost <= self._room() or sq[2] * sq[3] <= 1:
+                    yield from self._runs(sq, sq_cost, end)
+                else:
+                    yield from self._squares(sq, sq_cost, end)
+
+    def _runs(self, rect: Rect, cost: float, last: bool) -> Iterator[Part]:
+        """``rect``'s steps, as many a part as the budget of its moment holds; all of them
+        before the next rectangle starts (a peel layer reads the one before it)."""
+        k = 0
+        while k < self.steps:
+            step = self.fixed_s + cost
+            n = self.steps if step <= 0 else max(1, math.floor(self.chunk_s / self.scale / step))
+            stop = min(k + n, self.steps)
+            self._cost = (stop - k) * (self.fixed_s + cost)
+            whole = k == 0 and stop == self.steps
+            yield self._part(rect, None if whole else (k, stop), last and stop == self.steps)
+            k = stop
 
     def _part(self, rect: Rect, steps: tuple[int, int] | None, last: bool) -> Part:
         first = self.count == 0
         self.count += 1
-        return Part(rect, steps, first, last)
+        return Part(_clip(rect, self.rect), steps, first, last)
+
+
+def _tile_costs(rect: Rect, meshes: list[tuple[Rect, float]]):
+    """(rows, cols) of the 64-pixel tiles over ``rect``: each tile's share of the meshes'
+    point costs, each mesh's spread evenly over its own rectangle."""
+    import numpy as np
+
+    x, y, w, h = rect
+    cols, rows = max(-(-w // TILE), 1), max(-(-h // TILE), 1)
+    tx = x + TILE * np.arange(cols)
+    ty = y + TILE * np.arange(rows)
+    grid = np.zeros((rows, cols))
+    for (mx, my, mw, mh), cost in meshes:
+        if mw <= 0 or mh <= 0 or cost <= 0:
+            continue
+        ox = np.clip(np.minimum(tx + TILE, min(mx + mw, x + w)) - np.maximum(tx, mx), 0, None)
+        oy = np.clip(np.minimum(ty + TILE, min(my + mh, y + h)) - np.maximum(ty, my), 0, None)
+        grid += np.outer(oy, ox) * (cost / (mw * mh))
+    return grid

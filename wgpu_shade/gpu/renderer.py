@@ -36,7 +36,7 @@ from ..assets import images, spectra, textures
 from ..assets.cache import LruCache, MiB
 from ..image import Image
 from ..plan import Plan
-from ..plan.cost import draw_s
+from ..plan.cost import draw_parts_s, draw_s
 from ..scene import Scene, SceneError
 from . import bindings, readback, shaders
 from . import device as gpu
@@ -354,16 +354,18 @@ class Renderer:
     @staticmethod
     def _parts(frame: Frame, tpass: TransparencyPass, chunk_s: float) -> PassParts | None:
         """The transparency pass's parts, None if it is estimated under ``chunk_s``: each step
-        draws the transparent meshes once (plan.cost: their triangles wherever the part is,
-        their pixels spread over the pass's rectangle), times the pass's cost factor."""
+        draws the transparent meshes once (plan.cost.draw_parts_s: their vertices and setup
+        wherever the part is, their points spread over the pass's rectangle), times the pass's
+        cost factor."""
         which = frame.transparent
-        tris = frame.triangles()[which]
         rects = frame.screen_rects(which)
-        fixed = tpass.cost_factor * float(np.sum(draw_s(frame.scene, 0, tris, 1)))
-        area = tpass.cost_factor * float(np.sum(draw_s(frame.scene, rects[:, 2] * rects[:, 3],
-                                                       np.zeros_like(tris), 1)))
+        fixed, area = draw_parts_s(frame.scene, rects[:, 2] * rects[:, 3],
+                                   frame.triangles()[which], 1)
+        k = tpass.cost_factor
         rect = frame.transparent_rect()
-        parts = PassParts(rect, tpass.steps(frame), fixed, area, chunk_s)
+        parts = PassParts(rect, tpass.steps(frame), k * float(np.sum(fixed)),
+                          list(zip(map(tuple, rects.tolist()), (k * area).tolist(),
+                                   strict=True)), chunk_s)
         return None if parts.single or rect[2] * rect[3] == 0 else parts
 
     def _in_parts(self, frame: Frame, tpass: TransparencyPass, parts: PassParts,

@@ -38,10 +38,18 @@ def point_s(scene: Scene) -> float:
 
 def draw_s(scene: Scene, pixels: float, triangles: int, samples: int) -> float:
     """One mesh's draw: ``triangles`` over ``pixels`` of the screen, ``samples`` a pixel."""
+    fixed, area = draw_parts_s(scene, pixels, triangles, samples)
+    return fixed + area
+
+
+def draw_parts_s(scene: Scene, pixels: float, triangles: int, samples: int) -> tuple:
+    """:func:`draw_s` as (what the draw costs wherever it is scissored: its vertices and
+    triangle setup, vertex lighting included; what its points cost, which a scissor rectangle
+    cuts in proportion to its area)."""
     lit = point_s(scene)
     points = pixels + triangles * (TRIANGLE_POINTS[0] + TRIANGLE_POINTS[1] * (samples - 1))
     vertex = 0.0
     if scene.render.shading != "phong":  # lit per vertex; a point then only interpolates
         vertex = triangles * (3 if scene.render.shading == "flat" else 1) * VERTEX_LIT * lit
         lit = POINT_S
-    return triangles * TRIANGLE_S + vertex + points * lit
+    return triangles * TRIANGLE_S + vertex, points * lit
