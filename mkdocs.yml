@@ -104,6 +104,7 @@ nav:
       - Spectral colour: benchmarks/spectral.md
       - Service throughput: benchmarks/service.md
       - Differential soak: benchmarks/soak.md
+      - "Hardening: after a 504, refusals, the fuzzer": benchmarks/hardening.md
   - Reference:
       - Python API: reference/api.md
       - batch: reference/batch.md
