@@ -3,7 +3,9 @@ copies of examples/meshes/AlphaBlendModeTest.glb (wgpu_shade.testing.fuzz), each
 rendered; counts the replies by status, the device resets, the distinct error texts and any
 text that shows Python's internals.
 
-    python benchmarks/glb_fuzz.py --cases 1000 [--seed 25] [--out FILE]   (results: docs/benchmarks/hardening.md)
+    python benchmarks/glb_fuzz.py --cases 1000 [--seed 25] [--out FILE]
+
+Results: docs/benchmarks/hardening.md.
 """
 
 from __future__ import annotations
