@@ -11,7 +11,9 @@ heavy shading) is drawn alone, once for each rectangle of 64×64-pixel tiles (ll
 screen rectangle, scissored to it.  What goes in a chunk comes from the plan's cost estimate
 (plan.cost), scaled by how long the chunks so far took against their estimate.  The first chunk
 clears; the others load what the ones before them drew; MSAA is resolved after the last: the
-chunks change no pixel (each pixel sees the same fragments in the same order)."""
+chunks change no pixel (each pixel sees the same fragments in the same order).  The
+transparency passes are cut the same way, into :class:`PassParts` (rectangles, and a peel's
+layers in runs)."""
 
 from __future__ import annotations
 
