@@ -28,7 +28,7 @@ from wgpu_shade.testing.fuzz import mutate, read_glb, write_glb
 
 from .conftest import ADAPTER
 from .test_http import cli_server
-from .test_service import ThreadServer, metrics
+from .test_service import ThreadServer, device_resets, multipart
 
 GLB = Path(__file__).parents[1] / "examples" / "meshes" / "AlphaBlendModeTest.glb"
 SMALL = {"render": {"width": 24, "height": 24}, "lights": [{"position": [1, 1, 2, 0]}]}
@@ -37,11 +37,6 @@ INTERNALS = re.compile(r"https?://|0x[0-9a-f]{4,}|Traceback|NoneType|numpy\.|pyd
                        r"\[type=|sys\.\w|Plugin\.|No module named|object has no attribute|"
                        r"\b(?:TypeError|KeyError|IndexError|AttributeError|ValueError)\b")
 HEADER = {"X-Wgpu-Shade": "1"}
-
-
-def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
-    return {"data": {"scene": json.dumps(scene)}, "headers": HEADER,
-            "files": [("files", (n, d, "application/octet-stream")) for n, d in files.items()]}
 
 
 @pytest.fixture(scope="module")
@@ -55,10 +50,6 @@ def server():
 def client(server):
     with server.client() as c:
         yield c
-
-
-def _resets(c: httpx.Client) -> float:
-    return metrics(c)["wgpu_shade_device_resets_total"]
 
 
 # -- item 2: limits before work ---------------------------------------------------------------
@@ -131,14 +122,14 @@ def test_a_texture_that_is_not_an_image_is_a_422_without_a_reset(client, rendere
     doc, rest = read_glb(GLB.read_bytes())
     for bad in ("x", 3, [1, 2]):
         doc["materials"][4]["pbrMetallicRoughness"]["baseColorTexture"] = bad
-        before = _resets(client)
-        r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "m.glb"}]},
+        before = device_resets(client)
+        r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "m.glb"}]},
                                                 {"m.glb": write_glb(doc, rest)}))
         assert r.status_code == 422, r.text
         detail = r.json()["detail"]
         assert "m.glb" in detail and "baseColorTexture" in detail, detail
         assert not INTERNALS.search(detail), detail
-        assert _resets(client) == before
+        assert device_resets(client) == before
 
 
 FUZZ_CI = 40  # cases in CI; benchmarks/glb_fuzz.py runs more
@@ -159,14 +150,14 @@ def test_glb_fuzzer_library_raises_only_scene_errors(renderer, tmp_path):
 def test_glb_fuzzer_service_no_5xx_no_reset_no_internals(client):
     doc, rest = read_glb(GLB.read_bytes())
     rng = random.Random(2025)
-    before = _resets(client)
+    before = device_resets(client)
     for k in range(FUZZ_CI):
-        r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "m.glb"}]},
+        r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "m.glb"}]},
                                                 {"m.glb": write_glb(mutate(doc, rng), rest)}))
         assert r.status_code in (200, 422), (k, r.status_code, r.text)
         if r.status_code == 422:
             assert not INTERNALS.search(r.json()["detail"]), (k, r.json()["detail"])
-    assert _resets(client) == before
+    assert device_resets(client) == before
 
 
 # -- item 7: error texts ------------------------------------------------------------------------
@@ -204,7 +195,7 @@ def test_service_error_texts_carry_no_internals(client):
     assert r.status_code == 400 and not INTERNALS.search(r.json()["detail"]), r.text
     scene = {**SMALL, "materials": {"t": {"diffuse_texture": "t.png"}},
              "meshes": [{"primitive": "plane", "material": "t"}]}
-    r = client.post("/render", **_multipart(scene, {"t.png": _ztxt_png()}))
+    r = client.post("/render", **multipart(scene, {"t.png": _ztxt_png()}))
     assert r.status_code in (200, 422), r.text
     if r.status_code == 422:
         assert "t.png" in r.json()["detail"] and not INTERNALS.search(r.json()["detail"]), r.text

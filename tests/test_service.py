@@ -113,6 +113,10 @@ def metrics(c: httpx.Client) -> dict[str, float]:
                                                     re.M)}
 
 
+def device_resets(c: httpx.Client) -> float:
+    return metrics(c)["wgpu_shade_device_resets_total"]
+
+
 def decode(r: httpx.Response) -> np.ndarray:
     assert r.status_code == 200, r.text
     return np.asarray(PILImage.open(io.BytesIO(r.content)))
@@ -222,7 +226,9 @@ UPLOADS = {
 }
 
 
-def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
+def multipart(scene: dict, files: dict[str, bytes]) -> dict:
+    """A /render request's keywords: the scene and its uploads, with the header an open server
+    asks of multipart bodies (service/auth.py)."""
     return {"data": {"scene": json.dumps(scene)}, "headers": {"X-Wgpu-Shade": "1"},
             "files": [("files", (n, d, "application/octet-stream")) for n, d in files.items()]}
 
@@ -232,7 +238,7 @@ def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
 def test_uploaded_mesh_files(client, renderer, tmp_path, names):
     files = {n: UPLOADS[n] for n in names}
     scene = {**SMALL, "meshes": [{"file": names[0], "transform": {"rotate": [30, 1, 1, 0]}}]}
-    r = client.post("/render", **_multipart(scene, files))
+    r = client.post("/render", **multipart(scene, files))
     for n, d in files.items():
         (tmp_path / n).write_bytes(d)
     assert np.array_equal(decode(r), renderer.render(Scene.parse(scene, base_dir=tmp_path)).color)
@@ -255,7 +261,7 @@ def test_uploaded_textures(client, renderer, tmp_path):
     for n, d in files.items():
         (tmp_path / n).write_bytes(d)
     for scene in (via_mtl, via_scene):
-        r = client.post("/render", **_multipart(scene, files))
+        r = client.post("/render", **multipart(scene, files))
         assert r.status_code == 200, r.text
         want = renderer.render(Scene.parse(scene, base_dir=tmp_path)).color
         assert np.array_equal(decode(r), want)
@@ -271,7 +277,7 @@ def test_texture_must_be_an_uploaded_image(client, name):
              {"materials": {"m": {"diffuse_texture": name}}, "meshes": [{"file": "quad.obj"}]}),
             ("meshes.0.material.alpha_texture",
              {"meshes": [{"file": "quad.obj", "material": {"alpha_texture": name}}]})):
-        r = client.post("/render", **_multipart({**SMALL, **scene}, files))
+        r = client.post("/render", **multipart({**SMALL, **scene}, files))
         assert r.status_code == 422 and where in r.json()["detail"], r.text
 
 
@@ -285,7 +291,7 @@ def _ies_scene(name: str) -> dict:
 
 def test_uploaded_ies_distribution(client, renderer, tmp_path):
     """An uploaded .ies file shapes the light as in the API."""
-    r = client.post("/render", **_multipart(_ies_scene("lamp.ies"), {"lamp.ies": IES}))
+    r = client.post("/render", **multipart(_ies_scene("lamp.ies"), {"lamp.ies": IES}))
     (tmp_path / "lamp.ies").write_bytes(IES)
     want = renderer.render(Scene.parse(_ies_scene("lamp.ies"), base_dir=tmp_path)).color
     assert np.array_equal(decode(r), want) and want[..., :3].max() > 50
@@ -296,7 +302,7 @@ def test_uploaded_ies_distribution(client, renderer, tmp_path):
 def test_ies_must_be_an_uploaded_file(client, name):
     """A server path (or anything not uploaded) in distribution.ies is a 422, never opened."""
     files = {"lamp.ies": IES, "box.obj": OBJ}
-    r = client.post("/render", **_multipart(_ies_scene(name), files))
+    r = client.post("/render", **multipart(_ies_scene(name), files))
     assert r.status_code == 422 and "lights.0.distribution.ies" in r.json()["detail"], r.text
     r = client.post("/render", json=_ies_scene(name))
     assert r.status_code == 422 and "lights.0.distribution.ies" in r.json()["detail"], r.text
@@ -305,7 +311,7 @@ def test_ies_must_be_an_uploaded_file(client, name):
 @pytest.mark.parametrize("name", ["/etc/hostname", "../box.obj", "sub/box.obj", "sub\\box.obj",
                                   "..", "missing.obj", "box.mtl", "~/box.obj"])
 def test_file_must_be_an_uploaded_name(client, name):
-    r = client.post("/render", **_multipart({"meshes": [{"file": name}]}, {"box.obj": OBJ}))
+    r = client.post("/render", **multipart({"meshes": [{"file": name}]}, {"box.obj": OBJ}))
     assert r.status_code == 422 and "meshes.0.file" in r.json()["detail"], r.text
     r = client.post("/render", json={"meshes": [{"file": name}]})  # JSON: no uploads at all
     assert r.status_code == 422 and "meshes.0.file" in r.json()["detail"]
@@ -315,7 +321,7 @@ def test_no_base_dir_and_bad_upload_names(client):
     r = client.post("/render", json={"base_dir": "/etc", "meshes": [{"primitive": "cube"}]})
     assert r.status_code == 422 and "base_dir" in r.json()["detail"]
     for bad in ("../box.obj", "/tmp/box.obj", ".hidden.obj", "box.exe", "a b.obj"):
-        r = client.post("/render", **_multipart({"meshes": [{"file": "box.obj"}]}, {bad: OBJ}))
+        r = client.post("/render", **multipart({"meshes": [{"file": "box.obj"}]}, {bad: OBJ}))
         assert r.status_code == 422 and "uploaded file name" in r.json()["detail"], bad
     r = client.post("/render", files=[("files", ("box.obj", OBJ))],
                     headers={"X-Wgpu-Shade": "1"})
@@ -360,7 +366,7 @@ def test_uploads_cannot_reach_other_files(client, tmp_path):
                             ({"box.obj": OBJ, "box.mtl": mtl}, "box.obj"),
                             ({"x.ply": ply}, "x.ply"), ({"x.glb": glb}, "x.glb"),
                             ({"x.gltf": gltf}, "x.gltf")):
-            r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": mesh}]}, files))
+            r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": mesh}]}, files))
             assert r.status_code in (200, 422), r.text
     finally:
         watching.clear()
@@ -402,10 +408,10 @@ def test_body_and_upload_limits(client):
         r = client.post("/render", content=content, headers={"content-type": "application/json"})
         assert r.status_code == 413 and r.json()["limit"] == "max_body_bytes", r.text
     many = {f"m{i}.stl": UPLOADS["ball.stl"][:100] for i in range(4)}
-    r = client.post("/render", **_multipart(SMALL, many))
+    r = client.post("/render", **multipart(SMALL, many))
     assert r.status_code == 413 and r.json()["limit"] == "max_upload_files"
     heavy = {"a.stl": b"\0" * (200 << 10), "b.stl": b"\0" * (100 << 10)}
-    r = client.post("/render", **_multipart(SMALL, heavy))
+    r = client.post("/render", **multipart(SMALL, heavy))
     assert r.status_code == 413 and r.json()["limit"] == "max_upload_bytes"
     assert client.post("/render", json=SMALL).status_code == 200
 
@@ -451,7 +457,7 @@ def test_broken_uploads_and_bad_format(client):
     for name, data in (("bad.stl", b"solid x\nfacet normal nonsense\n"), ("bad.obj", b"v 1 2\n"),
                        ("bad.ply", b"ply\nformat ascii 1.0\nelement vertex 3\n"),
                        ("bad.glb", b"glTF\x02\0\0\0garbage")):
-        r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": name}]},
+        r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": name}]},
                                                 {name: data}))
         assert r.status_code == 422 and name in r.json()["detail"], r.text
     r = client.post("/render", json=SMALL, params={"format": "gif"})

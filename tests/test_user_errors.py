@@ -15,7 +15,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import httpx
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -26,7 +25,7 @@ from wgpu_shade import Scene, SceneError
 from wgpu_shade.service import ServiceConfig
 
 from .conftest import ADAPTER  # noqa: F401  (the server's renderer uses the test adapter)
-from .test_service import ThreadServer, metrics
+from .test_service import ThreadServer, device_resets, multipart
 
 DATA = Path(__file__).parent / "data"
 GLTF = json.loads((DATA / "khr_lights.gltf").read_text())
@@ -56,11 +55,6 @@ KHR_REPROS = {
 }
 
 
-def _multipart(scene: dict, files: dict[str, bytes]) -> dict:
-    return {"data": {"scene": json.dumps(scene)}, "headers": {"X-Wgpu-Shade": "1"},
-            "files": [("files", (n, d, "application/octet-stream")) for n, d in files.items()]}
-
-
 @pytest.fixture(scope="module")
 def server():
     from wgpu_shade import Renderer
@@ -74,10 +68,6 @@ def server():
 def client(server):
     with server.client() as c:
         yield c
-
-
-def _resets(c: httpx.Client) -> float:
-    return metrics(c)["wgpu_shade_device_resets_total"]
 
 
 # -- item 5: malformed KHR lights ------------------------------------------------------------
@@ -96,14 +86,14 @@ def test_malformed_khr_light_is_a_scene_error(renderer, tmp_path, case):
 @pytest.mark.parametrize("case", KHR_REPROS)
 def test_malformed_khr_light_is_a_422_without_a_device_reset(client, case):
     mutate, field = KHR_REPROS[case]
-    before = _resets(client)
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "lights.gltf"}]},
+    before = device_resets(client)
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "lights.gltf"}]},
                                             {"lights.gltf": _doc(mutate)}))
     assert r.status_code == 422, r.text
     detail = r.json()["detail"]
     assert "meshes.0.file" in detail and "lights.gltf" in detail and field in detail, detail
     assert not LEAKS.search(detail), detail
-    assert _resets(client) == before
+    assert device_resets(client) == before
 
 
 # mutations of tests/data/khr_lights.gltf: a JSON slot (any depth, the buffer included) set to
@@ -169,13 +159,13 @@ def test_mutated_khr_gltf_library_raises_only_scene_errors(renderer, data):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=mutated_gltf())
 def test_mutated_khr_gltf_service_no_5xx_no_device_reset(client, data):
-    before = _resets(client)
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "lights.gltf"}]},
+    before = device_resets(client)
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "lights.gltf"}]},
                                             {"lights.gltf": data}))
     assert r.status_code in (200, 422), (r.status_code, r.text)
     if r.status_code == 422:
         assert "meshes.0" in r.json()["detail"] and not LEAKS.search(r.json()["detail"]), r.text
-    assert _resets(client) == before
+    assert device_resets(client) == before
 
 
 # -- item 6: the limits count a file's lights and materials -----------------------------------
@@ -191,7 +181,7 @@ def _many_lights(n: int) -> bytes:
 def test_file_lights_count_against_max_lights(client, renderer, tmp_path):
     """The issue's repro: 100 point lights in the glTF, max_lights = 64 (the default)."""
     assert ServiceConfig().max_lights == 64
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "many.gltf"}]},
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "many.gltf"}]},
                                             {"many.gltf": _many_lights(100)}))
     assert r.status_code == 422, (r.status_code, r.headers.get("x-shader-variant"))
     body = r.json()
@@ -201,7 +191,7 @@ def test_file_lights_count_against_max_lights(client, renderer, tmp_path):
     # within the limit it renders, as the library does
     files = {"some.gltf": _many_lights(10)}
     scene = {**SMALL, "meshes": [{"file": "some.gltf"}]}
-    r = client.post("/render", **_multipart(scene, files))
+    r = client.post("/render", **multipart(scene, files))
     assert r.status_code == 200 and "-L14-" in r.headers["x-shader-variant"]
     (tmp_path / "some.gltf").write_bytes(files["some.gltf"])
     want = renderer.render(Scene.parse(scene, base_dir=tmp_path)).color
@@ -220,12 +210,12 @@ def _obj_with_materials(n: int) -> tuple[bytes, bytes]:
 def test_file_materials_count_against_max_meshes(client):
     """An OBJ with 5 MTL materials becomes 5 meshes: over max_meshes = 4 of this server."""
     obj, mtl = _obj_with_materials(5)
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "parts.obj"}]},
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "parts.obj"}]},
                                             {"parts.obj": obj, "parts.mtl": mtl}))
     assert r.status_code == 422 and r.json()["limit"] == "max_meshes", r.text
     assert r.json()["value"] == 5
     obj, mtl = _obj_with_materials(4)
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "parts.obj"}]},
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "parts.obj"}]},
                                             {"parts.obj": obj, "parts.mtl": mtl}))
     assert r.status_code == 200, r.text
 
@@ -286,14 +276,14 @@ def no_charset_normalizer(monkeypatch):
 @pytest.mark.parametrize("case", LEAK_CASES)
 def test_error_texts_name_the_upload_not_the_server(client, no_charset_normalizer, case):
     scene, files, names = LEAK_CASES[case]
-    before = _resets(client)
-    r = client.post("/render", **_multipart(scene, files))
+    before = device_resets(client)
+    r = client.post("/render", **multipart(scene, files))
     assert r.status_code == 422, (r.status_code, r.text)
     detail = r.json()["detail"]
     assert not LEAKS.search(detail), detail
     for name in names:
         assert name in detail, (name, detail)
-    assert _resets(client) == before
+    assert device_resets(client) == before
 
 
 def test_library_texts_name_the_file_as_given(tmp_path, no_charset_normalizer, renderer):
@@ -343,7 +333,7 @@ def test_obj_indices_in_range_still_render(tmp_path, renderer):
 
 
 def test_obj_index_0_is_a_422(client):
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "zero.obj"}]},
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "zero.obj"}]},
                                             {"zero.obj": TRI_OBJ + b"f 0 1 2\n"}))
     assert r.status_code == 422, r.text
     detail = r.json()["detail"]
@@ -389,13 +379,13 @@ def test_broken_embedded_texture_is_a_scene_error(tmp_path, renderer):
 
 
 def test_broken_embedded_texture_is_a_422_without_a_device_reset(client):
-    before = _resets(client)
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "broken.gltf"}]},
+    before = device_resets(client)
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "broken.gltf"}]},
                                             {"broken.gltf": _textured_gltf(True)}))
     assert r.status_code == 422, r.text
     assert "broken.gltf" in r.json()["detail"] and not LEAKS.search(r.json()["detail"])
-    assert _resets(client) == before
-    r = client.post("/render", **_multipart({**SMALL, "meshes": [{"file": "ok.gltf"}]},
+    assert device_resets(client) == before
+    r = client.post("/render", **multipart({**SMALL, "meshes": [{"file": "ok.gltf"}]},
                                             {"ok.gltf": _textured_gltf(False)}))
     assert r.status_code == 200, r.text
 

@@ -23,6 +23,8 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+import numpy as np
+
 TILE = 64  # pixels: llvmpipe's tile size, so rectangles lie on its tiles
 CHUNK_S = 0.25  # default: what a chunk aims to take
 BIG = 0.25  # a triangle estimated over this share of a chunk: its mesh goes by rectangles
@@ -304,8 +306,6 @@ class PassParts:
 def _tile_costs(rect: Rect, meshes: list[tuple[Rect, float]]):
     """(rows, cols) of the 64-pixel tiles over ``rect``: each tile's share of the meshes'
     point costs, each mesh's spread evenly over its own rectangle."""
-    import numpy as np
-
     x, y, w, h = rect
     cols, rows = max(-(-w // TILE), 1), max(-(-h // TILE), 1)
     tx = x + TILE * np.arange(cols)

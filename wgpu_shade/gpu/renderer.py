@@ -355,8 +355,8 @@ class Renderer:
     def _parts(frame: Frame, tpass: TransparencyPass, chunk_s: float) -> PassParts | None:
         """The transparency pass's parts, None if it is estimated under ``chunk_s``: each step
         draws the transparent meshes once (plan.cost.draw_parts_s: their vertices and setup
-        wherever the part is, their points spread over the pass's rectangle), times the pass's
-        cost factor."""
+        wherever the part is, each mesh's points spread over its own screen rectangle), times
+        the pass's cost factor."""
         which = frame.transparent
         rects = frame.screen_rects(which)
         fixed, area = draw_parts_s(frame.scene, rects[:, 2] * rects[:, 3],

@@ -21,9 +21,9 @@ INTERPOLATIONS = ("perspective", "screen")  # render.interpolation
 # render.interpolation = screen, on every clipped triangle: the vertex stage hands on each
 # perspective varying A times the clip w, and w; A·w and w are linear in clip space, so the
 # clipper's new vertices get them right, and their perspective-correct quotient at a fragment
-# is linear in the window (Σ b·A/w·w / Σ b/w·w... = Σ b·A over window barycentrics b): the
-# Vulkan rule for NoPerspective outputs, kept by any clipper.  (lavapipe's own linear
-# interpolation loses most of a triangle its clipper cut at a side of the frame.)
+# is Σ b·A over the window barycentrics b, linear in the window: the Vulkan rule for
+# NoPerspective outputs, kept by any clipper.  (lavapipe's own linear interpolation loses most
+# of a triangle its clipper cut at a side of the frame.)
 SCREEN_SUFFIX = "_screen"
 _STRUCT = re.compile(r"struct (\w+Out) \{\n(.*?)\n\}", re.S)
 _FIELD = re.compile(r"^\s*(@[^:]*?)\s*(\w+): ([\w<>]+),", re.M)

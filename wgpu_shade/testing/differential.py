@@ -146,7 +146,6 @@ def next_step(rng: random.Random, scene: Scene, sliding: bool = False) -> Step:
                "add_mesh": lambda: json.dumps(scenes.mesh(rng, list(scene.materials)))
                }.get(name, lambda: "")()
         return Step(inplace=(name, arg))
-    d = scene.model_dump(mode="json", exclude_unset=True)
     if kind == "slider":
         return Step(scene.update(_slider(rng, scene)).model_dump_json(exclude_unset=True))
     if kind == "option":
@@ -154,6 +153,7 @@ def next_step(rng: random.Random, scene: Scene, sliding: bool = False) -> Step:
             return Step(scene.update(_option(rng, scene)).model_dump_json(exclude_unset=True))
         except ValueError:  # (an option the scene's others refuse: a slider instead)
             return Step(scene.update(_slider(rng, scene)).model_dump_json(exclude_unset=True))
+    d = scene.model_dump(mode="json", exclude_unset=True)
     if kind == "add":
         d["lights"] = d.get("lights", [])[:7] + [scenes.light(rng)]
     elif d.get("lights"):
@@ -170,26 +170,28 @@ def segment(seed: int, index: int, steps: int = STEPS_PER_SEGMENT) -> Iterator[S
     scene = Scene.parse(text)
     for _ in range(steps - 1):
         step = next_step(rng, scene, sliding=index % 3 == 2)
-        if step.scene is not None:
-            scene = Scene.parse(step.scene)
-        else:
-            scene = scene.model_copy(deep=True)
-            IN_PLACE[step.inplace[0]](scene, step.inplace[1])
+        scene = applied(step, scene)
         yield step
 
 
 def texts(steps: list[Step]) -> list[str]:
     """Each step's scene as JSON text, the in-place edits applied (what a front end that takes
     JSON, the service or a batch, is sent for the same sequence)."""
-    out, scene = [], None
+    out, scene = [], Scene()
     for step in steps:
-        if step.scene is not None:
-            scene = Scene.parse(step.scene)
-        else:
-            scene = (scene or Scene()).model_copy(deep=True)
-            IN_PLACE[step.inplace[0]](scene, step.inplace[1])
+        scene = applied(step, scene)
         out.append(scene.model_dump_json(exclude_unset=True))
     return out
+
+
+def applied(step: Step, scene: Scene) -> Scene:
+    """The scene after ``step``: its own, or a copy of ``scene`` with the in-place edit made
+    (``scene`` itself stays as it was)."""
+    if step.scene is not None:
+        return Scene.parse(step.scene)
+    edited = scene.model_copy(deep=True)
+    IN_PLACE[step.inplace[0]](edited, step.inplace[1])
+    return edited
 
 
 # -- running ----------------------------------------------------------------------------------

@@ -10,7 +10,10 @@ from __future__ import annotations
 import random
 from pathlib import Path
 
+import numpy as np
+
 from ..scene import ATTENUATION_FORMS, TRANSPARENCY_MODES
+from ..scene.transforms import look_at
 
 MAX_SIDE = 64  # image width / height
 PRIMITIVES = {"sphere": (0, 2), "torus": (1, 2), "cube": (0, 1), "plane": (0, 2)}  # subdivisions
@@ -169,8 +172,4 @@ def camera_to_world(eye: list[float], center: tuple = (0.0, 0.0, 0.0),
                     up: tuple = (0.0, 1.0, 0.0)) -> list[list[float]]:
     """The inverse of the look-at view matrix: a mesh with this transform, written in eye
     coordinates, stays where it was written relative to the camera."""
-    import numpy as np
-
-    from ..scene.transforms import look_at
-
     return np.linalg.inv(look_at(eye, center, up)).round(12).tolist()
