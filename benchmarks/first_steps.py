@@ -1,6 +1,6 @@
 """What the first-steps defaults and the new outputs cost (docs/guides/first-steps.md):
 
-* the fitted camera's bounds: ``api.prepare`` of a bare mesh file scene (fitted camera and
+* the fitted camera's bounds: ``api.expand`` of a bare mesh file scene (fitted camera and
   headlight) against the same scene with its camera and lights written out, interleaved;
 * each output format's encode time and file size for one 512 x 512 render.
 
@@ -18,7 +18,7 @@ from pathlib import Path
 import trimesh
 
 from wgpu_shade import Renderer
-from wgpu_shade.api import prepare, resolved
+from wgpu_shade.api import expand, resolved
 from wgpu_shade.assets import framing
 from wgpu_shade.encode import FORMATS, encode
 
@@ -42,13 +42,13 @@ def bounds_cost(folder: Path, triangles: int, repeats: int) -> None:
     mesh.export(path)
     bare = {"meshes": [{"file": str(path)}]}
     written = resolved(bare).model_dump(mode="json", exclude={"base_dir"}, exclude_none=True)
-    prepare(bare), prepare(written)  # the file loaded once (the loaders' caches) before timing
+    expand(bare), expand(written)  # the file loaded once (the loaders' caches) before timing
     a, b, c = [], [], []
     for _ in range(repeats):  # interleaved: the machine's load hits both alike
         framing._file_box.cache_clear()
-        c.append(_median_ms(lambda: prepare(bare), 1))  # the file's box computed
-        a.append(_median_ms(lambda: prepare(bare), 1))  # the box kept
-        b.append(_median_ms(lambda: prepare(written), 1))
+        c.append(_median_ms(lambda: expand(bare), 1))  # the file's box computed
+        a.append(_median_ms(lambda: expand(bare), 1))  # the box kept
+        b.append(_median_ms(lambda: expand(written), 1))
     mc, ma, mb = (statistics.median(x) for x in (c, a, b))
     print(f"prepare, {len(mesh.faces)} triangles: bare (fitted camera + headlight) {mc:.1f} ms "
           f"with the file's box computed, {ma:.1f} ms with it kept; written out {mb:.1f} ms")

@@ -13,8 +13,8 @@ Mesa's on-disk shader cache (``MESA_SHADER_CACHE_DIR``, default ~/.cache/mesa_sh
 keeps lavapipe's compiled shaders between processes; ``--mesa warm`` (default: a folder of the
 benchmark's own, filled by an untimed run first), ``cold`` (a new empty folder every run) or
 ``off`` (``MESA_SHADER_CACHE_DISABLE=true``) says which case is timed; ``--mesa all`` does all
-three.  wgpu-shade's own cache of wgpu's C header parse (``WGPU_SHADE_CACHE_DIR``) follows the
-same mode: a folder of the benchmark's, a new one every run, or off (``WGPU_SHADE_FFI_CACHE=0``).
+three.  (wgpu-shade keeps no cache of its own: wgpu-py's C header and type strings are parsed
+by cffi in every process, see docs/guides/startup-and-many-meshes.md.)
 
 Python's bytecode: an installed package has its ``.pyc`` files; a checkout run with
 ``PYTHONDONTWRITEBYTECODE=1`` compiles every module of the tree from source in every process
@@ -77,12 +77,8 @@ def _child_breakdown(out: str) -> None:
         gc.disable()
     scene = cli.default_scene()
     mark("default scene (parse)")
-    try:  # through the header-parse cache where the tree has one
-        from wgpu_shade.gpu.fastffi import load_wgpu_native
-    except ImportError:
-        import wgpu.backends.wgpu_native  # noqa: F401
-    else:
-        load_wgpu_native()
+    import wgpu.backends.wgpu_native  # noqa: F401
+
     mark("wgpu-native load (cffi header)")
     from wgpu_shade.api import Renderer
 
@@ -108,14 +104,15 @@ BYTECODE = {"cache": True}  # --no-bytecode-cache sets it False
 
 def _env(tree: Path, mesa: str, mesa_dir: Path, scratch: Path) -> dict[str, str]:
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    for name in ("MESA_SHADER_CACHE_DISABLE", "WGPU_SHADE_FFI_CACHE", "WGPU_SHADE_CACHE_BYTES"):
+    for name in ("MESA_SHADER_CACHE_DISABLE", "WGPU_SHADE_FFI_CACHE", "WGPU_SHADE_CACHE_BYTES",
+                 "WGPU_SHADE_FAST_FFI", "WGPU_SHADE_FAST_DOCS"):  # (the last four: old trees)
         env.pop(name, None)
     if BYTECODE["cache"]:
         env.pop("PYTHONDONTWRITEBYTECODE", None)
         env["PYTHONPYCACHEPREFIX"] = str(scratch / f"pycache-{tree.name}-{abs(hash(tree))}")
     if mesa == "off":
         env["MESA_SHADER_CACHE_DISABLE"] = "true"
-        env["WGPU_SHADE_FFI_CACHE"] = "0"
+        env["WGPU_SHADE_FFI_CACHE"] = "0"  # an old tree's (--before) header cache, the same way
     elif mesa == "cold":
         env["MESA_SHADER_CACHE_DIR"] = tempfile.mkdtemp(prefix="mesa-cold-", dir=scratch)
         env["WGPU_SHADE_CACHE_DIR"] = tempfile.mkdtemp(prefix="ffi-cold-", dir=scratch)

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Renderer, Scene, SceneError
-from wgpu_shade.gpu.renderer import MAX_SPECIALIZED_MODULES
+from wgpu_shade.gpu.draws import MAX_SPECIALIZED_MODULES
 
 from .conftest import ADAPTER
 
@@ -92,9 +92,9 @@ def test_kept_modules_are_bounded():
     for k in range(MAX_SPECIALIZED_MODULES + 3):
         d["lights"][0]["diffuse"] = [1.0, 1.0, k / 16]
         r.render(d)
-    assert not any(key[3] for key in r._modules)  # (specialised ones are kept apart)
-    assert len(r._specialized) <= MAX_SPECIALIZED_MODULES
-    assert len(r._values) <= MAX_SPECIALIZED_MODULES
+    assert not any(key[3] for key in r.draws.modules)  # (specialised ones are kept apart)
+    assert len(r.draws.specialized) <= MAX_SPECIALIZED_MODULES
+    assert len(r.draws.values) <= MAX_SPECIALIZED_MODULES
 
 
 def test_a_wrong_value_names_the_field_and_the_choices():
@@ -151,10 +151,10 @@ def test_a_scene_list_edited_in_place_is_not_served_a_stale_plan():
 
 
 def test_inline_mesh_keys_are_kept_within_their_byte_budget(monkeypatch):
-    """gpu.meshes keeps inline meshes' content keys by Mesh object, so it holds the Meshes'
+    """assets.prepared keeps inline meshes' content keys by Mesh object, so it holds the Meshes'
     arrays: a byte budget on what it holds; a mesh bigger than the budget is not kept."""
-    from wgpu_shade.assets.cache import LruCache
-    from wgpu_shade.gpu import meshes
+    from wgpu_shade.assets import prepared as meshes
+    from wgpu_shade.memory import LruCache
 
     keys = LruCache("inline_mesh_keys", 4096, 4096, lambda e: e[1])
     monkeypatch.setattr(meshes, "_INLINE_KEYS", keys)

@@ -348,7 +348,7 @@ def test_renderer_cache_budgets_and_texel_budget(tmp_path):
 
 
 def test_lru_cache_evicts_least_recently_used_and_never_exceeds():
-    from wgpu_shade.assets.cache import LruCache
+    from wgpu_shade.memory import LruCache
 
     c = LruCache("x", 100, 3, len)
     for k in "abc":

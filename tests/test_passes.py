@@ -30,8 +30,7 @@ def test_no_binding_is_declared_by_hand_in_wgsl():
 
 @pytest.mark.parametrize("precision,textured", [("f32", False), ("f32", True), ("f16", True)])
 def test_mesh_module_declares_each_binding_once_from_its_spec(renderer, precision, textured):
-    parts = [p.shader for p in renderer.passes.values()
-             if p.shader and renderer.features.issuperset(p.features)]
+    parts = renderer.draws.shader_parts
     src = shaders.mesh_source(precision, textured, parts)
     groups = [bindings.FRAME, bindings.DRAW, bindings.PEEL, bindings.EXACT]
     groups += [bindings.TEXTURE] if textured else []
@@ -43,15 +42,14 @@ def test_mesh_module_declares_each_binding_once_from_its_spec(renderer, precisio
 
 
 def test_generated_entry_points_cover_every_pass_output_and_shading(renderer):
-    parts = [p.shader for p in renderer.passes.values()
-             if p.shader and renderer.features.issuperset(p.features)]
+    parts = renderer.draws.shader_parts
     code = shaders.mesh_source("f32", False, parts)
     entries = set(re.findall(r"@fragment\s+fn (\w+)", code))
     outputs = [shaders.OPAQUE] + [o for p in parts for o in p.outputs]
     want = {o.entry(s) for o in outputs for s in shaders.SHADINGS} | {"fs_peel_depth"}
     assert entries == want
-    module = renderer.mesh_module("f32", False)  # compiles: every generated entry is valid
-    assert renderer.mesh_module("f32", False) is module  # one per precision / texture kind
+    module = renderer.draws.mesh_module("f32", False)  # compiles: every generated entry is valid
+    assert renderer.draws.mesh_module("f32", False) is module  # one per precision / texture kind
 
 
 def test_layouts_are_keyed_by_their_entries(renderer):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_shade import Scene
+from wgpu_shade.assets import prepare
 from wgpu_shade.assets.geometry import build
 from wgpu_shade.gpu.frame import GpuMesh, model_matrices
 from wgpu_shade.plan import make_plan
@@ -110,7 +111,7 @@ def test_draw_records_are_the_one_at_a_time_ones():
     rng = np.random.default_rng(3)
     scene = Scene.parse({"camera": {"eye": [3, 4, 5], "center": [0, 0.3, 0]},
                          "meshes": [{"primitive": "cube"}]})
-    plan = make_plan(scene)
+    plan = make_plan(prepare(scene))
     models = []
     for _ in range(200):
         m = np.eye(4)
@@ -152,7 +153,8 @@ def test_screen_rects_are_each_meshs_rectangle(renderer):
     meshes = [{"primitive": "cube", "size": float(rng.uniform(0.5, 3)),
                "transform": {"translate": [float(c) for c in p]}} for p in where]
     scene = Scene.parse(_scene(meshes))
-    frame = renderer._frame(scene, make_plan(scene))
+    prepared = prepare(scene)
+    frame = renderer._frame(prepared, make_plan(prepared))
     rects = frame.screen_rects(list(range(len(meshes)))).tolist()
     want = [_one_rect(frame, i) for i in range(len(meshes))]
     assert [tuple(r) for r in rects] == want

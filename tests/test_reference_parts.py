@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wgpu_shade.assets import prepare
+from wgpu_shade.assets import expand, prepare
 from wgpu_shade.reference import lighting
 from wgpu_shade.reference.fog import fog_factor
 from wgpu_shade.reference.raster import clip_polygon
@@ -41,9 +41,9 @@ def test_reference_imports_neither_plan_nor_gpu():
 
 
 def _lights(*lights: dict) -> lighting.EyeLights:
-    scene = prepare({"camera": {"eye": [0, 0, 5]}, "lights": list(lights),
-                     "meshes": [{"primitive": "plane"}]})
-    return lighting.eye_lights(scene, np.eye(4))  # camera space: positions as given
+    prepared = prepare({"camera": {"eye": [0, 0, 5]}, "lights": list(lights),
+                        "meshes": [{"primitive": "plane"}]})
+    return lighting.eye_lights(prepared, np.eye(4))  # camera space: positions as given
 
 
 P = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 4.0, -1.0]])
@@ -84,10 +84,12 @@ def test_incident_directional_and_smooth_cone():
 
 
 def test_reflect_returns_diffuse_and_specular_apart():
-    scene = prepare({"camera": {"eye": [0, 0, 5]}, "meshes": [{"primitive": "plane"}],
-                     "materials": {"m": {"diffuse": [0.5, 0.25, 1, 1],
-                                         "specular": [1, 1, 1, 1], "shininess": 8}}})
-    surf = lighting.surface(scene, scene.materials["m"], None, 2)
+    prepared = prepare({"camera": {"eye": [0, 0, 5]}, "meshes": [{"primitive": "plane"}],
+                        "materials": {"m": {"diffuse": [0.5, 0.25, 1, 1],
+                                            "specular": [1, 1, 1, 1], "shininess": 8}}})
+    scene = prepared.scene
+    surf = lighting.surface(scene, lighting.eye_lights(prepared, np.eye(4)),
+                            scene.materials["m"], None, 2)
     n = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
     l_dir = lighting.unit(np.array([[0.0, 0.6, 0.8], [0.0, 0.0, -1.0]]))  # the second: behind
     v = np.broadcast_to([0.0, 0.0, 1.0], (2, 3))
@@ -103,8 +105,8 @@ def test_reflect_returns_diffuse_and_specular_apart():
 
 
 def test_fog_linear_and_clipping():
-    scene = prepare({"camera": {"eye": [0, 0, 5]}, "meshes": [{"primitive": "plane"}],
-                     "fog": {"mode": "linear", "start": 2, "end": 6}})
+    scene = expand({"camera": {"eye": [0, 0, 5]}, "meshes": [{"primitive": "plane"}],
+                    "fog": {"mode": "linear", "start": 2, "end": 6}})
     np.testing.assert_allclose(fog_factor(scene, np.array([1.0, 4.0, 8.0])), [1, 0.5, 0])
     # a triangle crossing the near plane z = 0 becomes two; one wholly behind it, none
     tri = np.array([[0, 0, -1, 1], [1, 0, 0.5, 1], [0, 1, 0.5, 1.0]])

@@ -56,9 +56,10 @@ def test_variant_follows_features_and_cache_is_reused():
 
 
 def test_scene_without_spots_or_fog_runs_none_of_their_code(renderer):
+    from wgpu_shade.assets import prepare
     from wgpu_shade.plan import make_plan
 
-    c = make_plan(Scene.parse(small())).constants
+    c = make_plan(prepare(small())).constants
     assert c["HAS_SPOT"] == 0 and c["FOG_MODE"] == 0 and c["HAS_POSITIONAL"] == 0
     assert c["ATTENUATION_FORMS"] == 0 and c["N_LIGHTS"] == 1
 

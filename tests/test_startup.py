@@ -1,5 +1,6 @@
 """Time to first image (issue 14): what a new process's first render no longer pays for, each
-cut checked to give the same result as what it replaced."""
+cut checked to give the same result as what it replaced.  (No timings here: the time is
+measured by benchmarks/startup.py.)"""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -31,44 +31,49 @@ def test_icosphere_is_trimeshs_bit_for_bit():
         assert ours_f.dtype == np.int64 and np.array_equal(ours_f, m.faces), f"s={s}: faces"
 
 
-def test_fast_ffi_parses_every_type_as_cffi_does(renderer):
-    """Every C type string wgpu-py has used so far (a render ran: ~70 of them), parsed by the
-    fast path and by cffi's own, gives the same cffi type; and the fast path is installed."""
-    from wgpu.backends.wgpu_native._ffi import ffi
+def test_importing_the_library_leaves_the_collector_alone():
+    """``import wgpu_shade`` (a new process) does not touch the caller's cyclic collector:
+    on stays on, off stays off, nothing is frozen or unfrozen, and while it imports an enabled
+    collector keeps running (it is not paused for the import)."""
+    code = ("import gc, json, sys; gc.disable() if sys.argv[1] == 'off' else None; "
+            "x = [[] for _ in range(1000)]; gc.freeze() if sys.argv[1] == 'frozen' else None; "
+            "before = [gc.isenabled(), gc.get_freeze_count()]; runs = []; "
+            "gc.callbacks.append(lambda phase, info: runs.append(phase)); "
+            "import wgpu_shade, wgpu_shade.cli; "
+            "print(json.dumps([before, [gc.isenabled(), gc.get_freeze_count()], "
+            "runs.count('start')]))")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for state in ("on", "off", "frozen"):
+        p = subprocess.run([sys.executable, "-c", code, state], env=env, capture_output=True,
+                           text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        before, after, collections = json.loads(p.stdout.strip().splitlines()[-1])
+        assert before[0] == (state != "off") and (before[1] > 0) == (state == "frozen"), state
+        if state == "frozen":  # still frozen (some of the frozen objects may die meanwhile)
+            assert after[0] and 0 < after[1] <= before[1], (state, before, after)
+        else:
+            assert after == before, state
+        assert (collections > 0) == (state != "off"), (state, collections)
 
-    from wgpu_shade.gpu import fastffi
 
-    renderer.render({"meshes": [{"primitive": "cube"}], "render": {"width": 16, "height": 16}})
-    parser = ffi._parser
-    assert getattr(parser, "_wgpu_shade_fast", False), "fastffi not installed"
-    slow = type(parser)._parse.__get__(parser)  # cffi's own method, not the instance's
-    types = [t for t in ffi._parsed_types if isinstance(t, str)]
-    assert len(types) > 20
-    for cdecl in types:
-        src = f"void __dummy(\n{cdecl}\n);"
-        fast_ast = fastffi.fast_parse(parser, src)[0].ext[-1]
-        slow_ast = slow(src)[0].ext[-1]
-        assert repr(fast_ast) == repr(slow_ast), cdecl  # the same syntax tree
-        fast_p, slow_p = fast_ast.type.args.params[0], slow_ast.type.args.params[0]
-        if hasattr(fast_p, "type"):  # a type (not a bare identifier): the same cffi type
-            assert (parser._get_type_and_quals(fast_p.type)
-                    == parser._get_type_and_quals(slow_p.type)), cdecl
+def test_the_console_script_renders_the_pixels_of_renderer_render(tmp_path, renderer):
+    """``wgpu-shade render`` (``cli.run``, which turns the collector off for its own process)
+    in a new process gives the pixels ``Renderer.render`` gives here."""
+    from PIL import Image
 
+    from wgpu_shade.cli import default_scene
 
-def test_fast_ffi_can_be_turned_off(monkeypatch):
-    from cffi import FFI
-
-    from wgpu_shade.gpu import fastffi
-
-    ffi = FFI()
-    ffi.cdef("typedef struct { int a; } S; typedef S* SP;")
-    monkeypatch.setenv("WGPU_SHADE_FAST_FFI", "0")
-    assert fastffi.install(ffi) is False
-    monkeypatch.delenv("WGPU_SHADE_FAST_FFI")
-    assert fastffi.install(ffi) is True
-    assert ffi.sizeof("SP *") == ffi.sizeof("void *") and ffi.new("S *").a == 0
-    with pytest.raises(Exception, match="unknown|identifier|parse"):
-        ffi.new("NotAType *")
+    out = tmp_path / "out.png"
+    code = "import sys; from wgpu_shade.cli import run; sys.exit(run())"  # the console script
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.run([sys.executable, "-c", code, "render", "-o", str(out), "--width", "160",
+                        "--height", "100"], env=env, capture_output=True, text=True,
+                       timeout=180)
+    assert p.returncode == 0, p.stderr
+    scene = default_scene().update({"render.width": 160, "render.height": 100})
+    here = renderer.render(scene).color
+    assert here.std() > 10  # a lit scene, not a blank image
+    assert np.array_equal(np.asarray(Image.open(out)), here)
 
 
 def test_a_render_imports_only_what_it_needs(tmp_path):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Renderer, Scene
-from wgpu_shade.assets.cache import Held, LruCache
 from wgpu_shade.gpu.keys import descriptor_key
+from wgpu_shade.memory import Held, LruCache
 from wgpu_shade.reference import render_reference
 from wgpu_shade.scene import Light
 
@@ -55,8 +55,8 @@ def test_keys_never_hold_an_id():
     """A descriptor names device objects by wgpu's never-reused uid; anything else that is not
     content is refused, not keyed by id()."""
     r = Renderer(adapter=ADAPTER)
-    key = descriptor_key({"module": r.composite_module, "n": 1})
-    assert ("gpu", r.composite_module.uid) in [v for _, v in key]
+    key = descriptor_key({"module": r.draws.composite_module, "n": 1})
+    assert ("gpu", r.draws.composite_module.uid) in [v for _, v in key]
     with pytest.raises(TypeError, match="lasting identity"):
         descriptor_key({"module": object()})
 

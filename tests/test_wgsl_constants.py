@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Scene, SceneError
+from wgpu_shade.assets import prepare
 from wgpu_shade.plan import make_plan
 from wgpu_shade.plan.structs import (
     ALL_ATTENUATION_FORMS,
@@ -82,11 +83,11 @@ def _one_light_per_form(specialize: bool = True) -> dict:
 
 def test_plan_packs_the_form_index_and_mask():
     scene = Scene.parse(_one_light_per_form())
-    plan = make_plan(scene)
+    plan = make_plan(prepare(scene))
     assert list(plan.lights["attenuation_form"]) == list(range(len(ATTENUATION_FORMS)))
     assert plan.constants["ATTENUATION_FORMS"] == ALL_ATTENUATION_FORMS
     only = Scene.parse({**_one_light_per_form(), "lights": _one_light_per_form()["lights"][2:3]})
-    assert make_plan(only).constants["ATTENUATION_FORMS"] == 1 << 2
+    assert make_plan(prepare(only)).constants["ATTENUATION_FORMS"] == 1 << 2
 
 
 def test_every_attenuation_form_in_one_scene(renderer):
@@ -118,13 +119,13 @@ def _shared_fields_scene(specialize: bool = True, hdr: bool = True) -> dict:
 def test_reads_left_out_keep_the_image_bit_for_bit(renderer):
     """The specialised shader reads shared light fields once, the ubershader each light's own:
     the float colours are the same bits, and the constants say what was shared."""
-    plan = make_plan(Scene.parse(_shared_fields_scene()))
+    plan = make_plan(prepare(_shared_fields_scene()))
     assert plan.constants["SHARED_LIGHT"] == 1 | 2 | 4 | 8
     assert plan.constants["HAS_EMISSION"] == 1
     varied = _shared_fields_scene()
     varied["lights"][1]["diffuse"] = [0.2, 0.5, 0.4]
-    assert make_plan(Scene.parse(varied)).constants["SHARED_LIGHT"] == 1 | 4 | 8  # not diffuse
+    assert make_plan(prepare(varied)).constants["SHARED_LIGHT"] == 1 | 4 | 8  # not diffuse
     a = renderer.render(_shared_fields_scene()).hdr
     b = renderer.render(_shared_fields_scene(specialize=False)).hdr
     assert np.array_equal(a, b) and a.max() > 0.3
-    assert make_plan(Scene.parse(_shared_fields_scene(False))).constants.get("SHARED_LIGHT", 0) == 0
+    assert make_plan(prepare(_shared_fields_scene(False))).constants.get("SHARED_LIGHT", 0) == 0

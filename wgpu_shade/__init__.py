@@ -5,42 +5,26 @@ through wgpu-py, measured against an exact float64 reference renderer.
 The package's layers, data moving one way: ``scene`` -> ``assets`` -> ``plan`` -> ``gpu`` (or
 ``reference``) -> ``Image``; ``api`` is the public surface the front ends use."""
 
-import gc as _gc
-
-# The imports below make some 10^5 long-lived objects (pydantic's validators, numpy, wgpu's
-# structs) and next to no garbage; the cyclic collector's passes over them while they load and
-# right after are ~30 ms of a new process's first image.  So it is paused for them, and what
-# they made goes straight to its oldest generation (freeze + unfreeze: a list splice, no
-# pass), scanned at the next full collection as anything long-lived.  Restored if it was on.
-_gc_was_enabled = _gc.isenabled()
-_gc.disable()
-try:
-    from .api import (
-        ForkedDeviceError,
-        Image,
-        NoAdapterError,
-        Renderer,
-        RenderTimeout,
-        render,
-        render_reference,
-    )
-    from .scene import (
-        Camera,
-        Fog,
-        Light,
-        LightModel,
-        Material,
-        Mesh,
-        RenderSettings,
-        Scene,
-        SceneError,
-    )
-finally:
-    if _gc.get_freeze_count() == 0:  # (a process that froze objects itself keeps them frozen)
-        _gc.freeze()
-        _gc.unfreeze()
-    if _gc_was_enabled:
-        _gc.enable()
+from .api import (
+    ForkedDeviceError,
+    Image,
+    NoAdapterError,
+    Renderer,
+    RenderTimeout,
+    render,
+    render_reference,
+)
+from .scene import (
+    Camera,
+    Fog,
+    Light,
+    LightModel,
+    Material,
+    Mesh,
+    RenderSettings,
+    Scene,
+    SceneError,
+)
 
 __all__ = [
     "Camera", "Fog", "ForkedDeviceError", "Image", "Light", "LightModel", "Material", "Mesh",

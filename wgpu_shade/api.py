@@ -48,13 +48,13 @@ def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     return _default.render(scene)
 
 
-def prepare(scene: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
+def expand(scene: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
     """The scene as both renderers take it: its glTF files' lights added, its mesh files'
     materials expanded (one inline mesh a material or glTF primitive), spectra reduced to RGB
     for ``color = rgb``.  A malformed file is a SceneError naming the field and the file.
     (The renderers do this themselves; front ends call it to check limits that count what the
     files hold.)"""
-    return assets.prepare(scene, None if base_dir is None else str(base_dir))
+    return assets.expand(scene, None if base_dir is None else str(base_dir))
 
 
 def resolved(scene: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
@@ -64,7 +64,7 @@ def resolved(scene: Scene | dict | str | Path, base_dir: str | Path | None = Non
     colours, local viewer).  Mesh files stay file names.  ``wgpu-shade render --dump-scene``
     prints it: a scene to start from that renders as the original does."""
     written = Scene.parse(scene, None if base_dir is None else str(base_dir))
-    update = framing.added(written, assets.prepare(written))
+    update = framing.added(written, assets.expand(written))
     s = written.model_copy(update=update)
     r = s.render.model_copy(update={
         "output": s.output, "background": s.background, "clamp_color": s.clamp_color,
@@ -122,5 +122,5 @@ def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
 
 __all__ = ["DeviceError", "ForkedDeviceError", "Image", "NoAdapterError", "RenderTimeout",
            "Renderer", "Scene", "SceneError", "configure_caches", "estimated_frame_s",
-           "prepare", "render", "render_reference", "resolved", "scene_counts",
+           "expand", "render", "render_reference", "resolved", "scene_counts",
            "triangle_count"]

@@ -102,12 +102,8 @@ def _add_render_arguments(r: argparse.ArgumentParser) -> None:
                    help="scene JSON file, or a mesh file (" + ", ".join(render_cli.MESH_SUFFIXES)
                    + ") rendered with a fitted camera and a headlight")
     r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
-                   help=".png, .jpg, .webp, .exr, .npy (float colour), .depth.npy (window "
-                        "depth), .eye_depth.npy (eye-space depth); its folder is made if "
-                        "missing; checked before rendering")
-    r.add_argument("--format", choices=list(FORMATS),
-                   help="; ".join(f"{k}: {f.doc}" for k, f in FORMATS.items())
-                   + " (default: from the -o suffix)")
+                   help=render_cli.output_help())  # these three: encode.FORMATS, now
+    r.add_argument("--format", choices=list(FORMATS), help=render_cli.format_help())
     r.add_argument("--reference", action="store_true", help="use the float64 reference renderer")
     r.add_argument("--info", action="store_true",
                    help="print adapter, shader variant, transparency mode, triangles, timings")
@@ -122,7 +118,7 @@ def _add_render_arguments(r: argparse.ArgumentParser) -> None:
                         "in screen space (the lecture's scan-line rule)")
     r.add_argument("--msaa", type=int, choices=[1, 4])
     r.add_argument("--color", help="rgb or spectral:N (N wavelength bins, 4..405; 405: 1 nm)")
-    r.add_argument("--transparency", metavar="MODE", help=render_cli.TRANSPARENCY_HELP)
+    r.add_argument("--transparency", metavar="MODE", help=render_cli.transparency_help())
     r.add_argument("--profile", choices=["standard", "gl"],
                    help="defaults: standard, or gl (OpenGL 2.1's: linear output, no blending)")
     r.add_argument("--depth", action="store_true",

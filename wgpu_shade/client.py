@@ -20,7 +20,6 @@ complete reply within ``timeout`` (status 0, ``timeout``)."""
 
 from __future__ import annotations
 
-import io
 import json
 import re
 import threading
@@ -29,12 +28,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import encode
 from .image import Image
 
 if TYPE_CHECKING:
     import httpx
 
-FORMATS = ("png", "png16", "hdr", "depth", "eye_depth", "exr", "exr32", "jpeg", "webp")
 _PLAIN = re.compile(r"[^A-Za-z0-9._-]")
 _MTL_MAPS = ("map_kd", "map_d", "map_ka", "map_ks", "map_bump", "bump", "map_ns", "disp")
 
@@ -136,42 +135,17 @@ def _rewrite(data: dict, up: _Uploads) -> None:
             dist["ies"] = up.add(dist["ies"], f"lights.{i}.distribution.ies")
 
 
+def formats() -> tuple[str, ...]:
+    """The formats the service offers: those of :data:`wgpu_shade.encode.FORMATS` it serves,
+    read now (a format registered later is asked for and decoded as the built-in ones)."""
+    return encode.served()
+
+
 def decode(content: bytes, fmt: str) -> dict[str, np.ndarray]:
     """A reply's arrays, as Image fields: ``color``, ``hdr`` or ``depth``; ``ValueError`` when
-    ``content`` is not a ``fmt`` file (ImportError when the library that reads it is missing)."""
-    try:
-        return _decode(content, fmt)
-    except ImportError:
-        raise
-    except Exception as e:  # PIL, pypng, OpenEXR and numpy each raise their own kinds
-        raise ValueError(f"{len(content)} bytes could not be decoded as {fmt}") from e
-
-
-def _decode(content: bytes, fmt: str) -> dict[str, np.ndarray]:
-    if fmt in ("png", "jpeg", "webp"):
-        from PIL import Image as PILImage
-
-        return {"color": np.asarray(PILImage.open(io.BytesIO(content)).convert("RGBA"))}
-    if fmt == "png16":
-        import png as pypng
-
-        w, h, rows, _ = pypng.Reader(bytes=content).asDirect()
-        return {"png16": np.vstack([np.asarray(r, np.uint16) for r in rows]).reshape(h, w, 4)}
-    if fmt in ("exr", "exr32"):
-        import tempfile
-
-        import OpenEXR
-
-        with tempfile.NamedTemporaryFile(suffix=".exr") as f:
-            f.write(content)
-            f.flush()
-            channels = OpenEXR.File(f.name).channels()
-        out = {"hdr": np.asarray(channels["RGBA"].pixels, np.float32)}
-        if "Z" in channels:
-            out["eye_depth"] = np.asarray(channels["Z"].pixels, np.float32)
-        return out
-    array = np.load(io.BytesIO(content), allow_pickle=False)
-    return {{"hdr": "hdr", "depth": "depth"}.get(fmt, fmt): array}
+    ``content`` is not a ``fmt`` file (ImportError when the library that reads it is missing).
+    The format's own decoder (:func:`wgpu_shade.encode.decode`), so every reader agrees."""
+    return encode.decode(content, fmt)
 
 
 def _error(r: httpx.Response) -> ServiceError:
@@ -253,8 +227,8 @@ class Client:
         returns the httpx response (read whole), raises :class:`ServiceError` for a non-2xx
         reply or none within ``timeout``, ``ValueError`` for a file outside ``root``
         (default ``base_dir``: the scene file's folder)."""
-        if format not in FORMATS:
-            raise ValueError(f"format {format!r}: use one of {', '.join(FORMATS)}")
+        if format not in (names := formats()):
+            raise ValueError(f"format {format!r}: use one of {', '.join(names)}")
         data, base = _load(scene, base_dir)
         uploads = _Uploads(base, root)
         _rewrite(data, uploads)
@@ -271,7 +245,7 @@ class Client:
     def render_bytes(self, scene: dict | str | Path, format: str = "png",
                      base_dir: str | Path | None = None, *,
                      root: str | Path | None = None) -> bytes:
-        """The reply's file in ``format`` (any of :data:`FORMATS`: exr, jpeg, ...)."""
+        """The reply's file in ``format`` (any of :func:`formats`: exr, jpeg, ...)."""
         return self.request(scene, format, base_dir, root=root).content
 
     def render(self, scene: dict | str | Path, base_dir: str | Path | None = None, *,

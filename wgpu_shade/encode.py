@@ -1,5 +1,8 @@
 """The image file formats, in one place: ``Image.save``, ``wgpu-shade render -o`` and the
 service's ``/render?format=`` all encode through :func:`encode`, so each can write every format.
+Each format is one :class:`Format` of :data:`FORMATS` (suffixes, media type, doc, encoder and
+decoder); the CLI, the service and the client read that registry, so :func:`register_format`
+is all a new format takes.
 
 PNG: 8-bit files by Pillow; 16-bit (Pillow cannot write 16-bit colour) and the service's
 replies by pypng, from rows filtered here; ``.npy`` by numpy; JPEG and WebP (previews: RGB, the
@@ -13,7 +16,9 @@ from __future__ import annotations
 
 import io
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -32,39 +37,40 @@ class Encodable(Protocol):
     scene: Any
 
 
+# (image, the format's name for its messages, the scene's output "srgb" / "linear", zlib's
+# level: None for files, a level for the service's replies) -> the file's bytes
+Encoder = Callable[[Encodable, str, str, int | None], bytes]
+Decoder = Callable[[bytes], dict[str, np.ndarray]]  # a file's bytes -> Image fields by name
+
+
 @dataclass(frozen=True)
 class Format:
+    """An output format, the one record every front end reads: ``Image.save`` and ``render -o``
+    (``suffixes``, ``picks``), ``render --format`` (``doc``), the service's ``?format=`` and
+    media types (``served``, ``media_type``), the client's :func:`decode` (``decoder``)."""
+
+    name: str
+    suffixes: tuple[str, ...]  # the file names it writes; the first is the default
     media_type: str
-    suffix: str
     doc: str
-    aliases: tuple[str, ...] = ()  # other suffixes it writes (.jpeg)
+    encoder: Encoder
+    decoder: Decoder
+    picks: tuple[str, ...] = ()  # the name endings that choose it when no format is named
+    needs: frozenset[str] = frozenset()  # what a render must also return: "hdr", "depth"
+    served: bool = True  # offered by the service (and so the client)
 
     @property
-    def suffixes(self) -> tuple[str, ...]:
-        return (self.suffix, *self.aliases)
+    def suffix(self) -> str:
+        return self.suffixes[0]
+
+    @property
+    def aliases(self) -> tuple[str, ...]:  # the other suffixes it writes (.jpeg)
+        return self.suffixes[1:]
 
 
-FORMATS: dict[str, Format] = {
-    "png": Format("image/png", ".png", "8-bit RGBA"),
-    "png16": Format("image/png", ".png", "16-bit RGBA from the float colour"),
-    "hdr": Format("application/x-npy", ".npy", "float32 RGBA .npy, linear, unclamped"),
-    "depth": Format("application/x-npy", ".npy", "float32 .npy, window depth in [0, 1]"),
-    "rgba8": Format("application/x-npy", ".npy", "uint8 RGBA .npy, the 8-bit colour"),
-    "eye_depth": Format("application/x-npy", ".npy", "float32 .npy, linear eye-space depth "
-                        "(distance in front of the camera, scene units; inf where nothing was "
-                        "drawn)"),
-    "exr": Format("image/x-exr", ".exr", "OpenEXR, linear RGBA half floats, unclamped (+ Z: "
-                  "eye-space depth, float, when depth was rendered)"),
-    "exr32": Format("image/x-exr", ".exr", "OpenEXR as exr, RGBA in 32-bit floats"),
-    "jpeg": Format("image/jpeg", ".jpg", "8-bit RGB JPEG (quality 90), alpha composited over "
-                   "the background: previews", (".jpeg",)),
-    "webp": Format("image/webp", ".webp", "8-bit RGB WebP (lossless), alpha composited over "
-                   "the background: previews"),
-}
-# what a file name means (.npy: the float colour when the image has it, else rgba8); the longer
-# names first: x.depth.npy is depth, x.eye_depth.npy eye depth
-BY_SUFFIX = {".eye_depth.npy": "eye_depth", ".depth.npy": "depth", ".png": "png", ".npy": "hdr",
-             ".exr": "exr", ".jpg": "jpeg", ".jpeg": "jpeg", ".webp": "webp"}
+# THE registry: name -> Format, in the order every listing shows (filled at the end of this
+# module).  Change it through register_format / unregister_format.
+FORMATS: dict[str, Format] = {}
 JPEG_QUALITY = 90
 
 
@@ -76,9 +82,53 @@ def _allowed() -> str:
     return ", ".join(f"{name} ({'/'.join(f.suffixes)})" for name, f in FORMATS.items())
 
 
+def register_format(name: str, suffixes: tuple[str, ...], media_type: str, doc: str,
+                    encoder: Encoder, decoder: Decoder, *, picks: tuple[str, ...] | None = None,
+                    needs: frozenset[str] | set[str] = frozenset(), served: bool = True) -> Format:
+    """Adds an output format to :data:`FORMATS`: every front end offers it from then on (the
+    service and the CLI's parser: those made afterwards).  ``picks``: the name endings that choose
+    it when no format is named (default: its ``suffixes``; where two formats pick one, the first
+    registered wins, so ``.png`` stays png's)."""
+    if name in FORMATS:
+        raise ValueError(f"format {name!r} is registered already")
+    ends = (*suffixes, *(picks or ()))
+    if not suffixes or not all(e.startswith(".") and e == e.lower() for e in ends):
+        raise ValueError(f"format {name!r}: suffixes are lower-case and start with a dot")
+    fmt = Format(name, tuple(suffixes), media_type, doc, encoder, decoder,
+                 tuple(suffixes if picks is None else picks), frozenset(needs), served)
+    FORMATS[name] = fmt
+    return fmt
+
+
+def unregister_format(name: str) -> Format:
+    """Removes a format :func:`register_format` added (KeyError if there is none)."""
+    return FORMATS.pop(name)
+
+
+def by_suffix() -> dict[str, str]:
+    """File-name ending -> the format it picks, longest first (``x.depth.npy`` is depth, not
+    the ``.npy`` of hdr); an ending two formats pick is the first registered's."""
+    table: dict[str, str] = {}
+    for name, fmt in FORMATS.items():
+        for end in fmt.picks:
+            table.setdefault(end, name)
+    return dict(sorted(table.items(), key=lambda item: -len(item[0])))
+
+
+def served() -> tuple[str, ...]:
+    """The formats the service offers (and the client asks for), now."""
+    return tuple(name for name, fmt in FORMATS.items() if fmt.served)
+
+
 def _by_name(name: str) -> str | None:
     lower = name.lower()
-    return next((fmt for end, fmt in BY_SUFFIX.items() if lower.endswith(end)), None)
+    return next((fmt for end, fmt in by_suffix().items() if lower.endswith(end)), None)
+
+
+def _writes(name: str, fmt: Format) -> bool:
+    """``name`` ends in one of the suffixes ``fmt`` writes (and is more than that suffix)."""
+    lower = name.lower()
+    return any(lower.endswith(s) and len(lower) > len(s) for s in fmt.suffixes)
 
 
 def format_for(path: str | Path, fmt: str | None = None, has_hdr: bool = True) -> str:
@@ -86,17 +136,16 @@ def format_for(path: str | Path, fmt: str | None = None, has_hdr: bool = True) -
     name's (``.png`` -> png; ``.depth.npy`` -> depth; ``.eye_depth.npy`` -> eye_depth; ``.npy``
     -> hdr, or rgba8 when ``has_hdr`` is false; ``.exr``, ``.jpg``, ``.webp``)."""
     name = Path(path).name
-    suffix = Path(path).suffix.lower()
     if fmt is not None:
         if fmt not in FORMATS:
             raise FormatError(f"unknown format {fmt!r}: use one of {_allowed()}")
-        if suffix not in FORMATS[fmt].suffixes:
+        if not _writes(name, FORMATS[fmt]):
             raise FormatError(f"format {fmt} writes {'/'.join(FORMATS[fmt].suffixes)} files, "
                               f"not {name!r}")
         return fmt
     fmt = _by_name(name)
     if fmt is None:
-        ends = sorted({e for e in BY_SUFFIX if e.count(".") == 1})
+        ends = sorted({e for e in by_suffix() if e.count(".") == 1})
         raise FormatError(f"cannot tell the format of {name!r}: name a {', '.join(ends)} file "
                           f"(formats: {_allowed()})")
     return fmt if fmt != "hdr" or has_hdr else "rgba8"
@@ -104,9 +153,7 @@ def format_for(path: str | Path, fmt: str | None = None, has_hdr: bool = True) -
 
 def needs(fmt: str) -> set[str]:
     """What a render must also return for ``fmt``: {"hdr"}, {"depth"} or nothing."""
-    if fmt in ("png16", "hdr", "exr", "exr32"):
-        return {"hdr"}
-    return {"depth"} if fmt in ("depth", "eye_depth") else set()
+    return set(FORMATS[fmt].needs) if fmt in FORMATS else set()
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -251,23 +298,108 @@ def encode(img: Encodable, fmt: str, output: str = "srgb",
     (``srgb`` or ``linear``): how png16 encodes the float colour (the 8-bit colour is already
     encoded).  ``compress_level``: zlib's, for the PNG formats; None (files): 8-bit by Pillow,
     16-bit at level 6; a level (the service's replies): :func:`png`'s sub-filtered rows."""
-    if fmt == "png":
-        if compress_level is None:
-            return png8_pillow(img.color)
-        return png(np.asarray(img.color, np.uint8), compress_level)
-    if fmt == "png16":
-        level = 6 if compress_level is None else compress_level
-        return png(to_16bit(_needs(img.hdr, fmt, "hdr"), output), level)
-    if fmt == "hdr":
-        return npy(_needs(img.hdr, fmt, "hdr"))
-    if fmt == "depth":
-        return npy(_needs(img.depth, fmt, "depth"))
-    if fmt == "rgba8":
-        return npy(img.color)
-    if fmt == "eye_depth":
-        return npy(eye_depth(_needs(img.depth, fmt, "depth"), _camera(img, fmt)))
-    if fmt in ("exr", "exr32"):
-        return exr(img, fmt)
-    if fmt in ("jpeg", "webp"):
-        return pillow_rgb(composite_rgb(img, output), fmt)
-    raise FormatError(f"unknown format {fmt!r}: use one of {_allowed()}")
+    if fmt not in FORMATS:
+        raise FormatError(f"unknown format {fmt!r}: use one of {_allowed()}")
+    return FORMATS[fmt].encoder(img, fmt, output, compress_level)
+
+
+def decode(content: bytes, fmt: str) -> dict[str, np.ndarray]:
+    """A ``fmt`` file's arrays, as Image fields: ``color`` (png, jpeg, webp), ``png16``,
+    ``hdr`` (and ``eye_depth`` from an EXR's Z), ``depth``, ``eye_depth``, ``rgba8``.
+    ``ValueError`` when ``content`` is not a ``fmt`` file (ImportError when the library that
+    reads it is missing; FormatError, a ValueError, for an unknown format)."""
+    if fmt not in FORMATS:
+        raise FormatError(f"unknown format {fmt!r}: use one of {_allowed()}")
+    try:
+        return FORMATS[fmt].decoder(content)
+    except ImportError:
+        raise
+    except Exception as e:  # PIL, pypng, OpenEXR and numpy each raise their own kinds
+        raise ValueError(f"{len(content)} bytes could not be decoded as {fmt}") from e
+
+
+# -- the encoders and decoders of the formats below ---------------------------------------------
+
+def _png8(img: Encodable, fmt: str, output: str, level: int | None) -> bytes:
+    if level is None:
+        return png8_pillow(img.color)
+    return png(np.asarray(img.color, np.uint8), level)
+
+
+def _png16(img: Encodable, fmt: str, output: str, level: int | None) -> bytes:
+    return png(to_16bit(_needs(img.hdr, fmt, "hdr"), output), 6 if level is None else level)
+
+
+def _npy_of(field: str) -> Encoder:
+    """The .npy of the image's ``field`` (hdr, depth), which the render must have returned."""
+    return lambda img, fmt, output, level: npy(_needs(getattr(img, field), fmt, field))
+
+
+def _eye_depth(img: Encodable, fmt: str, output: str, level: int | None) -> bytes:
+    return npy(eye_depth(_needs(img.depth, fmt, "depth"), _camera(img, fmt)))
+
+
+def _preview(img: Encodable, fmt: str, output: str, level: int | None) -> bytes:
+    return pillow_rgb(composite_rgb(img, output), fmt)
+
+
+def _read_pillow(content: bytes) -> dict[str, np.ndarray]:
+    from PIL import Image as PILImage
+
+    return {"color": np.asarray(PILImage.open(io.BytesIO(content)).convert("RGBA"))}
+
+
+def _read_png16(content: bytes) -> dict[str, np.ndarray]:
+    import png as pypng
+
+    w, h, rows, _ = pypng.Reader(bytes=content).asDirect()
+    return {"png16": np.vstack([np.asarray(r, np.uint16) for r in rows]).reshape(h, w, 4)}
+
+
+def _read_exr(content: bytes) -> dict[str, np.ndarray]:
+    import tempfile
+
+    import OpenEXR
+
+    with tempfile.NamedTemporaryFile(suffix=".exr") as f:  # OpenEXR.File reads a path
+        f.write(content)
+        f.flush()
+        channels = OpenEXR.File(f.name).channels()
+    out = {"hdr": np.asarray(channels["RGBA"].pixels, np.float32)}
+    if "Z" in channels:
+        out["eye_depth"] = np.asarray(channels["Z"].pixels, np.float32)
+    return out
+
+
+def _read_npy(content: bytes, field: str) -> dict[str, np.ndarray]:
+    return {field: np.load(io.BytesIO(content), allow_pickle=False)}
+
+
+# the built-in formats, in the order every listing shows them
+_NPY = "application/x-npy"
+register_format("png", (".png",), "image/png", "8-bit RGBA", _png8, _read_pillow)
+register_format("png16", (".png",), "image/png", "16-bit RGBA from the float colour", _png16,
+                _read_png16, picks=(), needs={"hdr"})
+register_format("hdr", (".npy",), _NPY, "float32 RGBA .npy, linear, unclamped", _npy_of("hdr"),
+                partial(_read_npy, field="hdr"), needs={"hdr"})
+register_format("depth", (".npy",), _NPY, "float32 .npy, window depth in [0, 1]",
+                _npy_of("depth"), partial(_read_npy, field="depth"), picks=(".depth.npy",),
+                needs={"depth"})
+# what a .npy name means for an image without the float colour (format_for); not served
+register_format("rgba8", (".npy",), _NPY, "uint8 RGBA .npy, the 8-bit colour",
+                lambda img, fmt, output, level: npy(img.color),
+                partial(_read_npy, field="rgba8"), picks=(), served=False)
+register_format("eye_depth", (".npy",), _NPY, "float32 .npy, linear eye-space depth (distance "
+                "in front of the camera, scene units; inf where nothing was drawn)", _eye_depth,
+                partial(_read_npy, field="eye_depth"), picks=(".eye_depth.npy",),
+                needs={"depth"})
+register_format("exr", (".exr",), "image/x-exr", "OpenEXR, linear RGBA half floats, unclamped "
+                "(+ Z: eye-space depth, float, when depth was rendered)",
+                lambda img, fmt, output, level: exr(img, fmt), _read_exr, needs={"hdr"})
+register_format("exr32", (".exr",), "image/x-exr", "OpenEXR as exr, RGBA in 32-bit floats",
+                lambda img, fmt, output, level: exr(img, fmt), _read_exr, picks=(),
+                needs={"hdr"})
+register_format("jpeg", (".jpg", ".jpeg"), "image/jpeg", "8-bit RGB JPEG (quality 90), alpha "
+                "composited over the background: previews", _preview, _read_pillow)
+register_format("webp", (".webp",), "image/webp", "8-bit RGB WebP (lossless), alpha composited "
+                "over the background: previews", _preview, _read_pillow)

@@ -8,19 +8,50 @@ import json
 import os
 from pathlib import Path
 
+from . import scene as scenes
 from .api import Image, resolved
-from .encode import FormatError, format_for
+from .encode import FORMATS, FormatError, by_suffix, format_for
 from .scene import Scene
 
 # what `wgpu-shade render MESH -o out.png` takes as the scene itself (trimesh's loaders)
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf")
 INFO_KEYS = ("adapter", "variant", "transparency", "color", "lights", "triangles",
              "pipelines_compiled", "ms")
-TRANSPARENCY_HELP = (
-    "how surfaces with alpha < 1 are drawn: exact (default; every fragment sorted per pixel), "
-    "sorted (by mesh, back to front; the default with --msaa 4), weighted (blended OIT), "
-    "peel:N (N depth-peeled layers), none (no blending: the material's alpha is written into "
-    "the PNG's alpha, which viewers show washed out over their page; the gl profile's default)")
+# what --transparency says of each mode; the modes themselves are scene.TRANSPARENCY_MODES
+TRANSPARENCY_DOC = {
+    "none": "no blending: the material's alpha is written into the PNG's alpha, which viewers "
+            "show washed out over their page; the gl profile's default",
+    "sorted": "by mesh, back to front; the default with --msaa 4",
+    "weighted": "blended OIT",
+    "peel": "N depth-peeled layers",
+    "exact": "default; every fragment sorted per pixel"}
+
+
+def _help(text: str) -> str:
+    return text.replace("%", "%%")  # argparse formats help with %: a doc's own % is literal
+
+
+def transparency_help() -> str:
+    """--transparency's help: every mode of scene.TRANSPARENCY_MODES, read now."""
+    modes = [("peel:N" if m == "peel" else m, TRANSPARENCY_DOC.get(m))
+             for m in scenes.TRANSPARENCY_MODES]
+    return _help("how surfaces with alpha < 1 are drawn: " + ", ".join(
+        f"{name} ({doc})" if doc else name for name, doc in modes))
+
+
+def output_help() -> str:
+    """-o's help: the name endings that pick each format of encode.FORMATS, read now."""
+    table = by_suffix()  # an ending two formats pick is one's only
+    picked = [(name, [e for e in f.picks if table[e] == name]) for name, f in FORMATS.items()]
+    ends = ", ".join(f"{'/'.join(e)} ({name})" for name, e in picked if e)
+    return _help(f"{ends} (--format for the others); its folder is made if missing; checked "
+                 "before rendering")
+
+
+def format_help() -> str:
+    """--format's help: each format of encode.FORMATS with its doc, read now."""
+    return _help("; ".join(f"{k}: {f.doc}" for k, f in FORMATS.items())
+                 + " (default: from the -o suffix)")
 
 
 def is_mesh_file(path: Path | None) -> bool:

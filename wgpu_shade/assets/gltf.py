@@ -35,9 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..memory import LruCache, MiB, array_bytes
 from ..scene import Material, Mesh, SceneError
 from . import meshfiles
-from .cache import LruCache, MiB, array_bytes, register
+from .cache import register
 from .images import check_size, reopened
 
 GLTF_SUFFIXES = (".glb", ".gltf")

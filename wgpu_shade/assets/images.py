@@ -7,9 +7,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import ctypes
-import ctypes.util
-import functools
 import io
 
 from ..scene import SceneError
@@ -36,13 +33,15 @@ class TexelBudgetError(SceneError):
         self.limit_name, self.value, self.limit = "max_texels", total, limit
 
 
-class _Scope:
+class Scope:
+    """One render's texel budget, what it has decoded, and its memo."""
+
     def __init__(self, max_texels: int | None) -> None:
         self.max_texels, self.used = max_texels, 0
         self.memo: dict = {}  # what this render has made (textures.load), whatever the caches
 
 
-_SCOPE: contextvars.ContextVar[_Scope | None] = contextvars.ContextVar("render_scope",
+_SCOPE: contextvars.ContextVar[Scope | None] = contextvars.ContextVar("render_scope",
                                                                       default=None)
 
 
@@ -52,7 +51,7 @@ def texel_budget(max_texels: int | None):
     textures) may hold ``max_texels`` texels in all (None: no budget; the check is made from each
     image's header, before it is decoded, and raises :class:`TexelBudgetError`), and a texture
     is decoded once however often the render asks for it (:func:`render_memo`)."""
-    scope = _Scope(None if max_texels is None else int(max_texels))
+    scope = Scope(None if max_texels is None else int(max_texels))
     token = _SCOPE.set(scope)
     try:
         yield scope
@@ -93,23 +92,6 @@ def charge_texels(n: int, where: str) -> None:
 
 
 TRIM_AFTER_TEXELS = 1 << 22  # a render that decoded this many texels gives freed memory back
-
-
-@functools.cache
-def _malloc_trim():
-    name = ctypes.util.find_library("c")
-    libc = ctypes.CDLL(name) if name else None
-    return getattr(libc, "malloc_trim", None)
-
-
-def trim_heap() -> None:
-    """Give the heap's free memory back to the system (glibc's ``malloc_trim``; elsewhere
-    nothing).  Once a large block has been freed, glibc serves the next ones of that size from
-    its heap rather than from fresh mappings, and keeps what they leave: measured, 20 distinct
-    2048² textures left 230 MiB of free heap resident that this returns."""
-    trim = _malloc_trim()
-    if trim is not None:
-        trim(0)
 
 
 def reopened(img):

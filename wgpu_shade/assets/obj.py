@@ -32,10 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..memory import LruCache, MiB, array_bytes
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve, scrub
 from . import meshfiles
-from .cache import LruCache, MiB, array_bytes, register
+from .cache import register
 from .gltf import GLTF_SUFFIXES
 from .gltf import file_parts as gltf_parts
 from .images import charge_texels, measured

@@ -1,5 +1,5 @@
 """A scene's colours per wavelength bin (render.color = spectral:N), or its spectra reduced to RGB
-(render.color = rgb), for the renderer and the reference alike; and the GPU's ``tables`` array.
+(render.color = rgb), for the renderer and the reference alike.
 
 Spectral mode, N bins (colorimetry.py):
 
@@ -129,7 +129,7 @@ def check_rgb_only(render: RenderSettings, where: str, textured: bool) -> None:
                          f"test, are RGB only)")
 
 
-def prepare(scene: Scene) -> Scene:
+def to_rgb(scene: Scene) -> Scene:
     """The scene as the renderers take it: in rgb mode with its spectra reduced to RGB; in
     spectral mode checked (per-vertex colours are RGB only)."""
     if scene.render.spectral_bins:
@@ -162,24 +162,3 @@ def distribution_table(scene: Scene, i: int) -> np.ndarray | None:
         raise SceneError(f"{where}: cannot read {d.ies!r}: {e.strerror}") from None
     except (ValueError, OverflowError) as e:  # PhotometryError, or nan / inf counts
         raise SceneError(f"{where}: {d.ies!r}: {e}") from None
-
-
-def gpu_tables(scene: Scene, materials: list[Material]) -> np.ndarray:
-    """The shaders' ``tables`` (float32), in the order wgsl/lighting.wgsl reads it: per-bin
-    weights (3 a bin), global ambient, the vertex-colour basis (3 spectra), each light's three
-    term spectra, each light's distribution (when any light has one), each material's four
-    term spectra."""
-    n = scene.render.spectral_bins
-    parts = []
-    if n:
-        parts += [weights(n).ravel(), global_ambient(scene, n),
-                  cm.vertex_color_basis(n).ravel()]
-        parts += [light_terms(scene, i, n).ravel() for i in range(len(scene.lights))]
-    tabs = [distribution_table(scene, i) for i in range(len(scene.lights))]
-    if any(t is not None for t in tabs):
-        parts += [np.zeros(photometry.DISTRIBUTION_SAMPLES) if t is None else t for t in tabs]
-    if n:
-        parts += [material_terms(m, n).ravel() for m in materials]
-    if not parts:
-        return np.zeros(4, np.float32)
-    return np.concatenate(parts).astype(np.float32)

@@ -33,9 +33,10 @@ import re
 import numpy as np
 
 from ..image import srgb_encode
+from ..memory import LruCache, MiB
 from ..scene import Material, Mesh, Scene, SceneError
 from ..scene.paths import resolve, scrub, shown
-from .cache import LruCache, MiB, register
+from .cache import register
 from .gltf import embedded_image
 from .images import (
     MAX_TEXTURE_SIDE,

@@ -8,17 +8,15 @@ new one too, since wgpu-py keeps one wgpu-native instance a process and the chil
 comes from the parent's instance.  So a process that has made a device marks its forked children
 (``os.register_at_fork``), and there :func:`request_adapter` and ``Renderer.render`` raise
 :class:`ForkedDeviceError` before touching wgpu.  Forking before any device exists works, and so
-does the ``spawn`` start method.  The child never releases the inherited devices (that hangs in
-vkDestroyDevice); Mesa's own C exit handler may still crash such a child at interpreter exit
-(multiprocessing's workers leave by ``os._exit`` and skip it)."""
+does the ``spawn`` start method.  The child never releases the inherited devices (why, and
+how: :func:`_after_fork_in_child`); Mesa's own C exit handler may still crash such a child at
+interpreter exit (multiprocessing's workers leave by ``os._exit`` and skip it)."""
 
 from __future__ import annotations
 
 import ctypes
 import os
 import weakref
-
-from . import fastffi
 
 NO_ADAPTER = (
     "lavapipe not found, install mesa-vulkan-drivers "
@@ -50,12 +48,25 @@ _forked_after_device = False  # ... and this process is a fork of it
 
 
 def _after_fork_in_child() -> None:
+    """In a child forked from a process that had made a device: mark it, and leak the devices
+    it inherited, on purpose and for good.
+
+    Why leak: the child holds copies of the parent's ``GPUDevice`` objects, but not the threads
+    behind them.  When one's reference count reaches zero, wgpu-py's finalizer releases it
+    through wgpu-native (``wgpuDeviceRelease`` -> ``vkDestroyDevice``), and that waits on the
+    parent's driver threads (lavapipe's queue thread), which do not exist here: the child hangs
+    or crashes, at the latest at interpreter exit.  So the destructor must never run in the
+    child.  wgpu-py has no public way to detach it (and no fork handling of its own), and
+    holding the devices in a list is not enough: interpreter finalization clears module
+    globals and runs the collector, which would release them anyway.  ``Py_IncRef`` (CPython's
+    stable C API, through ctypes' documented ``pythonapi``) adds one reference that no Python
+    object holds, so the count never reaches zero and the finalizer never runs.  What leaks is
+    the devices made before the fork (one per Renderer) in a child that cannot use them
+    (:class:`ForkedDeviceError`); the OS takes the memory back when the child exits."""
     global _forked_after_device
     if not _made_device:
         return
     _forked_after_device = True
-    # Keep the inherited devices for good: their release (wgpuDeviceRelease -> vkDestroyDevice)
-    # waits on the parent's driver threads, which would hang or crash this child's exit.
     for dev in list(_devices):
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(dev))
     _devices.clear()
@@ -81,7 +92,6 @@ def request_adapter(kind: str = "auto"):
     import wgpu
 
     check_not_forked()  # before wgpu: the inherited instance would hang at the first submit
-    fastffi.install()  # wgpu-py's first use of each C type: 13 ms -> 0.2 ms (see fastffi)
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")  # silences a harmless Mesa warning
     if kind == "auto":
         kind = os.environ.get("WGPU_SHADE_ADAPTER", "auto")

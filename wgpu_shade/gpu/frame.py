@@ -7,10 +7,10 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from itertools import chain
-from operator import attrgetter
 
 import numpy as np
 
+from ..assets import MaterialPairs
 from ..plan import Plan
 from ..scene import Scene, transforms
 
@@ -104,7 +104,7 @@ class Frame:
     info: dict = field(default_factory=dict)
     textures: list = field(default_factory=list)  # per mesh: its texture bind group or None
     depth_target: Target | None = None  # where the depth is read from (1-sample under MSAA)
-    pairs: MaterialPairs | None = None  # the meshes' material references (per_materials)
+    pairs: MaterialPairs | None = None  # the meshes' material references (assets.prepared)
 
     @functools.cached_property
     def _kinds(self) -> tuple[np.ndarray, list[GpuMesh]]:
@@ -180,33 +180,6 @@ class Frame:
     @property
     def near_depth(self) -> float:
         return 1.0 - self.far_depth
-
-
-@dataclass(frozen=True)
-class MaterialPairs:
-    """Each mesh's (material, back_material) references as ``kinds[mesh]``, an index into the
-    scene's distinct pairs (by identity: the scene holds the objects, so ids stay), and
-    ``firsts[kind]``, the first mesh naming that pair: what depends on a mesh's materials
-    alone is computed once a kind."""
-
-    kinds: np.ndarray  # (meshes,) intp
-    firsts: list[int]
-
-    @classmethod
-    def of(cls, scene: Scene) -> MaterialPairs:
-        seen: dict = {}  # (id, id) -> kind, numbered in order of first appearance
-        firsts: list[int] = []
-        kinds = []
-        for i, (a, b) in enumerate(map(attrgetter("material", "back_material"), scene.meshes)):
-            k = seen.setdefault((id(a), id(b)), len(firsts))
-            if k == len(firsts):
-                firsts.append(i)
-            kinds.append(k)
-        return cls(np.array(kinds, np.intp), firsts)
-
-    def each(self, values: list) -> list:
-        """Per-kind ``values`` as a per-mesh list."""
-        return [values[k] for k in self.kinds.tolist()]
 
 
 def back_to_front(plan: Plan, models: np.ndarray, which: list[int]) -> list[int]:

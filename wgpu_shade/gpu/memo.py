@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..assets.cache import Held, LruCache, MiB
+from ..assets import Prepared
+from ..memory import Held, LruCache, MiB
 from ..plan import Plan, make_plan
 from ..scene import Scene
 
@@ -31,7 +32,7 @@ class SceneMemo:
 
     def scene(self, data: Scene | dict | str | Path) -> Scene | dict | str | Path:
         """The Scene a dict or JSON text parses to, if it was parsed before; else ``data``
-        (then parsed by assets.prepare as always, and kept here by ``keep``)."""
+        (then parsed by the renderer and kept here by ``keep``)."""
         key = _text(data)
         hit = None if key is None else self.parsed.get(key)
         if hit is None or not _same(hit[2], _contents(hit[1])):  # (edited in place: parse again)
@@ -43,14 +44,15 @@ class SceneMemo:
         if key is not None and scene is not data:
             self.parsed.put(key, (key, scene, _contents(scene)))
 
-    def plan(self, scene: Scene) -> Plan:
-        """make_plan(scene), once for each Scene object kept (and its lists' contents: a list
-        edited in place is a new plan)."""
+    def plan(self, prepared: Prepared) -> Plan:
+        """make_plan(prepared), once for each prepared Scene object kept (and its lists'
+        contents: a list edited in place is a new plan)."""
+        scene = prepared.scene
         hit = self.plans.get(Held(scene))
         contents = _contents(scene)
         if hit is not None and _same(hit[1], contents):
             return hit[0]
-        plan = make_plan(scene)
+        plan = make_plan(prepared)
         self.plans.put(Held(scene), (plan, contents))
         return plan
 

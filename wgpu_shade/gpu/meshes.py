@@ -4,15 +4,12 @@ texture's bind group, uploaded once and kept by content within a byte and an ent
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 import wgpu
 
-from ..assets import geometry, textures
-from ..assets.cache import Held, LruCache
-from ..scene import Mesh, Scene
-from ..scene.paths import resolve
+from ..assets import Geometry
+from ..assets.textures import Texture
+from ..memory import LruCache
 from . import bindings
 from .frame import GpuMesh
 
@@ -21,47 +18,6 @@ _T = wgpu.TextureUsage
 # a texture goes up in pieces of about this size, the queue drained between them, so the staging
 # copies wgpu makes of the data stay this size however large the texture
 UPLOAD_CHUNK_BYTES = 32 << 20
-
-
-def _mesh_key(mesh: Mesh, scene: Scene) -> str:
-    """What a mesh's buffers depend on: its primitive's parameters, its file (path, time and
-    size) or its inline arrays' content (polygons included); with its normal mode."""
-    if mesh.primitive is not None:  # (the fields by hand: model_dump costs 20 us a mesh)
-        return repr((mesh.primitive, mesh.subdivisions, mesh.radius, mesh.tube_radius,
-                     mesh.size, mesh.normal_mode))
-    if mesh.file is not None:
-        p = resolve(mesh.file, scene.base_dir, "meshes.file")
-        st = p.stat() if p.is_file() else None
-        return repr((str(p), st and st.st_mtime_ns, st and st.st_size, mesh.normal_mode))
-    hit = _INLINE_KEYS.get(Held(mesh))  # (Meshes are immutable: the same one, the same key)
-    if hit is not None:
-        return hit[0]
-    h = hashlib.blake2b(mesh.normal_mode.encode(), digest_size=16)
-    for a, dt in zip(_inline_arrays(mesh), _INLINE_DTYPES, strict=True):
-        h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
-    if mesh.polygons is not None:  # (left out when absent: the keys of before stay)
-        h.update(b"polygons" + np.asarray(mesh.polygons, np.int64).tobytes())
-    _INLINE_KEYS.put(Held(mesh), (h.hexdigest(), _held_bytes(mesh)))
-    return h.hexdigest()
-
-
-_INLINE_DTYPES = (np.float64, np.int64, np.float64, np.float64, np.float64)
-
-
-def _inline_arrays(mesh: Mesh) -> tuple:
-    return mesh.vertices, mesh.faces, mesh.normals, mesh.colors, mesh.uvs
-
-
-def _held_bytes(mesh: Mesh) -> int:
-    """What keeping a Mesh alive for its key holds: its inline arrays."""
-    return sum(np.asarray(a).nbytes for a in (*_inline_arrays(mesh), mesh.polygons)
-               if a is not None)
-
-
-# inline meshes' content keys by Mesh object: a repeated frame of a parsed scene hashes none.
-# The entry holds the Mesh (so its id stays its own), hence a budget in the bytes it keeps.
-INLINE_KEYS_BYTES = 64 << 20
-_INLINE_KEYS = LruCache("inline_mesh_keys", INLINE_KEYS_BYTES, 4096, lambda e: e[1])
 
 
 class MeshCache:
@@ -79,21 +35,18 @@ class MeshCache:
         bufs = [b for b in gm.buffers if b is not self.white] + [gm.index]
         return sum(b.size for b in bufs if b is not None)
 
-    def get(self, mesh: Mesh, index: int, scene: Scene, flat: bool,
-            textured: bool = False, memo: dict | None = None) -> GpuMesh:
-        """The mesh's buffers; ``memo``: a frame's own {key: GpuMesh}, so a frame uploads a
-        mesh once even when the cache cannot keep it."""
-        key = (_mesh_key(mesh, scene), flat, scene.is_gl and flat, textured)
-        gm = (memo or {}).get(key) or self.cache.get(key)
+    def get(self, g: Geometry, memo: dict | None = None) -> GpuMesh:
+        """The buffers of ``g`` (by its key); ``memo``: a frame's own {key: GpuMesh}, so a
+        frame uploads a mesh once even when the cache cannot keep it."""
+        gm = (memo or {}).get(g.key) or self.cache.get(g.key)
         if gm is None:
-            md = geometry.build(mesh, scene.base_dir, f"meshes.{index}", uv=textured)
-            gm = self.cache.put(key, self._upload(md, flat, scene.is_gl))
+            gm = self.cache.put(g.key, self._upload(g))
         if memo is not None:
-            memo[key] = gm
+            memo[g.key] = gm
         return gm
 
-    def _upload(self, md: geometry.MeshData, flat: bool, gl: bool) -> GpuMesh:
-        dev = self.device
+    def _upload(self, g: Geometry) -> GpuMesh:
+        dev, md = self.device, g.data
 
         def vb(a):
             return dev.create_buffer_with_data(data=np.ascontiguousarray(a, np.float32).tobytes(),
@@ -106,8 +59,8 @@ class MeshCache:
         min_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
         meta = (md.n_triangles, min_alpha, centre, (hi - lo) / 2)
         textured = md.uv is not None
-        if flat:
-            pos, sp, sn, col, uv = geometry.flat_arrays(md, gl)
+        if g.flat is not None:
+            pos, sp, sn, col, uv = g.flat
             bufs = [vb(pos - centre), vb(sn), vb(col) if col is not None else self.white,
                     vb(sp - centre)] + ([vb(uv)] if textured else [])
             return GpuMesh(bufs, None, len(pos), col is not None, *meta, textured)
@@ -133,7 +86,7 @@ class TextureCache:
             address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
             min_filter="linear", mipmap_filter="linear")
 
-    def group(self, tex: textures.Texture, memo: dict | None = None):
+    def group(self, tex: Texture, memo: dict | None = None):
         """The bind group of a texture (its mip chain uploaded once, shared by content);
         ``memo``: a frame's own {Texture.key: group}, as for meshes."""
         hit = (memo or {}).get(tex.key) or self.cache.get(tex.key)

@@ -9,7 +9,7 @@ from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from ..assets.cache import LruCache
+from ..memory import LruCache
 from . import bindings
 from .blends import BLENDS
 from .frame import FrameVariant, MeshVariant

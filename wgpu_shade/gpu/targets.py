@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import wgpu
 
-from ..assets.cache import LruCache, MiB
+from ..memory import LruCache, MiB
 from .frame import Target
 
 MAX_TARGETS = 8  # image size / format / sample count combinations kept

@@ -11,11 +11,12 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
+from ..assets import MaterialPairs
 from ..plan import Plan
 from ..plan.structs import struct_dtypes
 from ..scene import MAX_LIGHTS, MAX_MATERIALS
 from . import bindings
-from .frame import Frame, MaterialPairs
+from .frame import Frame
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_DRAW_RECORDS = 1 << 17  # default budget: meshes a frame (400 bytes each: 50 MiB)

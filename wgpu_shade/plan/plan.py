@@ -10,7 +10,8 @@ from operator import attrgetter
 
 import numpy as np
 
-from ..assets import spectra as spectral
+from ..assets import Prepared
+from ..assets.photometry import DISTRIBUTION_SAMPLES
 from ..scene import (
     ALPHA_MODES,
     ATTENUATION_FORMS,
@@ -45,7 +46,7 @@ class Plan:
     material_index: dict  # Material -> row in ``materials``
     view: np.ndarray  # float64 world -> eye
     projection: np.ndarray  # float64 eye -> clip
-    tables: np.ndarray = field(default_factory=lambda: np.zeros(4, np.float32))  # spectral.py
+    tables: np.ndarray = field(default_factory=lambda: np.zeros(4, np.float32))  # pack_tables
     values: Values | None = None  # render.specialize = values: what the module compiles in
 
     def draw(self, model: np.ndarray, front: Material, back: Material, index: int,
@@ -261,7 +262,27 @@ def shared_light_fields(lights: np.ndarray) -> int:
     return bits
 
 
-def make_plan(scene: Scene) -> Plan:
+def pack_tables(prepared: Prepared, materials: list[Material]) -> np.ndarray:
+    """The shaders' ``tables`` (float32), in the order wgsl/lighting.wgsl reads it: per-bin
+    weights (3 a bin), global ambient, the vertex-colour basis (3 spectra), each light's three
+    term spectra, each light's distribution (when any light has one), each material's four
+    term spectra."""
+    sp, parts = prepared.spectra, []
+    if sp is not None:
+        parts += [sp.weights.ravel(), sp.global_ambient, sp.vertex_basis.ravel()]
+        parts += [t.ravel() for t in sp.lights]
+    tabs = prepared.distributions
+    if any(t is not None for t in tabs):
+        parts += [np.zeros(DISTRIBUTION_SAMPLES) if t is None else t for t in tabs]
+    if sp is not None:
+        parts += [sp.materials[m].ravel() for m in materials]
+    if not parts:
+        return np.zeros(4, np.float32)
+    return np.concatenate(parts).astype(np.float32)
+
+
+def make_plan(prepared: Prepared) -> Plan:
+    scene = prepared.scene
     r = scene.render
     view = transforms.view_matrix(scene.camera)
     proj = transforms.projection_matrix(scene.camera, r.width / r.height)
@@ -279,4 +300,4 @@ def make_plan(scene: Scene) -> Plan:
     if r.specialize == "values":
         vals = baked.values(lights, frame, mat_arr, baked.single_material(scene, index))
     return Plan(constants, frame, lights, mat_arr, index, view, proj,
-                spectral.gpu_tables(scene, mats), vals)
+                pack_tables(prepared, mats), vals)

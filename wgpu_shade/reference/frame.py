@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..assets import Prepared
 from ..assets.textures import Texture
 from ..scene import Material, Scene, transforms
 from .lighting import EyeLights, eye_lights
@@ -32,6 +33,7 @@ class EyeMesh:
 class Frame:
     """Built by :meth:`start`, filled mesh by mesh in draw order, then :meth:`finish`-ed."""
 
+    prepared: Prepared
     scene: Scene
     view: np.ndarray
     proj: np.ndarray
@@ -50,12 +52,13 @@ class Frame:
     tri_front_a: np.ndarray | None = None
 
     @classmethod
-    def start(cls, scene: Scene, lod: str) -> Frame:
-        """An empty frame of the prepared ``scene``; ``lod`` as in render_reference."""
+    def start(cls, prepared: Prepared, lod: str) -> Frame:
+        """An empty frame of the ``prepared`` scene; ``lod`` as in render_reference."""
+        scene = prepared.scene
         r = scene.render
         view = transforms.view_matrix(scene.camera)
         proj = transforms.projection_matrix(scene.camera, r.width / r.height)
-        return cls(scene, view, proj, eye_lights(scene, view),
+        return cls(prepared, scene, view, proj, eye_lights(prepared, view),
                    Raster(r.width, r.height, r.msaa, r.depth_test, r.depth_write),
                    Texturing(lod), mask_margin=np.full((r.height, r.width), np.inf))
 

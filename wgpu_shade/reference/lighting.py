@@ -17,9 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import colorimetry as cm
-from ..assets import photometry
-from ..assets import spectra as spectral
+from ..assets import Prepared, Spectra, photometry
 from ..scene import Material, Mesh, Scene
 
 ON_SURFACE, SPECULAR_GATE = 1e-6, 1e-5  # see wgsl/lighting.wgsl
@@ -46,11 +44,12 @@ class EyeLights:
     form: list
     light: list  # the scene's Light of each row
     distribution: list  # per light: photometry table or None
+    spectra: Spectra | None  # render.color = spectral:N: the scene's colours per bin
 
 
-def eye_lights(scene: Scene, view: np.ndarray) -> EyeLights:
+def eye_lights(prepared: Prepared, view: np.ndarray) -> EyeLights:
     """The scene's lights in eye space (``space = "world"`` ones moved by ``view``)."""
-    rows = []
+    scene, rows = prepared.scene, []
     for i, lt in enumerate(scene.lights):
         m = view if lt.space == "world" else np.eye(4)
         sd = m[:3, :3] @ np.asarray(lt.spot_direction, float)
@@ -61,12 +60,11 @@ def eye_lights(scene: Scene, view: np.ndarray) -> EyeLights:
                      lt.attenuation))
     cols = list(zip(*rows, strict=True)) if rows else [[]] * 9
     arr = [np.asarray(c, float) for c in cols[:8]]
-    nb = scene.render.spectral_bins
-    if nb and rows:  # spectral: the colours are per-bin spectra
-        terms = np.stack([spectral.light_terms(scene, i, nb) for i in range(len(rows))])
+    sp = prepared.spectra
+    if sp is not None and rows:  # spectral: the colours are per-bin spectra
+        terms = np.stack(sp.lights)
         arr[1:4] = terms[:, 0], terms[:, 1], terms[:, 2]
-    dist = [spectral.distribution_table(scene, i) for i in range(len(rows))]
-    return EyeLights(*arr, list(cols[8]), list(scene.lights), dist)
+    return EyeLights(*arr, list(cols[8]), list(scene.lights), prepared.distributions, sp)
 
 
 # --- the incident part: where the light comes from and how much of it arrives --------------
@@ -146,7 +144,8 @@ class Surface:
     shininess: float
 
 
-def surface(scene: Scene, mat: Material, vcolor: np.ndarray | None, k: int) -> Surface:
+def surface(scene: Scene, lights: EyeLights, mat: Material, vcolor: np.ndarray | None,
+            k: int) -> Surface:
     """The terms of ``mat`` at k points; vertex colours, when given, replace ambient and
     diffuse (GL's colour material) and give alpha."""
     ka = np.broadcast_to(np.asarray(mat.ambient[:3]), (k, 3))
@@ -157,13 +156,13 @@ def surface(scene: Scene, mat: Material, vcolor: np.ndarray | None, k: int) -> S
         alpha = vcolor[:, 3]
     ks, ke = np.asarray(mat.specular[:3]), np.asarray(mat.emission[:3])
     global_ambient = np.asarray(scene.light_model.ambient[:3])
-    nb = scene.render.spectral_bins
-    if nb:  # the same equation per wavelength bin, integrated to linear sRGB at the end
-        ka, kd, ks, ke = spectral.material_terms(mat, nb)
+    sp, nb = lights.spectra, scene.render.spectral_bins
+    if sp is not None:  # the same equation per wavelength bin, integrated to linear sRGB
+        ka, kd, ks, ke = sp.materials[mat]
         ka, kd = np.broadcast_to(ka, (k, nb)), np.broadcast_to(kd, (k, nb))
         if vcolor is not None:  # the colour's spectrum: a combination of the primaries'
-            ka = kd = vcolor[:, :3] @ cm.vertex_color_basis(nb)
-        global_ambient = spectral.global_ambient(scene, nb)
+            ka = kd = vcolor[:, :3] @ sp.vertex_basis
+        global_ambient = sp.global_ambient
     return Surface(ka, kd, ks, ke, alpha, global_ambient, mat.shininess)
 
 
@@ -195,7 +194,7 @@ def light_points(scene: Scene, lights: EyeLights, p: np.ndarray, n: np.ndarray,
     """OpenGL 2.1 eq. 2.1 at eye-space points p with normals n (any length): (k, 4) RGBA;
     with ``modulated`` also the (k, 3) part a diffuse texture scales (see lighting.wgsl)."""
     k = len(p)
-    surf = surface(scene, mat, vcolor, k)
+    surf = surface(scene, lights, mat, vcolor, k)
     n = unit(n)
     v = unit(-p) if scene.local_viewer else np.broadcast_to([0.0, 0.0, 1.0], (k, 3))
     c = surf.ke + surf.ka * surf.global_ambient
@@ -209,9 +208,9 @@ def light_points(scene: Scene, lights: EyeLights, p: np.ndarray, n: np.ndarray,
         mod = mod + light.scale[:, None] * term
         term = term + specular
         c = c + light.scale[:, None] * term
-    nb = scene.render.spectral_bins
-    if nb:
-        c, mod = c @ spectral.weights(nb), mod @ spectral.weights(nb)
+    if lights.spectra is not None:
+        w = lights.spectra.weights
+        c, mod = c @ w, mod @ w
     if scene.clamp_color:
         c = np.clip(c, 0.0, 1.0)
     rgba = np.concatenate([c, surf.alpha[:, None]], 1)

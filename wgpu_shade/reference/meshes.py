@@ -1,4 +1,4 @@
-"""Drawing a mesh: its geometry and texture loaded, moved to eye space, lit at the corners
+"""Drawing a mesh: its prepared geometry and texture, moved to eye space, lit at the corners
 where shading is not per fragment, then its faces clipped, culled and rasterised in draw order
 (transparent ones kept for exact compositing once every opaque triangle is in)."""
 
@@ -8,21 +8,19 @@ import functools
 
 import numpy as np
 
-from ..assets import geometry, textures
-from ..assets import spectra as spectral
 from ..assets.geometry import MeshData
-from ..scene import Mesh, Scene
+from ..scene import Mesh
 from .frame import EyeMesh, Frame
 from .raster import clip_polygon, interpolation_w, to_window
 from .shading import corner_lighting, mask_keep, masked
 
 
-def is_transparent(scene: Scene, mesh: Mesh, md: MeshData, index: int) -> bool:
+def is_transparent(frame: Frame, md: MeshData, index: int) -> bool:
     """Whether the mesh is composited: some opacity (material, texture, vertex) below 1."""
-    if scene.transparency == "none":
+    if frame.scene.transparency == "none":
         return False
     vertex_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
-    return min(textures.mesh_opacity(scene, mesh, index), vertex_alpha) < 1
+    return min(float(frame.prepared.opacity[index]), vertex_alpha) < 1
 
 
 def eye_mesh(frame: Frame, mesh: Mesh, md: MeshData) -> EyeMesh:
@@ -63,14 +61,10 @@ def _rasterise(frame: Frame, mi: int, mesh: Mesh, md: MeshData, em: EyeMesh,
 
 def draw_mesh(frame: Frame, mi: int, mesh: Mesh) -> None:
     """Draw mesh ``mi`` of the frame's scene."""
-    scene = frame.scene
-    mapped = textures.mesh_material(scene, mesh, f"meshes.{mi}")
-    md = geometry.build(mesh, scene.base_dir, f"meshes.{mi}", uv=mapped is not None)
-    spectral.check_rgb_only(scene.render, f"meshes.{mi}", mapped is not None)
-    transparent = is_transparent(scene, mesh, md, mi)
-    if mapped is not None:
-        frame.textures[mi] = textures.load(mapped, scene.base_dir,
-                                           textures.material_path(mesh, mi))
+    md = frame.prepared.geometry[mi].data
+    transparent = is_transparent(frame, md, mi)
+    if frame.prepared.textures[mi] is not None:
+        frame.textures[mi] = frame.prepared.textures[mi]
     em = eye_mesh(frame, mesh, md)
     frame.meshes[mi] = em
     _rasterise(frame, mi, mesh, md, em, transparent)

@@ -39,9 +39,7 @@ from pydantic import (
 )
 
 from ..colorimetry import MAX_BINS as MAX_SPECTRAL_BINS
-from . import fastdocs, transforms
-
-_restore_docs = fastdocs.install(__name__, __file__)  # field docstrings: one parse (fastdocs)
+from . import transforms
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MAX_MATERIALS = 256
@@ -1021,5 +1019,3 @@ def _short(v: Any) -> str:
     s = repr(v)
     return s if len(s) < 80 else s[:77] + "..."
 
-
-_restore_docs()  # pydantic's own docstring search again, for models defined elsewhere

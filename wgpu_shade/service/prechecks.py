@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..api import prepare, scene_counts, triangle_count
+from ..api import expand, scene_counts, triangle_count
 from ..encode import needs
 from ..scene import MAX_MATERIALS, Scene, SceneError
 from ..scene.paths import scrub
@@ -273,7 +273,7 @@ def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Sce
                 raise over_limit("max_triangles", counted, cfg.max_triangles,
                                  f"triangles of meshes.0..{i} (counted from the scene and the "
                                  f"files' headers, before building them)")
-        prepared = prepare(scene)
+        prepared = expand(scene)
     except ApiError:
         raise
     except RecursionError:

@@ -2,16 +2,19 @@
 "detail"}`` (FastAPI's and Starlette's own too), and the OpenAPI document: what the service
 takes, which is the Scene schema less what a JSON body cannot name (``base_dir``, files), with
 the base64 mesh fields and the configured limits.  Each route reads the app's :class:`State`.
-(No ``from __future__ import annotations``: FastAPI reads the route functions' annotations.)"""
+/render's ``format`` choices are :data:`wgpu_shade.encode.FORMATS`' served ones when the app is
+made (:func:`render_route`).  (No ``from __future__ import annotations``: FastAPI reads the
+route functions' annotations.)"""
 
 import asyncio
 import contextlib
 import logging
 import math
 import time
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, fields
 from http import HTTPStatus
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal
 
 from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
@@ -22,7 +25,7 @@ from starlette.exceptions import HTTPException
 from starlette.requests import ClientDisconnect
 
 from ..api import Image, RenderTimeout
-from ..encode import FORMATS, encode
+from ..encode import FORMATS, encode, served
 from ..scene import Scene, SceneError
 from .auth import OPEN_PATHS
 from .config import ServiceConfig
@@ -34,10 +37,6 @@ from .worker import DeviceUnavailable, Job, QueueFull, RenderFailed, RenderWorke
 
 log = logging.getLogger("wgpu_shade.service")
 
-Format = Literal["png", "png16", "hdr", "depth", "eye_depth", "exr", "exr32", "jpeg",
-                 "webp"]  # of wgpu_shade.encode.FORMATS
-FORMAT_DOC = "; ".join(f"{name}: {FORMATS[name].doc}" for name in get_args(Format))
-MEDIA = {name: FORMATS[name].media_type for name in get_args(Format)}
 PNG_LEVEL = 1  # zlib level of PNG replies: the encoding is on the request's clock
 
 
@@ -124,9 +123,22 @@ async def _render(request: Request, s: State, fmt: str, t0: float) -> tuple[Imag
     return img, job, content
 
 
-async def render(request: Request,
-                 format: Annotated[Format, Query(description=FORMAT_DOC)] = "png") -> Response:
-    """Render a scene (JSON, or multipart/form-data with uploaded mesh files)."""
+def render_route(names: tuple[str, ...]) -> Callable[..., Awaitable[Response]]:
+    """/render with ``format`` one of ``names`` (a Literal: FastAPI checks it, the OpenAPI
+    document lists it with each format's doc), replying in each one's media type."""
+    media = {name: FORMATS[name].media_type for name in names}
+    doc = "; ".join(f"{name}: {FORMATS[name].doc}" for name in names)
+    Format = Literal[names]  # a Literal of a tuple: Literal[name0, name1, ...]
+
+    async def render(request: Request,
+                     format: Annotated[Format, Query(description=doc)] = "png") -> Response:
+        """Render a scene (JSON, or multipart/form-data with uploaded mesh files)."""
+        return await _reply(request, format, media[format])
+
+    return render
+
+
+async def _reply(request: Request, format: str, media_type: str) -> Response:
     s, t0 = _state(request), time.perf_counter()
     try:
         img, job, content = await _render(request, s, format, t0)
@@ -141,7 +153,7 @@ async def render(request: Request,
         s.metrics.failed("internal_error")
         raise ApiError(500, "internal_error", f"{type(e).__name__}: {e}") from None
     s.metrics.rendered(time.perf_counter() - t0, job.render_s)
-    return Response(content, media_type=MEDIA[format], headers={
+    return Response(content, media_type=media_type, headers={
         "X-Render-Time-Ms": f"{1e3 * job.render_s:.3f}",
         "X-Queue-Time-Ms": f"{1e3 * (job.started - job.submitted):.3f}",
         "X-Shader-Variant": str(img.info.get("variant", "")),
@@ -177,18 +189,22 @@ MULTIPART = {"type": "object", "required": ["scene"], "properties": {
                              "(PNG, JPEG), any field name"}}}
 _HEADER = lambda d: {"description": d, "schema": {"type": "string"}}  # noqa: E731
 ERRORS[503]["headers"] = {"Retry-After": _HEADER("seconds to wait (queue full, no device)")}
-RENDER_DOC = {
-    "responses": {200: {"description": "the image", "content": dict.fromkeys(MEDIA.values(), {}),
-                        "headers": {
-                            "X-Render-Time-Ms": _HEADER("device time of the render"),
-                            "X-Queue-Time-Ms": _HEADER("time waiting for the device"),
-                            "X-Shader-Variant": _HEADER("the shader variant (Image.info)"),
-                            "X-Triangles": _HEADER("triangles drawn"),
-                            "X-Image-Size": _HEADER("WIDTHxHEIGHT")}},
-                  **ERRORS},
-    "openapi_extra": {"requestBody": {"required": True, "content": {
-        "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}},
-        "multipart/form-data": {"schema": MULTIPART}}}}}
+
+
+def render_doc(names: tuple[str, ...]) -> dict[str, Any]:
+    """/render's OpenAPI replies (the media types of ``names``) and request bodies."""
+    media = dict.fromkeys((FORMATS[name].media_type for name in names), {})
+    return {
+        "responses": {200: {"description": "the image", "content": media, "headers": {
+                                "X-Render-Time-Ms": _HEADER("device time of the render"),
+                                "X-Queue-Time-Ms": _HEADER("time waiting for the device"),
+                                "X-Shader-Variant": _HEADER("the shader variant (Image.info)"),
+                                "X-Triangles": _HEADER("triangles drawn"),
+                                "X-Image-Size": _HEADER("WIDTHxHEIGHT")}},
+                      **ERRORS},
+        "openapi_extra": {"requestBody": {"required": True, "content": {
+            "application/json": {"schema": {"$ref": "#/components/schemas/Scene"}},
+            "multipart/form-data": {"schema": MULTIPART}}}}}
 
 
 # -- the other endpoints ------------------------------------------------------------------------
@@ -330,7 +346,9 @@ def add_routes(app: FastAPI) -> None:
     app.add_exception_handler(ApiError, api_error)
     app.add_exception_handler(RequestValidationError, invalid_parameters)
     app.add_exception_handler(HTTPException, http_error)
-    app.add_api_route("/render", render, methods=["POST"], response_class=Response, **RENDER_DOC)
+    names = served()  # the formats registered now, when the app is made
+    app.add_api_route("/render", render_route(names), methods=["POST"], response_class=Response,
+                      **render_doc(names))
     app.add_api_route("/healthz", healthz, methods=["GET"])
     app.add_api_route("/readyz", readyz, methods=["GET"],
                       responses={503: {"description": "no device yet (or it failed)"}})

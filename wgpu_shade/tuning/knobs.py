@@ -53,8 +53,15 @@ def precision() -> Knob:
 
 
 def transparency() -> Knob:
-    return Knob("transparency", "render.transparency",
-                ("sorted", "weighted", *(f"peel:{n}" for n in PEEL_STEPS), "exact"))
+    """The modes of scene.TRANSPARENCY_MODES, read now (a mode added there is tuned), in its
+    order: peel at PEEL_STEPS layers, exact last (the truth), none left out (no blending is
+    another look, not an approximation of the truth)."""
+    from .. import scene  # the package's attribute at call time, not a copy made at import
+
+    approx = [m for m in scene.TRANSPARENCY_MODES if m not in ("none", "exact")]
+    values = [v for m in approx for v in ([f"peel:{n}" for n in PEEL_STEPS] if m == "peel"
+                                          else [m])]
+    return Knob("transparency", "render.transparency", (*values, "exact"))
 
 
 def spectral(own_bins: int, truth_bins: int = TRUTH_BINS) -> Knob:

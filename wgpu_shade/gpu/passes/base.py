@@ -4,17 +4,15 @@ registry must hold exactly those)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 from ...scene import SceneError
 from ..bindings import Group
 from ..chunks import WHOLE, Part
+from ..draws import Draws
 from ..frame import Frame, back_to_front
 from ..pipelines import CompositeVariant
 from ..shaders import ShaderPart
-
-if TYPE_CHECKING:
-    from ..renderer import Renderer
 
 PASSES: dict[str, type[TransparencyPass]] = {}
 
@@ -45,8 +43,13 @@ class TransparencyPass:
     # cutting the pass into parts (gpu.chunks.PassParts) when the frame may be stopped
     cost_factor: ClassVar[float] = 1.0
 
-    def __init__(self, renderer: Renderer) -> None:
-        self.renderer = renderer
+    def __init__(self, draws: Draws) -> None:
+        self.draws = draws  # the device, its features and limits, the layouts; draw recording
+
+    @classmethod
+    def shader_for(cls, features: set[str]) -> ShaderPart | None:
+        """What the pass adds to the mesh modules on a device with ``features``."""
+        return cls.shader
 
     def split(self, frame: Frame, transparent: list[int]) -> None:
         """Set ``frame.opaque / transparent / blended`` from the meshes with alpha < 1
@@ -85,7 +88,7 @@ class TransparencyPass:
         pass_.set_scissor_rect(*rect)
         cv = CompositeVariant(entry, frame.fmt, "premultiplied_over", group,
                               frame.scene.reversed_z)
-        pass_.set_pipeline(self.renderer.composite_pipeline(cv).gpu)
+        pass_.set_pipeline(self.draws.composite_pipeline(cv).gpu)
         pass_.set_bind_group(0, bind)
         pass_.draw(3)
         pass_.end()

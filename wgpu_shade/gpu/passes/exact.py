@@ -65,14 +65,14 @@ class ExactPass(TransparencyPass):
     features = ("primitive-index",)
     cost_factor = 1.5  # the lists' stores, and their resolve
 
-    @property  # type: ignore[override]  # per device: whether it has subgroups
-    def shader(self) -> ShaderPart:
-        f = self.renderer.features
-        return SHADERS["subgroup" in f, "shader-int64" in f]
+    @classmethod
+    def shader_for(cls, features: set[str]) -> ShaderPart:
+        """Per device: with subgroups and 64-bit words, or without."""
+        return SHADERS["subgroup" in features, "shader-int64" in features]
 
     def _capacity_limit(self, frame: Frame) -> int:
         node = NODE_BYTES[full_nodes(frame)]
-        device_max = self.renderer.limits["max-storage-buffer-binding-size"] // node
+        device_max = self.draws.limits["max-storage-buffer-binding-size"] // node
         return min(frame.scene.render.oit_max_fragments, device_max)
 
     def _state(self, frame: Frame) -> dict:
@@ -90,7 +90,7 @@ class ExactPass(TransparencyPass):
         return st
 
     def _allocate(self, st: dict, frame: Frame) -> None:
-        dev, layouts = self.renderer.device, self.renderer.layouts
+        dev, layouts = self.draws.device, self.draws.layouts
         w, h = frame.target.width, frame.target.height
         st.setdefault("opaque_depth", frame.target.depth.create_view())
         st["heads"] = dev.create_buffer(size=4 * w * h, usage=_U.STORAGE | _U.COPY_DST)
@@ -127,7 +127,7 @@ class ExactPass(TransparencyPass):
         # (-5 % at 16 layers, -22 % at 64); the order of equal depths does not depend on it
         which = back_to_front(frame.plan, frame.models, frame.transparent)
         scissor(pass_, part)
-        self.renderer.draw_meshes(pass_, frame, which, pv)
+        self.draws.draw_meshes(pass_, frame, which, pv)
         pass_.end()
         if part.last:
             self.composite(frame, enc, "fs_exact_full" if full else "fs_exact", RESOLVE,

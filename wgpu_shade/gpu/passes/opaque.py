@@ -5,19 +5,15 @@ that chunk's triangle ranges, scissored to its rectangle, over what the chunks b
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from ..chunks import Chunk
+from ..draws import Draws
 from ..frame import Frame
 from ..pipelines import PassVariant
-
-if TYPE_CHECKING:
-    from ..renderer import Renderer
 
 OPAQUE = PassVariant()
 
 
-def opaque_pass(renderer: Renderer, enc, frame: Frame, chunk: Chunk | None = None) -> None:
+def opaque_pass(draws: Draws, enc, frame: Frame, chunk: Chunk | None = None) -> None:
     tgt = frame.target
     msaa = frame.samples > 1
     load = "clear" if chunk is None or chunk.first else "load"
@@ -41,11 +37,11 @@ def opaque_pass(renderer: Renderer, enc, frame: Frame, chunk: Chunk | None = Non
         opaque = [i for i in opaque if i in ranges]
         blended = [i for i in blended if i in ranges]
     if opaque:
-        renderer.draw_meshes(pass_, frame, opaque, OPAQUE, ranges)
+        draws.draw_meshes(pass_, frame, opaque, OPAQUE, ranges)
     if blended:
         over = PassVariant(targets=((frame.fmt, "over"),),
                            depth=(frame.scene.render.depth_test, False))
-        renderer.draw_meshes(pass_, frame, blended, over, ranges)
+        draws.draw_meshes(pass_, frame, blended, over, ranges)
     pass_.end()
 
 

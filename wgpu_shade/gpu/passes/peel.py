@@ -29,7 +29,7 @@ class PeelPass(TransparencyPass):
         st = self.state(frame)
         if st is not None:
             return st
-        r = self.renderer
+        r = self.draws
         w, h = frame.target.width, frame.target.height
         fmt = "rgba32float" if "float32-blendable" in r.features else "rgba16float"
         accum = r.device.create_texture(size=(w, h, 1), format=fmt,
@@ -69,7 +69,7 @@ class PeelPass(TransparencyPass):
                 "depth_store_op": "store"})
             pass_.set_bind_group(2, st["binds"][k % 2])
             scissor(pass_, part)
-            self.renderer.draw_meshes(pass_, frame, frame.transparent, find)
+            self.draws.draw_meshes(pass_, frame, frame.transparent, find)
             pass_.end()
             pass_ = enc.begin_render_pass(
                 color_attachments=[{"view": st["accum"], "clear_value": (0, 0, 0, 0),
@@ -78,7 +78,7 @@ class PeelPass(TransparencyPass):
                 depth_stencil_attachment={"view": depth, "depth_load_op": "load",
                                           "depth_store_op": "store"})
             scissor(pass_, part)
-            self.renderer.draw_meshes(pass_, frame, frame.transparent, shade)
+            self.draws.draw_meshes(pass_, frame, frame.transparent, shade)
             pass_.end()
         if part.last:
             self.composite(frame, enc, "fs_premultiplied", PREMULTIPLIED_COMPOSITE,

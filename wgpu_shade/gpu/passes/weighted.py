@@ -24,11 +24,11 @@ class WeightedPass(TransparencyPass):
 
     def _state(self, frame: Frame) -> dict:
         f32 = (frame.scene.render.oit_precision == "f32"
-               and "float32-blendable" in self.renderer.features)
+               and "float32-blendable" in self.draws.features)
         st = self.state(frame, f32)
         if st is not None:
             return st
-        dev = self.renderer.device
+        dev = self.draws.device
         size = (frame.target.width, frame.target.height, 1)
         usage = _T.RENDER_ATTACHMENT | _T.TEXTURE_BINDING
         fa, fr = ("rgba32float", "r32float") if f32 else ("rgba16float", "r16float")
@@ -36,7 +36,7 @@ class WeightedPass(TransparencyPass):
         reveal = dev.create_texture(size=size, format=fr, usage=usage)
         return self.keep(frame, {
             "formats": (fa, fr), "accum": accum.create_view(), "reveal": reveal.create_view(),
-            "bind": self.renderer.layouts.bind_group(
+            "bind": self.draws.layouts.bind_group(
                 WEIGHTED_COMPOSITE, accum_tex=accum.create_view(),
                 reveal_tex=reveal.create_view()),
             "bytes": size[0] * size[1] * (16 + 4 if f32 else 8 + 2)}, f32)
@@ -57,7 +57,7 @@ class WeightedPass(TransparencyPass):
         pv = PassVariant(WEIGHTED.suffix, ((fa, "add"), (fr, "reveal")),
                          (frame.scene.render.depth_test, False))
         scissor(pass_, part)
-        self.renderer.draw_meshes(pass_, frame, frame.transparent, pv)
+        self.draws.draw_meshes(pass_, frame, frame.transparent, pv)
         pass_.end()
         if part.last:
             self.composite(frame, enc, "fs_weighted", WEIGHTED_COMPOSITE, st["bind"])
