@@ -14,7 +14,7 @@ import trimesh
 from wgpu_shade import Scene, SceneError
 from wgpu_shade.assets import expand_file_materials
 from wgpu_shade.assets.gltf import phong_material
-from wgpu_shade.assets.textures import srgb_decode
+from wgpu_shade.colorimetry import srgb_decode
 from wgpu_shade.reference import render_reference
 from wgpu_shade.scene import transforms
 

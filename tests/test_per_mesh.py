@@ -10,6 +10,7 @@ from wgpu_shade import Scene
 from wgpu_shade.assets import prepare
 from wgpu_shade.assets.geometry import build
 from wgpu_shade.gpu.frame import GpuMesh, model_matrices
+from wgpu_shade.gpu.uniforms import draw_record, draw_records
 from wgpu_shade.plan import make_plan
 from wgpu_shade.scene import Material, Mesh, transforms
 
@@ -107,7 +108,8 @@ def test_model_matrices_are_the_matrix_products():
 
 
 def test_draw_records_are_the_one_at_a_time_ones():
-    """Plan.draws (all meshes at once) writes the bytes Plan.draw writes mesh by mesh."""
+    """uniforms.draw_records (all meshes at once) writes the bytes draw_record writes mesh by
+    mesh."""
     rng = np.random.default_rng(3)
     scene = Scene.parse({"camera": {"eye": [3, 4, 5], "center": [0, 0.3, 0]},
                          "meshes": [{"primitive": "cube"}]})
@@ -118,11 +120,11 @@ def test_draw_records_are_the_one_at_a_time_ones():
         m[:3, :3] = rng.normal(size=(3, 3))
         m[:3, 3] = rng.normal(size=3) * 100
         models.append(m)
-    mat = Material()
-    many = plan.draws(np.stack(models), np.zeros(200, np.int64), np.zeros(200, np.int64),
-                      np.arange(200) * 7)
+    many = draw_records(plan, np.stack(models), np.zeros(200, np.int64),
+                        np.zeros(200, np.int64), np.arange(200) * 7)
+    row = plan.material_index[Material()]
     for i, m in enumerate(models):
-        assert many[i].tobytes() == plan.draw(m, mat, mat, i, 7 * i).tobytes()
+        assert many[i].tobytes() == draw_record(plan, m, row, row, i, 7 * i).tobytes()
 
 
 def _one_rect(frame, i: int) -> tuple[int, int, int, int]:

@@ -12,7 +12,8 @@ from PIL import Image as PILImage
 
 from wgpu_shade import Scene, SceneError
 from wgpu_shade.assets import expand_file_materials
-from wgpu_shade.assets.textures import mip_chain, srgb_decode
+from wgpu_shade.assets.textures import mip_chain
+from wgpu_shade.colorimetry import srgb_decode
 from wgpu_shade.reference import render_reference
 
 from .conftest import compare

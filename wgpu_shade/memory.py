@@ -44,8 +44,10 @@ class LruCache:
             self._items.move_to_end(key)
             return hit[0]
 
-    def put(self, key: Hashable, value: Any) -> Any:
-        size = int(self.sizeof(value))
+    def put(self, key: Hashable, value: Any, nbytes: int | None = None) -> Any:
+        """Keep ``value`` (``nbytes``: its size, when the caller knows it; else ``sizeof``);
+        returns it."""
+        size = int(self.sizeof(value) if nbytes is None else nbytes)
         with self._lock:
             old = self._items.pop(key, None)
             gone = [] if old is None or old[0] is value else [(key, old[0])]

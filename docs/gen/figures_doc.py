@@ -4,7 +4,6 @@ rendered while the site is built)."""
 
 from __future__ import annotations
 
-import io
 import sys
 from pathlib import Path
 
@@ -16,13 +15,10 @@ def scenes() -> list[Path]:
 
 
 def render_png(scene: Path) -> bytes:
-    from PIL import Image as PILImage
-
     from wgpu_shade import render
+    from wgpu_shade.encode import png8_pillow
 
-    buf = io.BytesIO()
-    PILImage.fromarray(render(scene).color).save(buf, format="PNG")
-    return buf.getvalue()
+    return png8_pillow(render(scene).color)
 
 
 if __name__ == "__main__":

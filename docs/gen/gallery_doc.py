@@ -39,19 +39,13 @@ def name_of(entry: dict) -> str:
 
 def render_png(name: str) -> bytes:
     """The figure rendered at its own size (as ``wgpu-shade gallery`` renders it)."""
-    import io
-
-    from PIL import Image as PILImage
-
     from wgpu_shade import Renderer
+    from wgpu_shade.encode import png8_pillow
     from wgpu_shade.gallery import load
 
     _, groups = load(GALLERY)
     entry = next(e for g in groups for e in g.entries if e.name == name)
-    img = _renderer(Renderer).render(entry.scene)
-    buf = io.BytesIO()
-    PILImage.fromarray(img.color).save(buf, format="PNG")
-    return buf.getvalue()
+    return png8_pillow(_renderer(Renderer).render(entry.scene).color)
 
 
 _RENDERER: list = []

@@ -94,7 +94,7 @@ class Prepared:
 
 
 # built geometry by key: a repeated frame builds none (bytes of its arrays, then entries)
-GEOMETRY = register(LruCache("geometry", 256 * MiB, 256, attrgetter("nbytes")))
+GEOMETRY = register(LruCache("geometry", 256 * MiB, 256))
 
 
 def load(scene: Scene, scope: Scope) -> Prepared:
@@ -138,8 +138,8 @@ def _built(mesh: Mesh, i: int, scene: Scene, key: tuple) -> Geometry:
     g = GEOMETRY.get(key)
     if g is None:
         md = geometry.build(mesh, scene.base_dir, f"meshes.{i}", uv=key[1])
-        g = GEOMETRY.put(key, Geometry(key, md, geometry.flat_arrays(md, key[3])
-                                       if key[2] else None))
+        g = Geometry(key, md, geometry.flat_arrays(md, key[3]) if key[2] else None)
+        GEOMETRY.put(key, g, g.nbytes)
     return g
 
 
@@ -158,7 +158,8 @@ def _mesh_key(mesh: Mesh, scene: Scene) -> str:
         h.update(b"-" if a is None else np.asarray(a, dt).tobytes())
     if mesh.polygons is not None:
         h.update(b"polygons" + np.asarray(mesh.polygons, np.int64).tobytes())
-    _INLINE_KEYS.put(Held(mesh), (h.hexdigest(), _held_bytes(mesh)))
+    held = _held_bytes(mesh)
+    _INLINE_KEYS.put(Held(mesh), (h.hexdigest(), held), held)
     return h.hexdigest()
 
 
@@ -178,7 +179,7 @@ def _held_bytes(mesh: Mesh) -> int:
 # inline meshes' content keys by Mesh object: a repeated frame of a parsed scene hashes none.
 # The entry holds the Mesh (so its id stays its own), hence a budget in the bytes it keeps.
 INLINE_KEYS_BYTES = 64 << 20
-_INLINE_KEYS = LruCache("inline_mesh_keys", INLINE_KEYS_BYTES, 4096, lambda e: e[1])
+_INLINE_KEYS = LruCache("inline_mesh_keys", INLINE_KEYS_BYTES, 4096)
 
 
 def _textures(scene: Scene, mapped: list) -> list[Texture | None]:

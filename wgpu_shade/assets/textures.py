@@ -32,6 +32,7 @@ import re
 
 import numpy as np
 
+from ..colorimetry import srgb_decode
 from ..image import srgb_encode
 from ..memory import LruCache, MiB
 from ..scene import Material, Mesh, Scene, SceneError
@@ -48,14 +49,9 @@ from .images import (
 )
 
 __all__ = ["CACHE", "MAX_TEXTURE_SIDE", "Texture", "TexelBudgetError", "check_size", "load",
-           "lod", "mip_chain", "sample", "srgb_decode", "texel_budget"]
+           "lod", "mip_chain", "sample", "texel_budget"]
 # decoded textures (their 8-bit mip chains), by file stamps: bytes of the levels, then entries
 CACHE = register(LruCache("textures", 256 * MiB, 32, lambda t: t.nbytes))
-
-
-def srgb_decode(c: np.ndarray) -> np.ndarray:
-    """IEC 61966-2-1 decode of values in [0, 1]."""
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
 class Texture:
@@ -65,20 +61,14 @@ class Texture:
     def __init__(self, key: str, levels: list[np.ndarray]):
         self.key, self.levels = key, levels
         self.min_alpha = float(levels[0][..., 3].min()) / 255.0
+        self.nbytes = sum(lv.nbytes for lv in levels)
+        h, w = levels[0].shape[:2]
+        self.size = (w, h)  # (plain attributes: the GPU side reads them, calling nothing)
 
     @functools.cached_property
     def linear(self) -> list[np.ndarray]:
         """The same levels decoded to float64 (the reference samples these)."""
         return [_decoded(lv) for lv in self.levels]
-
-    @property
-    def nbytes(self) -> int:
-        return sum(lv.nbytes for lv in self.levels)
-
-    @property
-    def size(self) -> tuple[int, int]:
-        h, w = self.levels[0].shape[:2]
-        return w, h
 
 
 def _level_shapes(h: int, w: int) -> list[tuple[int, int]]:

@@ -21,7 +21,7 @@ from ..scene import Scene
 from .executor import Executor, Limits
 from .inputs import UsageError
 from .local import DEFAULT_WORKERS, LocalExecutor
-from .run import Summary, _Driver, make_plan
+from .run import Summary, _Driver, plan_batch
 
 EXECUTORS = ("local", "ray")
 
@@ -63,7 +63,7 @@ def batch(inputs: Sequence[str | Path] | str | Path = (), out_dir: str | Path = 
     if isinstance(inputs, str | Path):
         inputs = [inputs]
     limits = limits or Limits()
-    plan = make_plan(inputs, sets, overrides, format, transform)
+    plan = plan_batch(inputs, sets, overrides, format, transform)
     if tune is not None:
         if transform is not None:
             raise UsageError("tune and transform: give one of them")

@@ -22,7 +22,6 @@ from .sweep import Item, items, parse_sets
 from .work import Task
 
 
-# what a format needs the render to keep (as cli.py's render does)
 @dataclass
 class Summary:
     """What a batch did: its items' manifest rows (in order), and counts."""
@@ -50,7 +49,7 @@ class Summary:
 
 
 @dataclass
-class Plan:
+class BatchPlan:
     """A batch before it runs: its items, the settings applied to every scene, its format."""
 
     items: list[Item]
@@ -87,9 +86,9 @@ class Plan:
         return self.transform(scene) if self.transform else scene
 
 
-def make_plan(inputs: Sequence[str | Path], sets: Sequence[str] = (),
-              overrides: dict[str, Any] | None = None, fmt: str = "png",
-              transform: Callable[[Scene], Scene] | None = None) -> Plan:
+def plan_batch(inputs: Sequence[str | Path], sets: Sequence[str] = (),
+               overrides: dict[str, Any] | None = None, fmt: str = "png",
+               transform: Callable[[Scene], Scene] | None = None) -> BatchPlan:
     if fmt not in FORMATS:
         raise UsageError(f"--format {fmt!r}: use one of {', '.join(FORMATS)}")
     parsed = parse_sets(sets)
@@ -98,10 +97,10 @@ def make_plan(inputs: Sequence[str | Path], sets: Sequence[str] = (),
     its = items(expand(inputs), sweep)
     if single:
         its = [Item(i.source, {**i.values, **single}, i.name) for i in its]
-    return Plan(its, fmt, dict(overrides or {}), transform)
+    return BatchPlan(its, fmt, dict(overrides or {}), transform)
 
 
-def _row(plan: Plan, item: Item, **kw: Any) -> dict[str, Any]:
+def _row(plan: BatchPlan, item: Item, **kw: Any) -> dict[str, Any]:
     return {"name": item.name, "input": item.source.label, "values": item.values,
             "output": item.name + plan.suffix, "format": plan.fmt, "status": "ok", "error": None,
             "sha256": None, "bytes": None, "ms": None, "variant": None, "worker": None,
@@ -109,7 +108,7 @@ def _row(plan: Plan, item: Item, **kw: Any) -> dict[str, Any]:
             **({"tuned": plan.tuned} if plan.tuned else {}), **kw}
 
 
-def _finished(row: dict | None, plan: Plan, item: Item, out_dir: Path) -> bool:
+def _finished(row: dict | None, plan: BatchPlan, item: Item, out_dir: Path) -> bool:
     return (row is not None and row.get("status") == "ok"
             and row.get("output") == item.name + plan.suffix
             and row.get("recipe") == plan.recipe(item)
@@ -117,7 +116,7 @@ def _finished(row: dict | None, plan: Plan, item: Item, out_dir: Path) -> bool:
 
 
 class _Driver:
-    def __init__(self, plan: Plan, out_dir: Path, limits: Limits, progress: bool):
+    def __init__(self, plan: BatchPlan, out_dir: Path, limits: Limits, progress: bool):
         self.plan, self.out_dir, self.limits = plan, out_dir, limits
         self.manifest = Manifest(out_dir)
         self.rows: dict[int, dict[str, Any]] = {}

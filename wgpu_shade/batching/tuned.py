@@ -15,7 +15,7 @@ from ..scene import Scene, SceneError
 from ..tuning import TuneError, apply_settings, most_demanding, parse_budget, tune
 from .inputs import UsageError
 from .manifest import write_atomic
-from .run import Plan
+from .run import BatchPlan
 
 MAX_TUNE_SAMPLE = 16  # scenes the tuner may measure for one batch (each takes tens of seconds)
 
@@ -32,7 +32,7 @@ class TunedSettings:
         return apply_settings(scene, self.settings)
 
 
-def tune_plan(plan: Plan, budget: str | dict[str, Any], sample: int, out_dir: Path,
+def tune_plan(plan: BatchPlan, budget: str | dict[str, Any], sample: int, out_dir: Path,
               quiet: bool = False) -> TunedSettings:
     """Tunes on the first ``sample`` scenes of ``plan`` that validate; sets ``plan.transform``
     and ``plan.tuned``; writes ``out_dir/tune.json``.  ``budget``: ``"max-rmse=1"`` (the
@@ -70,7 +70,8 @@ def tune_plan(plan: Plan, budget: str | dict[str, Any], sample: int, out_dir: Pa
     return _use(plan, choice, budget_text, names)
 
 
-def _use(plan: Plan, choice: dict[str, Any], budget_text: str, names: list[str]) -> TunedSettings:
+def _use(plan: BatchPlan, choice: dict[str, Any], budget_text: str,
+         names: list[str]) -> TunedSettings:
     transform = TunedSettings(choice)
     plan.transform = transform
     plan.tuned = {"settings": choice, "budget": budget_text, "sampled": names}

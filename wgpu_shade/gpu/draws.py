@@ -66,21 +66,23 @@ class Draws:
         """The pipeline drawing ``gm`` in a pass asking ``pv``, as instances of several meshes
         if ``instanced``."""
         fv, mv = frame.variant, gm.variant
-
-        def build():
+        key = (fv, mv, pv, instanced)
+        pipe = self.pipelines.get(key)
+        if pipe is None:
             layout, filled = self.layouts.pipeline(mesh_groups(mv, pv))
             module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values)
-            return mesh_descriptor(fv, mv, pv, module, layout, instanced), filled
-
-        return self.pipelines.get((fv, mv, pv, instanced), build)
+            pipe = self.pipelines.put(key, mesh_descriptor(fv, mv, pv, module, layout,
+                                                           instanced), filled)
+        return pipe
 
     def composite_pipeline(self, cv: CompositeVariant) -> Pipeline:
         """A full-screen pass of composite.wgsl."""
-        def build():
+        pipe = self.pipelines.get(cv)
+        if pipe is None:
             layout, filled = self.layouts.pipeline((cv.group,))
-            return composite_descriptor(cv, self.composite_module, layout), filled
-
-        return self.pipelines.get(cv, build)
+            pipe = self.pipelines.put(cv, composite_descriptor(cv, self.composite_module,
+                                                               layout), filled)
+        return pipe
 
     def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,
                     ranges: dict[int, tuple[int, int]] | None = None) -> None:

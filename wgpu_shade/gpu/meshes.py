@@ -29,7 +29,7 @@ class MeshCache:
         # without vertex colours location 2 reads this one white (instance-rate) vertex
         self.white = device.create_buffer_with_data(data=np.ones(4, np.float32).tobytes(),
                                                     usage=_U.VERTEX)
-        self.cache = LruCache("gpu_meshes", max_bytes, max_meshes, self._bytes)
+        self.cache = LruCache("gpu_meshes", max_bytes, max_meshes)
 
     def _bytes(self, gm: GpuMesh) -> int:
         bufs = [b for b in gm.buffers if b is not self.white] + [gm.index]
@@ -40,7 +40,8 @@ class MeshCache:
         frame uploads a mesh once even when the cache cannot keep it."""
         gm = (memo or {}).get(g.key) or self.cache.get(g.key)
         if gm is None:
-            gm = self.cache.put(g.key, self._upload(g))
+            gm = self._upload(g)
+            self.cache.put(g.key, gm, self._bytes(gm))
         if memo is not None:
             memo[g.key] = gm
         return gm
@@ -57,7 +58,7 @@ class MeshCache:
         lo, hi = md.positions.min(0), md.positions.max(0)
         centre = (lo + hi) / 2
         min_alpha = 1.0 if md.colors is None else float(md.colors[:, 3].min())
-        meta = (md.n_triangles, min_alpha, centre, (hi - lo) / 2)
+        meta = (len(md.faces), min_alpha, centre, (hi - lo) / 2)
         textured = md.uv is not None
         if g.flat is not None:
             pos, sp, sn, col, uv = g.flat
@@ -80,7 +81,7 @@ class TextureCache:
                  max_bytes: int | None = None) -> None:
         self.device = device
         self.layouts = layouts
-        self.cache = LruCache("gpu_textures", max_bytes, max_textures, lambda e: e[1])
+        self.cache = LruCache("gpu_textures", max_bytes, max_textures)
         self._fence = device.create_buffer(size=4, usage=_U.COPY_SRC)
         self._sampler = device.create_sampler(
             address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
@@ -112,7 +113,7 @@ class TextureCache:
                     staged = 0
         group = self.layouts.bind_group(
             bindings.TEXTURE, surface_map=gt.create_view(), surface_sampler=self._sampler)
-        self.cache.put(tex.key, (group, tex.nbytes))
+        self.cache.put(tex.key, (group, tex.nbytes), tex.nbytes)
         if memo is not None:
             memo[tex.key] = (group, tex.nbytes)
         return group

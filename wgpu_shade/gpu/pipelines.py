@@ -5,7 +5,7 @@ whole descriptor (keys.py), so two inputs that give the same descriptor compile 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable
+from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -107,12 +107,14 @@ class PipelineCache:
         self._built_from: dict[int, set] = {}  # device object uid -> descriptor keys
         self.compiled = 0
 
-    def get(self, inputs: Hashable, build: Callable[[], tuple[dict, tuple[int, ...]]]):
-        """The pipeline for ``inputs``; on a miss ``build()`` gives (descriptor, filled)."""
+    def get(self, inputs: Hashable) -> Pipeline | None:
+        """The pipeline kept for ``inputs``, or None: then :meth:`put` builds it."""
         hit = self._by_inputs.get(inputs)
-        if hit is not None:
-            return hit[1]
-        desc, filled = build()
+        return None if hit is None else hit[1]
+
+    def put(self, inputs: Hashable, desc: dict, filled: tuple[int, ...]) -> Pipeline:
+        """The pipeline of descriptor ``desc`` (compiled unless an equal descriptor was),
+        kept for ``inputs``."""
         key = descriptor_key(desc)
         pipe = self._by_descriptor.get(key)
         if pipe is None:

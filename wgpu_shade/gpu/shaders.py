@@ -5,12 +5,16 @@ binding declarations of bindings.py, and the fragment entry points, generated: o
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from ..plan.structs import wgsl_source
+from ..plan import structs
 from . import bindings
+
+# the shipped sources are read once a process (modules are built from them again and again)
+wgsl_source = functools.cache(structs.wgsl_source)
 
 TEXTURE_PRELUDE = {False: "texture_none", True: "texture_map"}  # the stage interfaces
 # per shading: its vertex input and output structs (texture_*.wgsl) and a fragment's eye depth

@@ -30,19 +30,20 @@ class Targets:
     def __init__(self, device, max_targets: int | None = MAX_TARGETS,
                  max_bytes: int | None = TARGET_BYTES) -> None:
         self.device = device
-        self.cache = LruCache("targets", max_bytes, max_targets, target_bytes)
+        self.cache = LruCache("targets", max_bytes, max_targets)
 
     def get(self, w: int, h: int, fmt: str, samples: int, want_depth: bool) -> Target:
         """The target (a frame holds it while it renders, whether the cache keeps it or not)."""
         key = (w, h, fmt, samples)
         t = self.cache.get(key)
         if t is None:
-            t = self.cache.put(key, self._make(key))
+            t = self._make(key)
+            self.cache.put(key, t, target_bytes(t))
         if want_depth and t.depth_read is None:
             t.depth_row = _row(w, 4)
             t.depth_read = self.device.create_buffer(size=t.depth_row * h,
                                                      usage=_U.COPY_DST | _U.MAP_READ)
-            self.cache.put(key, t)  # its size grew (re-put; it stays if it fits)
+            self.cache.put(key, t, target_bytes(t))  # it grew (re-put; kept if it fits)
         return t
 
     def _make(self, key: tuple) -> Target:

@@ -14,18 +14,19 @@ import wgpu
 from ..assets import MaterialPairs
 from ..plan import Plan
 from ..plan.structs import struct_dtypes
-from ..scene import MAX_LIGHTS, MAX_MATERIALS
+from ..scene import MAX_LIGHTS, MAX_MATERIALS, transforms
 from . import bindings
 from .frame import Frame
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_DRAW_RECORDS = 1 << 17  # default budget: meshes a frame (400 bytes each: 50 MiB)
 _U = wgpu.BufferUsage
+DRAW = struct_dtypes()["Draw"]  # (read once: a frame's records need no call into the plan)
 
 
 def draw_record_bytes() -> int:
     """A Draw record's size, as packed in the storage buffer (its array stride)."""
-    return struct_dtypes()["Draw"].itemsize
+    return DRAW.itemsize
 
 
 def device_draw_records(limits) -> int:
@@ -96,7 +97,7 @@ class Uniforms:
         front, back = material_rows(plan, frame.scene, frame.pairs)
         tris = frame.triangles()
         first = np.cumsum(tris) - tris  # the triangles of the meshes before
-        records = plan.draws(frame.models, front, back, first)
+        records = draw_records(plan, frame.models, front, back, first)
         q.write_buffer(self.records, 0, records.view(np.uint8))  # mesh i: draws[i] in WGSL
         slots = np.zeros((n, DRAW_STRIDE), np.uint8)  # mesh i: `draw` at offset(i)
         slots[:, : records.dtype.itemsize] = records.view(np.uint8).reshape(n, -1)
@@ -105,6 +106,43 @@ class Uniforms:
     @staticmethod
     def offset(i: int) -> list[int]:
         return [i * DRAW_STRIDE]
+
+
+def draw_record(plan: Plan, model: np.ndarray, front: int, back: int, index: int,
+                first_triangle: int = 0) -> np.ndarray:
+    """One mesh's Draw record (``front`` / ``back``: its material rows)."""
+    d = np.zeros((), DRAW)
+    d["index"] = index
+    d["first_triangle"] = first_triangle
+    mv = plan.view @ model
+    d["modelview"] = mv.T
+    nm = np.eye(4)
+    nm[:3, :3] = transforms.normal_matrix(mv)
+    d["normal_matrix"] = nm.T
+    d["material_front"] = front
+    d["material_back"] = back
+    return d
+
+
+def draw_records(plan: Plan, models: np.ndarray, front: np.ndarray, back: np.ndarray,
+                 first_triangle: np.ndarray) -> np.ndarray:
+    """Every mesh's Draw record at once, each the bytes ``draw_record`` makes for it: ``models``
+    (n, 4, 4) float64, ``front`` / ``back`` their material rows, ``first_triangle`` (n,).
+    The stacked matmul and inverse run the same BLAS / LAPACK call per matrix as one
+    matrix does, so the records are bit for bit the one-at-a-time ones."""
+    n = len(models)
+    d = np.zeros(n, DRAW)
+    d["index"] = np.arange(n)
+    d["first_triangle"] = np.asarray(first_triangle, np.int64) & 0xFFFFFFFF
+    mv = np.matmul(plan.view, models)
+    d["modelview"] = mv.transpose(0, 2, 1)
+    nm = np.zeros((n, 4, 4))
+    nm[:, 3, 3] = 1.0
+    nm[:, :3, :3] = np.linalg.inv(mv[:, :3, :3]).transpose(0, 2, 1)
+    d["normal_matrix"] = nm.transpose(0, 2, 1)
+    d["material_front"] = front
+    d["material_back"] = back
+    return d
 
 
 def material_rows(plan: Plan, scene, pairs: MaterialPairs | None = None

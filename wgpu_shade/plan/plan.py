@@ -40,7 +40,7 @@ def cone_scale_offset(inner_deg: float, outer_deg: float) -> tuple[float, float]
 @dataclass(frozen=True)
 class Plan:
     constants: dict[str, float]  # override constants shared by every draw of the scene
-    frame: np.ndarray  # Frame
+    frame: np.ndarray  # the WGSL Frame uniform (pack_frame_uniform)
     lights: np.ndarray  # Light[n]
     materials: np.ndarray  # Material[m]
     material_index: dict  # Material -> row in ``materials``
@@ -48,40 +48,6 @@ class Plan:
     projection: np.ndarray  # float64 eye -> clip
     tables: np.ndarray = field(default_factory=lambda: np.zeros(4, np.float32))  # pack_tables
     values: Values | None = None  # render.specialize = values: what the module compiles in
-
-    def draw(self, model: np.ndarray, front: Material, back: Material, index: int,
-             first_triangle: int = 0) -> np.ndarray:
-        d = zeros("Draw")
-        d["index"] = index
-        d["first_triangle"] = first_triangle
-        mv = self.view @ model
-        d["modelview"] = mv.T
-        nm = np.eye(4)
-        nm[:3, :3] = transforms.normal_matrix(mv)
-        d["normal_matrix"] = nm.T
-        d["material_front"] = self.material_index[front]
-        d["material_back"] = self.material_index[back]
-        return d
-
-    def draws(self, models: np.ndarray, front: np.ndarray, back: np.ndarray,
-              first_triangle: np.ndarray) -> np.ndarray:
-        """Every mesh's Draw record at once, each the bytes ``draw`` makes for it: ``models``
-        (n, 4, 4) float64, ``front`` / ``back`` their material rows, ``first_triangle`` (n,).
-        The stacked matmul and inverse run the same BLAS / LAPACK call per matrix as one
-        matrix does, so the records are bit for bit the one-at-a-time ones."""
-        n = len(models)
-        d = zeros("Draw", n)
-        d["index"] = np.arange(n)
-        d["first_triangle"] = np.asarray(first_triangle, np.int64) & 0xFFFFFFFF
-        mv = np.matmul(self.view, models)
-        d["modelview"] = mv.transpose(0, 2, 1)
-        nm = np.zeros((n, 4, 4))
-        nm[:, 3, 3] = 1.0
-        nm[:, :3, :3] = np.linalg.inv(mv[:, :3, :3]).transpose(0, 2, 1)
-        d["normal_matrix"] = nm.transpose(0, 2, 1)
-        d["material_front"] = front
-        d["material_back"] = back
-        return d
 
 
 def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
@@ -178,8 +144,9 @@ def pack_materials(mats: list[Material]) -> np.ndarray:
     return mat_arr
 
 
-def pack_frame(scene: Scene, proj: np.ndarray) -> np.ndarray:
-    """The Frame uniform: projection, viewport, weighted-OIT depth map, global ambient, fog."""
+def pack_frame_uniform(scene: Scene, proj: np.ndarray) -> np.ndarray:
+    """The WGSL Frame uniform (structs.wgsl): projection, viewport, weighted-OIT depth map,
+    global ambient, fog."""
     r = scene.render
     frame = zeros("Frame")
     frame["projection"] = proj.T
@@ -295,7 +262,7 @@ def make_plan(prepared: Prepared) -> Plan:
     constants = shader_constants(scene, forms, refs, mats)
     if r.specialize:  # (the ubershader reads every light's own)
         constants["SHARED_LIGHT"] = float(shared_light_fields(lights))
-    frame, index = pack_frame(scene, proj), {m: i for i, m in enumerate(mats)}
+    frame, index = pack_frame_uniform(scene, proj), {m: i for i, m in enumerate(mats)}
     vals = None
     if r.specialize == "values":
         vals = baked.values(lights, frame, mat_arr, baked.single_material(scene, index))

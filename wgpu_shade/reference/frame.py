@@ -30,8 +30,10 @@ class EyeMesh:
 
 
 @dataclass
-class Frame:
-    """Built by :meth:`start`, filled mesh by mesh in draw order, then :meth:`finish`-ed."""
+class DeferredFrame:
+    """Built by :meth:`start`, filled mesh by mesh in draw order, then :meth:`finish`-ed.
+    Deferred: the raster keeps each sample's triangle id, and shading comes after every
+    triangle is in, by those ids."""
 
     prepared: Prepared
     scene: Scene
@@ -52,7 +54,7 @@ class Frame:
     tri_front_a: np.ndarray | None = None
 
     @classmethod
-    def start(cls, prepared: Prepared, lod: str) -> Frame:
+    def start(cls, prepared: Prepared, lod: str) -> DeferredFrame:
         """An empty frame of the ``prepared`` scene; ``lod`` as in render_reference."""
         scene = prepared.scene
         r = scene.render

@@ -10,12 +10,12 @@ import numpy as np
 
 from ..assets.geometry import MeshData
 from ..scene import Mesh
-from .frame import EyeMesh, Frame
+from .frame import DeferredFrame, EyeMesh
 from .raster import clip_polygon, interpolation_w, to_window
 from .shading import corner_lighting, mask_keep, masked
 
 
-def is_transparent(frame: Frame, md: MeshData, index: int) -> bool:
+def is_transparent(frame: DeferredFrame, md: MeshData, index: int) -> bool:
     """Whether the mesh is composited: some opacity (material, texture, vertex) below 1."""
     if frame.scene.transparency == "none":
         return False
@@ -23,7 +23,7 @@ def is_transparent(frame: Frame, md: MeshData, index: int) -> bool:
     return min(float(frame.prepared.opacity[index]), vertex_alpha) < 1
 
 
-def eye_mesh(frame: Frame, mesh: Mesh, md: MeshData) -> EyeMesh:
+def eye_mesh(frame: DeferredFrame, mesh: Mesh, md: MeshData) -> EyeMesh:
     """The mesh's vertices and normals in eye space, with its materials and corner lighting."""
     scene = frame.scene
     mv = frame.view @ mesh.transform.to_matrix()
@@ -36,7 +36,7 @@ def eye_mesh(frame: Frame, mesh: Mesh, md: MeshData) -> EyeMesh:
     return em
 
 
-def _rasterise(frame: Frame, mi: int, mesh: Mesh, md: MeshData, em: EyeMesh,
+def _rasterise(frame: DeferredFrame, mi: int, mesh: Mesh, md: MeshData, em: EyeMesh,
                transparent: bool) -> None:
     """Clip, cull and record every face of the mesh; rasterise the opaque pieces now."""
     r = frame.scene.render
@@ -59,7 +59,7 @@ def _rasterise(frame: Frame, mi: int, mesh: Mesh, md: MeshData, em: EyeMesh,
                 frame.raster.triangle(win, inv_w, tid, keep)
 
 
-def draw_mesh(frame: Frame, mi: int, mesh: Mesh) -> None:
+def draw_mesh(frame: DeferredFrame, mi: int, mesh: Mesh) -> None:
     """Draw mesh ``mi`` of the frame's scene."""
     md = frame.prepared.geometry[mi].data
     transparent = is_transparent(frame, md, mi)

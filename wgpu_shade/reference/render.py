@@ -10,7 +10,7 @@ from ..assets import prepare
 from ..image import Image, to_8bit
 from ..scene import Scene
 from .composite import collect_fragments, composite_exact, depth_complexity
-from .frame import Frame
+from .frame import DeferredFrame
 from .meshes import draw_mesh
 from .shading import shade
 
@@ -19,7 +19,7 @@ def render_reference(scene: Scene | dict | str, lod: str = "quad") -> Image:
     """The exact image of ``scene`` in float64.  ``lod``: how texture LOD derivatives are
     taken, ``quad`` (differences across 2×2 pixel quads, as the GPU) or ``analytic``."""
     t0 = time.perf_counter()
-    frame = Frame.start(prepare(scene), lod)
+    frame = DeferredFrame.start(prepare(scene), lod)
     for mi, mesh in enumerate(frame.scene.meshes):
         draw_mesh(frame, mi, mesh)  # opaque triangles rasterised, transparent ones kept
     frame.finish()
@@ -30,7 +30,7 @@ def render_reference(scene: Scene | dict | str, lod: str = "quad") -> Image:
     return _image(frame, hdr_px, layers, t0)
 
 
-def shade_samples(frame: Frame) -> np.ndarray:
+def shade_samples(frame: DeferredFrame) -> np.ndarray:
     """(samples, H, W, 4): every covered sample shaded, the background elsewhere."""
     ras, r = frame.raster, frame.scene.render
     hdr = np.zeros((len(ras.offsets), r.height, r.width, 4))
@@ -40,7 +40,7 @@ def shade_samples(frame: Frame) -> np.ndarray:
     return hdr
 
 
-def resolve(frame: Frame, hdr: np.ndarray) -> np.ndarray:
+def resolve(frame: DeferredFrame, hdr: np.ndarray) -> np.ndarray:
     """The pixels: the mean of the colour samples (the bookkeeping sample left out)."""
     samples = hdr[: frame.raster.n_color]
     if not frame.scene.render.hdr:  # an 8-bit target stores every sample clamped to [0, 1]
@@ -48,7 +48,8 @@ def resolve(frame: Frame, hdr: np.ndarray) -> np.ndarray:
     return samples.mean(0)
 
 
-def composite_transparent(frame: Frame, hdr_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def composite_transparent(frame: DeferredFrame,
+                          hdr_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The transparent fragments shaded and composited exactly over the opaque pixels; also
     their count per pixel."""
     frags = collect_fragments(frame.raster, frame.pending, frame.corners)
@@ -60,7 +61,7 @@ def composite_transparent(frame: Frame, hdr_px: np.ndarray) -> tuple[np.ndarray,
     return composite_exact(frags, under), layers
 
 
-def _image(frame: Frame, hdr_px: np.ndarray, layers: np.ndarray, t0: float) -> Image:
+def _image(frame: DeferredFrame, hdr_px: np.ndarray, layers: np.ndarray, t0: float) -> Image:
     """The Image with its bookkeeping (see the package docstring)."""
     ras, scene, tri_mesh = frame.raster, frame.scene, frame.tri_mesh_a
     centre = ras.tri[-1]

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..scene import Material, Mesh, Scene
 from .fog import apply_fog
-from .frame import EyeMesh, Frame
+from .frame import DeferredFrame, EyeMesh
 from .lighting import EyeLights, lit_both, lit_rows
 from .texturing import apply_texture
 
@@ -44,7 +44,7 @@ def _sides(scene: Scene, mi: int, front: np.ndarray) -> tuple[np.ndarray, Materi
         scene.material_of(m.back_material or m.material)
 
 
-def masked(frame: Frame, mi: int) -> bool:
+def masked(frame: DeferredFrame, mi: int) -> bool:
     """Whether mesh mi's fragments take the alpha_mode mask test (textured, mask material)."""
     m = frame.scene.meshes[mi]
     return mi in frame.textures and "mask" in (
@@ -52,7 +52,7 @@ def masked(frame: Frame, mi: int) -> bool:
         frame.scene.material_of(m.back_material or m.material).alpha_mode)
 
 
-def mask_keep(frame: Frame, tid: int, rows: np.ndarray, cols: np.ndarray,
+def mask_keep(frame: DeferredFrame, tid: int, rows: np.ndarray, cols: np.ndarray,
               bary: np.ndarray) -> np.ndarray:
     """alpha_mode mask: fragments whose alpha (material or vertex, times texel) is at least
     the cutoff (the GPU's test in mesh.wgsl apply_texture).  Notes the margin per pixel."""
@@ -75,7 +75,7 @@ def mask_keep(frame: Frame, tid: int, rows: np.ndarray, cols: np.ndarray,
     return ~mode_mask | (a >= cut)
 
 
-def _phong(frame: Frame, em: EyeMesh, f: np.ndarray, wk: np.ndarray, p: np.ndarray,
+def _phong(frame: DeferredFrame, em: EyeMesh, f: np.ndarray, wk: np.ndarray, p: np.ndarray,
            fr: np.ndarray) -> np.ndarray:
     """(k, 7) lit rows per fragment: the equation at the interpolated point, normal and
     vertex colour, with the back material and reversed normal on back faces."""
@@ -89,7 +89,7 @@ def _phong(frame: Frame, em: EyeMesh, f: np.ndarray, wk: np.ndarray, p: np.ndarr
     return res
 
 
-def _shade_mesh(frame: Frame, mi: int, tids: np.ndarray, face_idx: np.ndarray,
+def _shade_mesh(frame: DeferredFrame, mi: int, tids: np.ndarray, face_idx: np.ndarray,
                 fronts: np.ndarray, wts: np.ndarray, bary: np.ndarray, rows: np.ndarray,
                 cols_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """RGBA (unfogged) and eye depth of fragments of one mesh; ``wts``: their weights of the
@@ -112,7 +112,7 @@ def _shade_mesh(frame: Frame, mi: int, tids: np.ndarray, face_idx: np.ndarray,
     return res[:, :4], -p[:, 2]
 
 
-def shade(frame: Frame, tids: np.ndarray, bary: np.ndarray, rows: np.ndarray,
+def shade(frame: DeferredFrame, tids: np.ndarray, bary: np.ndarray, rows: np.ndarray,
           cols_px: np.ndarray) -> np.ndarray:
     """Lit, fogged RGBA of triangles ``tids`` at perspective-correct barycentrics, at
     window pixels (rows, cols_px)."""

@@ -30,7 +30,7 @@ from ..encode import encode
 from ..gallery import GALLERY_DIR, error_lsb
 from ..scene import Fog, Light, LightModel, Material, RenderSettings
 from .errors import ApiError, check_limit
-from .intake import prepare, read_body, read_multipart
+from .intake import read_body, read_multipart, stage_scene
 from .routes import ERRORS, MULTIPART, _state, _submit, _wait
 
 PAGE = Path(__file__).resolve().parent / "static" / "explorer.html"
@@ -171,7 +171,7 @@ async def _gpu_and_reference(request: Request, slot: ReferenceSlot, t0: float) -
             text, files = await read_multipart(request, body, cfg)
         else:
             text, files = body, None
-        make_scene = await run_in_threadpool(prepare, text, "png", cfg, files, stack)
+        make_scene = await run_in_threadpool(stage_scene, text, "png", cfg, files, stack)
         job = _submit(s, _limited(make_scene, cfg), t0 + cfg.render_timeout_s)
         img = await _wait(request, s.worker, job, t0 + cfg.render_timeout_s)
         check_limit(cfg, "reference_max_triangles", int(img.info.get("triangles", 0)),

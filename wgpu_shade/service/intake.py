@@ -110,8 +110,8 @@ def _write_uploads(directory: str, files: dict[str, bytes]) -> None:
             f.write(data)
 
 
-def prepare(text: bytes, fmt: str, cfg: ServiceConfig, files: dict[str, bytes] | None,
-            stack: contextlib.ExitStack) -> Callable[[], Scene]:
+def stage_scene(text: bytes, fmt: str, cfg: ServiceConfig, files: dict[str, bytes] | None,
+                stack: contextlib.ExitStack) -> Callable[[], Scene]:
     """Parses and prechecks the scene JSON and writes the uploads (if any) into a private
     temporary directory that ``stack`` removes; returns the job's validation, against it."""
     data = precheck(parse_json(text), fmt, cfg, files or ())

@@ -30,7 +30,7 @@ from ..scene import Scene, SceneError
 from .auth import OPEN_PATHS
 from .config import ServiceConfig
 from .errors import ApiError, invalid, short
-from .intake import prepare, read_body, read_multipart
+from .intake import read_body, read_multipart, stage_scene
 from .metrics import MEDIA_TYPE, Metrics
 from .prechecks import ARRAYS
 from .worker import DeviceUnavailable, Job, QueueFull, RenderFailed, RenderWorker
@@ -116,7 +116,7 @@ async def _render(request: Request, s: State, fmt: str, t0: float) -> tuple[Imag
             text, files = await read_multipart(request, body, s.config)
         else:
             text, files = body, None
-        make_scene = await run_in_threadpool(prepare, text, fmt, s.config, files, stack)
+        make_scene = await run_in_threadpool(stage_scene, text, fmt, s.config, files, stack)
         job = _submit(s, make_scene, t0 + s.config.render_timeout_s)
         img = await _wait(request, s.worker, job, t0 + s.config.render_timeout_s)
     content = await run_in_threadpool(encode, img, fmt, job.scene.output, PNG_LEVEL)
