@@ -7,8 +7,9 @@ What is counted: every Python call from one module of ``wgpu_shade`` into anothe
 Renderer's first frame, after one frame of the same scene in the process (imports, shader
 sources and asset caches warm: what a service's next Renderer meets).  Left out: calls into
 ``wgpu_shade.scene`` (the validated Scene is the value every layer reads: its properties and
-lookups), into ``wgpu_shade.memory`` (the cache containers; ``assets.cache`` held them before), and dunder methods (dataclass
-hashes, equalities and constructors, called by Python itself).
+lookups), into ``wgpu_shade.memory`` and ``assets.cache`` (the cache containers, and where
+they were), and dunder methods (dataclass hashes, equalities and constructors, called by
+Python itself).
 
 What is reported, with the layers of pyproject.toml's import-linter contracts (the package
 layers, and each subpackage's own):
@@ -23,12 +24,13 @@ from __future__ import annotations
 import argparse
 import collections
 import sys
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("default", "textures_alpha_modes", "spectral_metamers")
-SKIP = ("wgpu_shade.scene", "wgpu_shade.memory", "wgpu_shade.assets.cache")  # (its LruCache, before memory.py)
+SKIP = ("wgpu_shade.scene", "wgpu_shade.memory", "wgpu_shade.assets.cache")
 
 
 def ranks(pyproject: Path) -> dict[str, dict[str, int]]:

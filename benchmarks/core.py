@@ -277,10 +277,12 @@ class Row:
         return statistics.median(self.ours_cpu) / statistics.median(self.floor_cpu)
 
 
-Frame = Callable[[], tuple[np.ndarray, dict[str, float]]]
+# renders one frame: its colour and its timings in ms by part
+RenderOnce = Callable[[], tuple[np.ndarray, dict[str, float]]]
 
 
-def timed(fn: Frame, n: int, wall: list[float], cpu: list[float], parts: list[dict]) -> np.ndarray:
+def timed(fn: RenderOnce, n: int, wall: list[float], cpu: list[float],
+          parts: list[dict]) -> np.ndarray:
     """Run ``n`` frames, appending wall ms and process CPU ms (all threads, lavapipe's
     included: less sensitive than wall time to other processes on the machine)."""
     img = None

@@ -30,6 +30,30 @@ def pytest_configure(config: pytest.Config) -> None:
         config.option.wgpu_shade_adapter = ADAPTER
 
 
+# Markers by test module (pyproject.toml declares them): what a fast run leaves out.  A module
+# is `slow` when it takes over ~20 s on a quiet 2-core machine; the rest of the suite runs in
+# about a minute:  pytest -m "not slow and not browser and not ray and not service"
+MARKED = {
+    "browser": ("test_explorer.py",),
+    "ray": ("test_batch_ray.py", "test_ray_serve.py"),
+    "service": ("test_service.py", "test_http.py", "test_schemathesis.py", "test_metrics.py",
+                "test_hardening.py", "test_client.py", "test_timeout.py", "test_registry.py",
+                "test_pass_registry.py", "test_concurrency.py", "test_user_errors.py"),
+    "slow": ("test_tune.py", "test_differential.py", "test_fidelity.py", "test_gallery.py",
+             "test_docs.py", "test_properties.py", "test_batch.py", "test_plugin.py",
+             "test_memory.py", "test_trust.py", "test_clip_conformance.py",
+             "test_opengl_parity.py", "test_startup.py", "test_bounds.py", "test_spectral.py",
+             "test_baked.py", "test_against_reference.py"),
+}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        for mark, files in MARKED.items():
+            if item.path.name in files:
+                item.add_marker(mark)
+
+
 @pytest.fixture(scope="session")
 def renderer(wgpu_renderer: Renderer) -> Renderer:
     return wgpu_renderer

@@ -4,8 +4,9 @@ loop the code walks at run time: a pass naming the Renderer calls back into it).
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "wgpu_shade"

@@ -11,6 +11,7 @@ import pytest
 
 from wgpu_shade import Renderer
 from wgpu_shade.gpu import shaders
+from wgpu_shade.gpu.renderer import shader_parts
 
 from . import oit_scenes as S
 from .conftest import ADAPTER
@@ -19,15 +20,20 @@ SIZE = 64
 
 
 def mesh_source(r: Renderer) -> str:
-    parts = [p.shader for p in r.passes.values() if p.shader and r.features.issuperset(p.features)]
-    return shaders.mesh_source("f32", False, parts)
+    return shaders.mesh_source("f32", False, r.draws.shader_parts)
+
+
+def lacking(r: Renderer, without: set[str]) -> Renderer:
+    """``r`` made to build its modules as on a device without the features ``without``."""
+    r.features = r.draws.features = r.features - without
+    r.draws.shader_parts = shader_parts(r.features)
+    return r
 
 
 @pytest.mark.parametrize("without", [{"subgroup"}, {"shader-int64"}, {"subgroup", "shader-int64"}])
 def test_fast_and_plain_node_paths_agree(renderer, without):
     assert renderer.features >= {"subgroup", "shader-int64"}  # lavapipe: the fast paths run
-    plain = Renderer(adapter=ADAPTER)
-    plain.features = plain.features - without
+    plain = lacking(Renderer(adapter=ADAPTER), without)
     fast_src, plain_src = mesh_source(renderer), mesh_source(plain)
     assert "subgroupExclusiveAdd" in fast_src and "nodes: array<u64>" in fast_src
     assert ("subgroupExclusiveAdd" in plain_src) == ("subgroup" not in without)

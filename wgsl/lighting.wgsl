@@ -13,8 +13,8 @@
 //   the sum                light_rgb() / light_spectral(): colours x factors over the lights;
 //                          the diffuse part (ka*Ia_i + (N.L) kd*Id_i) is what a texture scales,
 //                          computed once and reused for Lit.modulated
-// The floating-point operations and their order are those of the single function this was
-// split from (the renders are bit-identical): do not re-associate or fuse them.
+// Keep the floating-point operations in the order written: re-associating or fusing them
+// changes the renders in their last bits.
 
 override N_LIGHTS: u32 = 0u;
 override HAS_POSITIONAL: bool = true;   // any light with w != 0
@@ -38,9 +38,9 @@ override HAS_EMISSION: bool = true;         // any material with an emission (rg
 // Light fields every light of the scene has alike (bits SHARED_*): read from lights[0], one
 // read for all lights (the compiler merges reads of one address), the same numbers.  These
 // depend on values, not only on what kinds of light there are: a scene whose lights stop sharing
-// a field compiles one more pipeline (then cached).  A light's specular colour read from its
-// diffuse one where equal was measured too (3 reads less) and dropped: colour edits of a one-
-// light scene would then compile a pipeline.
+// a field compiles one more pipeline (then cached).  A light's specular colour is not read from
+// its diffuse one where the two are equal (3 reads less): colour edits of a one-light scene
+// would then compile a pipeline.
 override SHARED_LIGHT: u32 = 0u;
 const SHARED_AMBIENT: u32 = 1u;
 const SHARED_DIFFUSE: u32 = 2u;
@@ -49,9 +49,10 @@ const SHARED_ATTENUATION: u32 = 8u;  // attenuation and attenuation_form
 
 // ---- the spectral tables -------------------------------------------------------------------
 
-// `tables` (bindings.wgsl), f32, in this order (wgpu_shade/assets/spectra.py fills it): the
-// per-bin weights to linear sRGB (3 a bin), the global ambient spectrum, the vertex-colour basis
-// (the sRGB primaries' reflectances), each light's ambient, diffuse and specular spectra, then
+// `tables` (declared in wgpu_shade/gpu/bindings.py; wgpu_shade/plan/plan.py's pack_tables packs
+// it from wgpu_shade/assets/spectra.py's spectra), f32, in this order: the per-bin weights to
+// linear sRGB (3 a bin), the global ambient spectrum, the vertex-colour basis (the sRGB
+// primaries' reflectances), each light's ambient, diffuse and specular spectra, then
 // (HAS_DISTRIBUTION) each light's intensity diagram, then each material's ambient, diffuse,
 // specular and emission spectra.  N = 0 leaves only the diagrams.
 fn light_spectra_base() -> u32 {

@@ -20,7 +20,7 @@ fn nearer(a: f32, b: f32) -> bool {
 const LIGHT_POSITIONAL: u32 = 1u;  // position.w != 0
 const LIGHT_SPOT: u32 = 2u;        // spot_cutoff != 180 or a smooth cone
 const LIGHT_SMOOTH_CONE: u32 = 4u; // KHR_lights_punctual's cone: cone_scale, cone_offset
-const LIGHT_DISTRIBUTION: u32 = 8u; // an intensity diagram (wgpu_shade/photometry.py)
+const LIGHT_DISTRIBUTION: u32 = 8u; // an intensity diagram (wgpu_shade/assets/photometry.py)
 
 const DISTRIBUTION_SAMPLES: u32 = 361u;  // a diagram's table: θ = 0..180° in 0.5° steps
 

@@ -1,5 +1,5 @@
 // Meshes with a texture (or alpha_mode mask): the material's RGBA image, an rgba8unorm-srgb
-// texture with the mip chain made on the CPU (wgpu_shade/textures.py), sampled trilinearly
+// texture with the mip chain made on the CPU (wgpu_shade/assets/textures.py), sampled trilinearly
 // with repeat wrapping.  Group 2 is the transparency passes' (where a pass has none, the
 // pipeline layout fills it with an empty group: wgpu_shade/gpu/bindings.py).  The
 // stage interfaces carry texture coordinates and, for flat and Gouraud, the part of the lit

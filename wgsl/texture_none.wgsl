@@ -1,7 +1,7 @@
 // Meshes without a texture.  The renderer puts this file or texture_map.wgsl in the mesh module
 // (as it picks a precision prelude): each defines the stage interfaces of mesh.wgsl and the
 // glue between them, so an untextured mesh has no texture binding, no texture-coordinate input
-// and no extra varyings; its shaders are the ones from before textures existed.
+// and no extra varyings: it pays nothing for textures.
 // Every varying that is not flat says @interpolate(perspective): for render.interpolation =
 // screen, wgpu_shade/gpu/shaders.py wraps each *Out struct in a screen-space form (its
 // perspective varyings times clip w, and w), so the values are linear in the window even on a

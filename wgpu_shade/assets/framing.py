@@ -3,10 +3,11 @@ dropped in as ``{"meshes": [{"file": "dragon.obj"}]}``): a camera fitted to the 
 meshes, and in the standard profile a headlight.
 
 The rule (:func:`wants`): only a scene with no ``camera`` key and no ``lights`` key gets them;
-giving either keeps the other's old default (camera at (0, 0, 5) looking at the origin; no
-lights), so every scene written before renders as it did.  ``"lights": []`` still means no
-lights; a glTF file's own lights count as lights (no headlight then); the gl profile keeps
-OpenGL's defaults (no light), though its camera is fitted too.
+giving either keeps the other's plain default (camera at (0, 0, 5) looking at the origin; no
+lights), so a scene that says anything of its view or lighting is rendered as written, never
+reframed.  ``"lights": []`` gives a lights key too: no lights; a glTF file's own lights count as
+lights (no headlight then); the gl profile keeps OpenGL's defaults (no light), though its
+camera is fitted too.
 
 The fitted camera (:func:`fitted_camera`): it looks at the centre c of the world-space box
 around the meshes (:func:`bounds`), with +y up and fovy 45°, from the three-quarter direction

@@ -297,17 +297,6 @@ def mesh_material(scene: Scene, mesh: Mesh, where: str) -> Material | None:
     return front
 
 
-def mesh_opacity(scene: Scene, mesh: Mesh, index: int) -> float:
-    """Opacity for the opaque / transparent split: the materials' (Scene.material_opacity,
-    which counts mask and opaque materials as 1) times, for blended materials, the texture's
-    lowest alpha (mesh ``index`` names the mesh in errors)."""
-    alpha = scene.material_opacity(mesh)
-    m = mesh_material(scene, mesh, f"meshes.{index}")
-    if m is not None and m.alpha_mode == "blend" and alpha > 0:
-        alpha = min(alpha, alpha * load(m, scene.base_dir, material_path(mesh, index)).min_alpha)
-    return alpha
-
-
 # -- the reference's sampler -------------------------------------------------------------------
 
 def _bilinear(level: np.ndarray, uv: np.ndarray) -> np.ndarray:

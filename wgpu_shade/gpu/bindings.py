@@ -94,7 +94,7 @@ FRAME = Group("frame", 0, (
     Binding(0, "frame", "uniform", "Frame", VERTEX_FRAGMENT),
     Binding(1, "lights", "uniform", "array<Light, MAX_LIGHTS>", VERTEX_FRAGMENT),
     Binding(2, "materials", "uniform", "array<Material, MAX_MATERIALS>", VERTEX_FRAGMENT),
-    # spectra and intensity diagrams (layout: lighting.wgsl, filled by assets/spectra.py)
+    # spectra and intensity diagrams (layout: lighting.wgsl, packed by plan.pack_tables)
     Binding(3, "tables", "read-only-storage", "array<f32>", VERTEX_FRAGMENT),
 ))
 # the draw call's record (its first mesh's, at a dynamic offset: what the fragment stage reads is

@@ -67,7 +67,7 @@ def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
     consts = dict(fv.constants)
     consts["VERTEX_COLORS"] = float(mv.vertex_colors)
     consts["TWO_SIDE"] = float(mv.two_side)
-    if instanced:  # (left out otherwise: a one-mesh draw's descriptor is the one of before)
+    if instanced:  # (left out otherwise: mesh.wgsl's default, false, holds)
         consts["INSTANCED"] = 1.0
     return {
         "layout": layout,

@@ -84,7 +84,6 @@ class Renderer:
         value-specialised shader modules kept (render.specialize = values; their pipelines go
         with them); ``max_memo_entries``: parsed scenes and plans kept (gpu.memo)."""
         self.max_texels = max_texels
-        self.instancing = instancing
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
         self._stopping = threading.local()  # Renderer.stopping: this thread's Stop
         self.adapter = device.request_adapter(adapter)
@@ -122,6 +121,15 @@ class Renderer:
             yield
         finally:
             self._stopping.stop = None
+
+    @property
+    def instancing(self) -> bool:
+        """Meshes in a row sharing their buffers are one instanced draw (False: one a mesh)."""
+        return self.draws.instancing
+
+    @instancing.setter
+    def instancing(self, on: bool) -> None:
+        self.draws.instancing = on
 
     @property
     def pipelines_compiled(self) -> int:

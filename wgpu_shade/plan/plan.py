@@ -127,7 +127,9 @@ def pack_lights(scene: Scene, view: np.ndarray) -> tuple[np.ndarray, int]:
 
 def pack_materials(mats: list[Material]) -> np.ndarray:
     """The Material array, row i for mats[i] (its spectra are row i of the tables too)."""
-    if len(mats) > MAX_MATERIALS:  # file materials (assets.py) are added after validation
+    # checked here, not when the scene is validated: assets.expand_file_materials adds the
+    # file materials after that
+    if len(mats) > MAX_MATERIALS:
         raise SceneError(f"materials: {len(mats)} distinct materials, files' included "
                          f"(allowed up to {MAX_MATERIALS}, one of them the default)")
     mat_arr = zeros("Material", len(mats))

@@ -23,12 +23,14 @@ from .schema import (
     Spectrum,
     Transform,
     Transparency,
+    add_transparency_mode,
     format_errors,
+    remove_transparency_mode,
 )
 
 __all__ = [
     "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES",
     "TRANSPARENCY_MODES", "Camera", "Distribution", "Fog", "Light", "LightModel", "Material",
     "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum", "Transform", "Transparency",
-    "format_errors", "paths", "transforms",
+    "add_transparency_mode", "format_errors", "paths", "remove_transparency_mode", "transforms",
 ]

@@ -731,7 +731,28 @@ def _color_mode(c: str) -> str:
 
 # The transparency modes, in one place: wgpu_shade/gpu/passes registers one pass under each name
 # (a test checks the two agree); the scene layer keeps the names so it imports nothing above it.
-TRANSPARENCY_MODES = ("none", "sorted", "weighted", "peel", "exact")
+# the one list of transparency modes' names: each has a pass registered against it
+# (gpu.passes.register), and the front ends read it when they build their choices
+TRANSPARENCY_MODES = ["none", "sorted", "weighted", "peel", "exact"]
+
+
+def add_transparency_mode(name: str) -> None:
+    """Accept ``render.transparency = name`` from now on; its pass registers under the name
+    (wgpu_shade.gpu.passes.register), and renderers made after that draw it."""
+    if not name.isidentifier() or name in TRANSPARENCY_MODES:
+        raise ValueError(f"transparency mode {name!r}: a new identifier, not one of "
+                         f"{', '.join(TRANSPARENCY_MODES)}")
+    TRANSPARENCY_MODES.append(name)
+
+
+def remove_transparency_mode(name: str) -> None:
+    """Undo :func:`add_transparency_mode` (the built-in modes stay)."""
+    if name in BUILTIN_TRANSPARENCY_MODES:
+        raise ValueError(f"transparency mode {name!r} is built in")
+    TRANSPARENCY_MODES.remove(name)
+
+
+BUILTIN_TRANSPARENCY_MODES = tuple(TRANSPARENCY_MODES)
 MAX_PEEL_LAYERS = 256
 
 

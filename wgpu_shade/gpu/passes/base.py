@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 from ...scene import SceneError
+from ...scene.schema import BUILTIN_TRANSPARENCY_MODES, TRANSPARENCY_MODES
 from ..bindings import Group
 from ..chunks import WHOLE, Part
 from ..draws import Draws
@@ -18,8 +19,21 @@ PASSES: dict[str, type[TransparencyPass]] = {}
 
 
 def register(cls: type[TransparencyPass]) -> type[TransparencyPass]:
+    """Register the pass of a mode scene.TRANSPARENCY_MODES names (a new one:
+    scene.add_transparency_mode first); Renderers made from now on draw it."""
+    if cls.name not in TRANSPARENCY_MODES:
+        raise ValueError(f"transparency pass {cls.name!r}: not a mode of "
+                         f"scene.TRANSPARENCY_MODES ({', '.join(TRANSPARENCY_MODES)}; add it "
+                         f"with scene.add_transparency_mode)")
     PASSES[cls.name] = cls
     return cls
+
+
+def unregister(name: str) -> None:
+    """Undo :func:`register` for a mode added at run time."""
+    if name in BUILTIN_TRANSPARENCY_MODES:
+        raise ValueError(f"transparency pass {name!r} is built in")
+    del PASSES[name]
 
 
 def pass_for(passes: dict[str, TransparencyPass], mode: str) -> TransparencyPass:
