@@ -105,6 +105,7 @@ nav:
       - Service throughput: benchmarks/service.md
       - Differential soak: benchmarks/soak.md
       - "Hardening: after a 504, refusals, the fuzzer": benchmarks/hardening.md
+      - "A frame's calls between modules (call_trace)": benchmarks/call_trace.md
   - Reference:
       - Python API: reference/api.md
       - batch: reference/batch.md

@@ -33,14 +33,6 @@ NAMEDTUPLE_API = frozenset({"_replace", "_asdict", "_fields", "_field_defaults",
 
 # Uses in modules that this change does not own, each to go when its module is fixed (the
 # test below also fails when one of them is no longer there, so the list cannot go stale).
-PENDING: dict[tuple[str, str], str] = {
-    ("wgpu_shade/assets/meshfiles.py", "trimesh.exchange.ply._parse_header"):
-        "trimesh's PLY header parser, for a PLY file's polygon faces",
-    ("wgpu_shade/assets/meshfiles.py", "trimesh.exchange.ply._ply_ascii"): "the same",
-    ("wgpu_shade/assets/meshfiles.py", "trimesh.exchange.ply._ply_binary"): "the same",
-}
-
-
 def _private(part: str) -> bool:
     return part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
 
@@ -178,16 +170,12 @@ sys._git
 
 def test_no_module_uses_another_packages_private_names():
     """Every module under wgpu_shade/: no third-party (or undocumented stdlib) private name,
-    no patched attribute of another package; the PENDING entries are still there (and only
-    those)."""
+    no patched attribute of another package."""
     found: dict[tuple[str, str], int] = {}
     for path in _modules():
         rel = path.relative_to(ROOT).as_posix()
         for line, name in private_uses(path.read_text(encoding="utf-8"), rel):
             found.setdefault((rel, name), line)
-    bad = {k: v for k, v in found.items() if k not in PENDING}
-    assert not bad, "private names of other packages:\n" + "\n".join(
-        f"  {rel}:{line}: {name}" for (rel, name), line in sorted(bad.items()))
-    gone = set(PENDING) - set(found)
-    assert not gone, f"fixed: drop from PENDING: {sorted(gone)}"
+    assert not found, "private names of other packages:\n" + "\n".join(
+        f"  {rel}:{line}: {name}" for (rel, name), line in sorted(found.items()))
     assert len(_modules()) > 50  # the package, not an empty folder

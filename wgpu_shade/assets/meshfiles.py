@@ -194,23 +194,18 @@ def polygon_ids(mesh, polygons: tuple | None) -> np.ndarray:
 
 
 def _ply_faces(path: Path, n_triangles: int) -> list | None:
-    """A PLY file's faces (vertex index lists, file order), read by trimesh's own parser; None
-    when the header counts as many faces as the mesh has triangles (no polygons)."""
-    from trimesh.exchange import ply
+    """A PLY file's faces (vertex index lists, file order), read by plyfile; None when the
+    header counts as many faces as the mesh has triangles (no polygons)."""
+    from plyfile import PlyData
 
     with open(path, "rb") as f:
-        elements, is_ascii, _ = ply._parse_header(f)
-        if elements.get("face", {}).get("length") == n_triangles:
-            return None
-        (ply._ply_ascii if is_ascii else ply._ply_binary)(elements, f)
-    data = elements.get("face", {}).get("data")
-    if isinstance(data, dict):
-        data = next((data[k] for k in ("vertex_index", "vertex_indices") if k in data), None)
-    elif isinstance(data, np.ndarray) and data.dtype.names:
-        name = next((k for k in data.dtype.names if k in ("vertex_index", "vertex_indices")),
-                    data.dtype.names[0])
-        data = data[name]["f1"]
-    return None if data is None else [np.asarray(f, np.int64).reshape(-1) for f in data]
+        ply = PlyData.read(f, mmap=False)
+    if "face" not in ply or ply["face"].count == n_triangles:
+        return None
+    face = ply["face"]
+    names = [p.name for p in face.properties]
+    name = next((k for k in ("vertex_index", "vertex_indices") if k in names), names[0])
+    return [np.asarray(f, np.int64).reshape(-1) for f in face[name]]
 
 
 def _off_faces(path: Path, n_triangles: int) -> list | None:
