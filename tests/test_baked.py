@@ -108,6 +108,7 @@ def test_repeated_frames_reuse_scene_and_plan_within_budgets():
     """gpu.memo: the same scene text gives the same Scene (and so Plan) without parsing it
     again; the texts kept are bounded in entries and bytes, big dicts are not kept at all, and
     an edited dict is a new scene (never a stale one)."""
+    from wgpu_shade.assets import prepare
     from wgpu_shade.gpu import memo
 
     r = Renderer(adapter=ADAPTER)
@@ -115,7 +116,8 @@ def test_repeated_frames_reuse_scene_and_plan_within_budgets():
          "meshes": [{"primitive": "cube"}]}
     first = r.render(d)
     scene = r.memo.scene(d)
-    assert isinstance(scene, Scene) and r.memo.plan(scene) is r.memo.plan(scene)
+    prepared = prepare(scene)
+    assert isinstance(scene, Scene) and r.memo.plan(prepared) is r.memo.plan(prepared)
     d["lights"][0]["diffuse"] = [1, 0, 0]  # edited in place: another text, another scene
     red = r.render(d)
     assert red.color[..., 1].max() < first.color[..., 1].max()

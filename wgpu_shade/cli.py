@@ -102,7 +102,7 @@ def _add_render_arguments(r: argparse.ArgumentParser) -> None:
                    help="scene JSON file, or a mesh file (" + ", ".join(render_cli.MESH_SUFFIXES)
                    + ") rendered with a fitted camera and a headlight")
     r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
-                   help=render_cli.output_help())  # these three: encode.FORMATS, now
+                   help=render_cli.output_help())  # both: encode.FORMATS as it is now
     r.add_argument("--format", choices=list(FORMATS), help=render_cli.format_help())
     r.add_argument("--reference", action="store_true", help="use the float64 reference renderer")
     r.add_argument("--info", action="store_true",
@@ -158,7 +158,7 @@ def run() -> int:
     first image makes (cffi types, wgpu descriptors, the scene's arrays; few cycles) are
     ~30 ms.  At the end the objects are frozen out of it, so the interpreter's exit skips its
     collections over them (~0.1 s).  Exit handlers, buffered output and everything freed by
-    reference count run as before; the image is written and closed before this returns."""
+    reference count still run; the image is written and closed before this returns."""
     if sys.argv[1:2] == ["render"]:
         gc.disable()
     code = main()

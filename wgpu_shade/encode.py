@@ -63,10 +63,6 @@ class Format:
     def suffix(self) -> str:
         return self.suffixes[0]
 
-    @property
-    def aliases(self) -> tuple[str, ...]:  # the other suffixes it writes (.jpeg)
-        return self.suffixes[1:]
-
 
 # THE registry: name -> Format, in the order every listing shows (filled at the end of this
 # module).  Change it through register_format / unregister_format.
@@ -214,8 +210,8 @@ def npy(array: np.ndarray) -> bytes:
 
 
 def png8_pillow(rgba: np.ndarray) -> bytes:
-    """An 8-bit RGBA PNG by Pillow, as files have always been written (so goldens and other
-    saved images regenerate byte for byte)."""
+    """An 8-bit RGBA PNG by Pillow: the bytes goldens and saved images are compared by (the
+    same pixels always give the same file)."""
     from PIL import Image as PILImage
 
     buf = io.BytesIO()
