@@ -6,8 +6,8 @@ until one succeeds), and how long a scene over a limit takes to be refused.
 
 The heavy scenes are the issue's: 2048², 64 point lights, 20 translucent spheres, with
 transparency exact and spectral:16, peel:256, weighted with spectral:405; the opaque one is
-tests/test_timeout.py's HEAVY.  The refusals: 256 spheres of subdivision 8 (336 M triangles), an
-OBJ of 1.9 M faces (uploaded), against the default max_triangles of 1 M."""
+tests/service/test_timeout.py's HEAVY.  The refusals: 256 spheres of subdivision 8 (336 M
+triangles), an OBJ of 1.9 M faces (uploaded), against the default max_triangles of 1 M."""
 
 from __future__ import annotations
 

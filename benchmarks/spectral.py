@@ -52,7 +52,7 @@ LAMP_NM, LAMP_FWHM = 589.0, 20.0
 NOTCH_DEPTH, NOTCH_FWHM = 0.95, 30.0
 PAIR_RGB = ((0.7, 0.45, 0.15), (0.45, 0.6, 0.25), (0.6, 0.55, 0.5))
 BINNING_N = (4, 8, 16, 32, 81, 162, 405)
-BINNING_NOTCH_FWHM = 20.0  # the binning table's notch (tests/test_spectral.py's)
+BINNING_NOTCH_FWHM = 20.0  # the binning table's notch (tests/reference/test_spectral.py's)
 
 
 # -- the scene --------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from wgpu_shade.encode import (
     to_16bit,
 )
 
-from .test_service import LIMITS, SMALL, ThreadServer
+from .service.test_service import LIMITS, SMALL, ThreadServer
 
 SCENE = {**SMALL, "render": {**SMALL["render"], "width": 24, "height": 16, "hdr": True,
                              "depth": True}}

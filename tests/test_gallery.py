@@ -23,8 +23,9 @@ from wgpu_shade.gallery import GOLDEN_DIR, GOLDEN_SIZE, Result, load, render_gal
 # after a driver update) a PSNR of at least 45 dB.
 GOLDEN_MAX_LSB, GOLDEN_MIN_PSNR = 2, 45.0
 # Against the float64 reference, every scene but the approximate transparency modes: RMSE at most
-# 1 LSB and at most 1 % of the pixels off by more than 2 LSB (silhouette pixels that the GPU and
-# the reference rasteriser cover differently; tests/test_against_reference.py masks those).
+# 1 LSB and at most 1 % of the pixels off by more than 2 LSB (silhouette pixels that the GPU
+# and the reference rasteriser cover differently; tests/reference/test_against_reference.py
+# masks those).
 REFERENCE_MAX_RMSE, REFERENCE_MAX_OVER = 1.0, 0.01
 # Textured scenes: also at most 2 % over 2 LSB (measured at 96 px: 1.1 % and 1.3 %): a texture's
 # high-contrast texel edges turn the GPU's filtering differences into 3–9 LSB (see README).

@@ -16,7 +16,7 @@ from wgpu_shade import Image, render_reference
 from wgpu_shade.cli import main
 from wgpu_shade.encode import FormatError, composite_rgb
 
-from .test_service import LIMITS, ThreadServer
+from .service.test_service import LIMITS, ThreadServer
 
 # a sphere in front of a wall at z = -2, seen from z = 5: window depth crowds near 1
 SCENE = {"render": {"width": 48, "height": 32, "hdr": True, "depth": True},

@@ -19,8 +19,8 @@ from wgpu_shade.scene import TRANSPARENCY_MODES, add_transparency_mode, remove_t
 from wgpu_shade.tuning.knobs import transparency
 
 from .conftest import ADAPTER
+from .service.test_service import LIMITS, ThreadServer
 from .test_registry import render_help
-from .test_service import LIMITS, ThreadServer
 
 GLASS = {"render": {"width": 48, "height": 32, "transparency": "sorted"},
          "camera": {"eye": [0, 0, 4]},

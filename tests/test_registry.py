@@ -30,7 +30,7 @@ from wgpu_shade.service import create_app
 from wgpu_shade.tuning.knobs import transparency
 
 from .conftest import ADAPTER
-from .test_service import LIMITS, SMALL, ThreadServer
+from .service.test_service import LIMITS, SMALL, ThreadServer
 
 OCTETS = "application/octet-stream"
 

@@ -7,7 +7,7 @@ spectrum's value in a bin is its average there (the 5 nm tables linearly interpo
 the ends), and the lighting multiplies those averages: a light times a reflectance is exact in
 a bin only where one of them is flat across it.  So narrow features need narrow bins: a
 reflectance notched at 589 nm (95 %, 20 nm FWHM) under a 589 nm line (20 nm FWHM) is 3–4 % off
-a 1 nm integral in XYZ at 81 bins, 1 % at 162, 0.3 % at 405 (tests/test_spectral.py).
+a 1 nm integral in XYZ at 81 bins, 1 % at 162, 0.3 % at 405 (tests/reference/test_spectral.py).
 
 Linear sRGB of a spectral power distribution s (relative, per bin) is ``rgb = Σ_b W[b] s[b]``;
 W[b] = M · CMF[b] · Δλ, scaled per channel so that D65 gives exactly (1, 1, 1) at every N (at

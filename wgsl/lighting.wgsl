@@ -235,7 +235,7 @@ fn distribution(i: u32, cos_a: real) -> real {
 // of light the scene has none of.  Which kind a light is (Light.flags) is data, never a branch:
 // every kind the scene has is computed and the light's own selected.  lavapipe (Mesa 22.3)
 // inlines uniform values that a branch tests, compiling a new shader variant at every draw and
-// keeping it: 0.6-3.4 MB a frame on the gallery's mixed-light scenes (tests/test_memory.py).
+// keeping it: 0.6-3.4 MB a frame on the gallery's mixed-light scenes (tests/gpu/test_memory.py).
 fn incident_light(i: u32, p: vec3<real>, on_surface: real) -> Incident {
     let light = light_at(i);
     var inc = directional_light(light);

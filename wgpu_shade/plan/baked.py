@@ -7,7 +7,7 @@ let the compiler fold the 0s and 1s scenes are full of (white lights, no ambient
 positions and spot directions are eye space, so they move with the camera: they stay uniforms,
 and an orbiting camera keeps its module.  The price: a compile (60-110 ms on lavapipe) for each
 new set of values.  The folding changes how the compiler fuses multiply-adds, so the lit colour
-may differ from the uniform module's by an ulp of f32 (tests/test_baked.py measures it)."""
+may differ from the uniform module's by an ulp of f32 (tests/plan/test_baked.py measures it)."""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ alone, and goes on by edits, so a run resumes at any segment and a segment repla
 A difference is shrunk (:func:`shrink`) to the fewest steps and scene parts that still show it.
 
 The renderer under test is any ``draw(step_scene) -> Image``: a Renderer (:func:`kept`), a
-service worker over HTTP, a batch worker (tests/test_differential.py)."""
+service worker over HTTP, a batch worker (tests/testing/test_differential.py)."""
 
 from __future__ import annotations
 

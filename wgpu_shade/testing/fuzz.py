@@ -1,7 +1,7 @@
 """A glTF mutation fuzzer: a GLB's JSON chunk with one to three of its slots (materials,
 textures, images, samplers, accessors, buffer views, meshes, nodes) given an odd value or
-deleted, its binary chunk kept.  tests/test_hardening.py runs a fixed-seed sample through the
-library and the service; benchmarks/glb_fuzz.py runs more."""
+deleted, its binary chunk kept.  tests/service/test_hardening.py runs a fixed-seed sample
+through the library and the service; benchmarks/glb_fuzz.py runs more."""
 
 from __future__ import annotations
 

@@ -1,0 +1,93 @@
+"""``wgpu-shade serve --ray --replicas 2``: a real Ray Serve deployment in a subprocess (its
+own local Ray cluster), 20 concurrent requests, images compared with the library's."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from PIL import Image as PILImage
+
+from wgpu_shade import Scene
+
+from ..batch_scenes import scene
+
+ROOT = Path(__file__).resolve().parents[2]
+START_S = 240  # a cold Ray cluster, Serve's controller and proxy, two devices (2 loaded cores)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def served():
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wgpu_shade.cli", "serve", "--ray", "--replicas", "2",
+         "--port", str(port), "--max-pixels", str(96 * 96), "--queue-size", "4"],
+        env={**os.environ, "PYTHONPATH": str(ROOT)}, start_new_session=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline, ok = time.monotonic() + START_S, 0
+        while ok < 6:  # both replicas ready: several replies in a row from whichever answers
+            assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+            assert time.monotonic() < deadline, f"serve --ray not ready in {START_S} s"
+            try:
+                ok = ok + 1 if httpx.get(url + "/readyz", timeout=5).status_code == 200 else 0
+            except httpx.TransportError:
+                ok = 0
+            time.sleep(0.5)
+        yield url
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+
+
+def test_twenty_concurrent_requests_on_two_replicas(served, renderer):
+    scenes = [scene(4 + 20 * (i % 5), ("flat", "gouraud", "phong")[i % 3], (i % 5) / 4)
+              for i in range(20)]
+    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(20) as pool:
+        replies = list(pool.map(lambda s: client.post("/render", json=s), scenes))
+    codes = [r.status_code for r in replies]
+    assert set(codes) <= {200, 503}, codes
+    assert codes.count(200) >= 2, codes
+    for s, r in zip(scenes, replies, strict=True):
+        if r.status_code == 503:
+            assert r.json()["error"] == "overloaded" and "retry-after" in r.headers
+            continue
+        got = np.asarray(PILImage.open(io.BytesIO(r.content)).convert("RGBA"))
+        want = renderer.render(Scene.parse(s)).color
+        assert np.array_equal(got, want), s
+        assert r.headers["x-image-size"] == "64x64"
+    assert len({r.content for r in replies if r.status_code == 200}) > 1
+
+
+def test_same_limits_and_errors(served):
+    with httpx.Client(base_url=served, timeout=60) as client:
+        big = client.post("/render", json=scene(10, "phong", 0.5, size=128))
+        assert big.status_code == 422
+        assert big.json()["error"] == "limit_exceeded" and big.json()["limit"] == "max_pixels"
+        bad = scene(10, "phong", 0.5)
+        bad["render"]["shading"] = "bogus"
+        r = client.post("/render", json=bad)
+        assert r.status_code == 422 and r.json()["error"] == "invalid_scene"
+        assert "render.shading" in r.json()["detail"]
+        assert client.get("/nowhere").json()["error"] == "not_found"
