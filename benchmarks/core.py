@@ -1,11 +1,12 @@
 """Core frame-time benchmark: wgpu-shade against minimal hand-written wgpu pipelines (the
-floors) and against pygfx (the peer), all in one process, in alternating blocks of frames.
+floors) and against the peers, pygfx and pyrender, all in one process, in alternating blocks
+of frames.
 
 The headline rows render ``benchmarks/floor_minimal.py``'s scene (512x512, icosphere(5) =
 20,480 triangles, 4 point lights, per-fragment Phong with GL attenuation min(..., 1), render +
 readback; cull none and back) with: ``floor_minimal`` itself, wgpu-shade (this checkout and, with
-``--before REV``, an older commit's package in the same process), and pygfx (settings:
-``benchmarks/peer_pygfx.py``).
+``--before REV``, an older commit's package in the same process), and the peers (settings:
+``benchmarks/peer_pygfx.py``, ``benchmarks/peer_pyrender.py``).
 
 The case rows render 512x512 under 4 point lights with Blinn-Phong: an icosphere of 20,480
 triangles and the spot and teapot meshes, for shading flat / gouraud / phong and msaa 1 / 4.
@@ -40,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks import floor_minimal, peer_pygfx  # noqa: E402
+from benchmarks import floor_minimal, peer_pygfx, peer_pyrender  # noqa: E402
 from benchmarks.common import (  # noqa: E402
     adapter_name,
     add_run_args,
@@ -328,7 +329,7 @@ def run_case(renderer: Renderer, floor: Floor, spec: dict, case: Case, frames: i
                median_parts(parts["ours"]), median_parts(parts["floor"]), diff)
 
 
-# -- the headline: floor_minimal's scene; ours, ours before, pygfx ---------------------------
+# -- the headline: floor_minimal's scene; ours, ours before, the peers-----------------------
 @dataclass
 class Headline:
     name: str
@@ -367,9 +368,9 @@ def interleaved(fns: dict[str, Callable[[], object]], frames: int, warmup: int,
 
 
 def headline(renderer: Renderer, before, frames: int, warmup: int, block: int,
-             pygfx: bool = True) -> list[Headline]:
+             peers: bool = True) -> list[Headline]:
     """floor_minimal's scene (cull none, back) and the core icosphere Phong case, each with its
-    floor, ours, ours before (when given) and pygfx (when installed and ``pygfx``)."""
+    floor, ours, ours before (when given) and the peers (those installed, when ``peers``)."""
     rows = []
     specs = [(f"floor_minimal scene, cull {c}", "floor_minimal", floor_minimal.scene(c),
               floor_minimal.FloorMinimal(renderer.device, c).frame) for c in ("none", "back")]
@@ -383,8 +384,9 @@ def headline(renderer: Renderer, before, frames: int, warmup: int, block: int,
             "ours values": lambda values=values: renderer.render(values)}
         if before is not None:
             fns["ours before"] = lambda scene=scene: before.render(scene)
-        if pygfx and peer_pygfx.available():
-            fns["pygfx"] = peer_pygfx.frame_for(scene)
+        for peer, module in PEERS.items():
+            if peers and module.available():
+                fns[peer] = module.frame_for(scene)
         wall, cpu = interleaved(fns, frames, warmup, block)
         row = Headline(name, baseline, wall, cpu)
         print(f"{name:38s} " + "  ".join(f"{k} {row.med(k):.2f} ms" for k in fns),
@@ -393,26 +395,29 @@ def headline(renderer: Renderer, before, frames: int, warmup: int, block: int,
     return rows
 
 
-HEADLINE_WHO = ("ours before", "ours", "ours values", "pygfx")
+PEERS = {"pygfx": peer_pygfx, "pyrender": peer_pyrender}  # each: available, frame_for, settings
+HEADLINE_WHO = ("ours before", "ours", "ours values", *PEERS)
 # ours values: the same scene with render.specialize = values (its colours compiled in)
 
 
 def headline_markdown(rows: list[Headline]) -> list[str]:
-    """One table: each contender's ms, and its ratio to the floor (wall, CPU); then pygfx's
+    """One table: each contender's ms, and its ratio to the floor (wall, CPU); then each peer's
     time over ours and over ours values."""
     who = [w for w in HEADLINE_WHO if any(w in r.wall for r in rows)]
-    peer = [w for w in ("ours", "ours values") if "pygfx" in who]
+    peers = [p for p in PEERS if p in who]
+    ours = [w for w in who if w not in PEERS]
+    pairs = [(p, w) for p in peers for w in ("ours", "ours values") if w in who]
     out = ["| scene | floor | floor ms | " + " | ".join(f"{w} ms" for w in who) + " | "
-           + " | ".join(f"{w} / floor (wall, CPU)" for w in who if w != "pygfx")
-           + "".join(f" | pygfx / {w} (wall, CPU)" for w in peer) + " |",
-           "|---|---|---:|" + "---:|" * (2 * len(who) - ("pygfx" in who) + len(peer))]
+           + " | ".join(f"{w} / floor (wall, CPU)" for w in ours)
+           + "".join(f" | {p} / {w} (wall, CPU)" for p, w in pairs) + " |",
+           "|---|---|---:|" + "---:|" * (len(who) + len(ours) + len(pairs))]
     for r in rows:
         cells = [r.name, r.baseline, f"{r.med(r.baseline):.2f}"]
         cells += [f"{r.med(w):.2f}" if w in r.wall else "–" for w in who]
         cells += [f"**{r.ratio(w):.2f}×**, {r.ratio(w, True):.2f}×" if w in r.wall else "–"
-                  for w in who if w != "pygfx"]
-        cells += [f"{r.med('pygfx') / r.med(w):.2f}×, {r.med('pygfx', True) / r.med(w, True):.2f}×"
-                  if "pygfx" in r.wall else "–" for w in peer]
+                  for w in ours]
+        cells += [f"{r.med(p) / r.med(w):.2f}×, {r.med(p, True) / r.med(w, True):.2f}×"
+                  if p in r.wall and w in r.wall else "–" for p, w in pairs]
         out.append("| " + " | ".join(cells) + " |")
     return out
 
@@ -480,7 +485,7 @@ HEADLINE_NOTE = (
     "the other processes on the machine), one process, contenders in alternating blocks. "
     "*floor_minimal*: `benchmarks/floor_minimal.py` (the hand-written pipeline of the issue). "
     "*core floor*: this benchmark's floor (below). *ours before*: the `--before` commit's "
-    "package, imported beside this one. *pygfx*: {pygfx}."
+    "package, imported beside this one. {peers}"
 )
 
 
@@ -488,9 +493,10 @@ def markdown(rows: list[Row], meta: dict[str, str], heads: list[Headline] | None
     out = ["# Core benchmark: frame time against a minimal wgpu pipeline", ""]
     out += [f"- {k}: {v}" for k, v in meta.items()]
     if heads:
-        pg = peer_pygfx.settings() if peer_pygfx.available() else "not installed"
-        out += ["", "## Headline: the floor, ours before and after, the peer", "",
-                HEADLINE_NOTE.format(pygfx=pg), ""]
+        peers = " ".join(f"*{p}*: {m.settings() if m.available() else 'not installed'}."
+                         for p, m in PEERS.items())
+        out += ["", "## Headline: the floor, ours before and after, the peers", "",
+                HEADLINE_NOTE.format(peers=peers), ""]
         out += headline_markdown(heads)
         out += ["", "## Every case against the core floor", ""]
     out += ["", NOTE, ""]
@@ -514,7 +520,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--block", type=int, default=5, help="frames per alternating block")
     ap.add_argument("--before", default=None,
                     help="also time this commit's package on the headline rows (e.g. a914f8e)")
-    ap.add_argument("--no-pygfx", action="store_true", help="leave out the pygfx peer")
+    ap.add_argument("--no-peers", action="store_true", help="leave out pygfx and pyrender")
     ap.add_argument("--headline-only", action="store_true", help="only the headline rows")
     args = ap.parse_args(argv)
     out_dir = check_run_args(ap, args, quick_frames=5)
@@ -527,7 +533,7 @@ def main(argv: list[str] | None = None) -> None:
             from benchmarks.before_after import import_commit
             before = import_commit(args.before, Path(tmp)).Renderer()
         heads = headline(renderer, before, args.frames, args.warmup, args.block,
-                         pygfx=not args.no_pygfx)
+                         peers=not args.no_peers)
     rows = [] if args.headline_only else case_rows(renderer, args)
     meta = run_header(adapter_name(renderer.info), load=(load0, load_average()),
                       frames=f"{args.frames} timed + {args.warmup} warm-up per case, "

@@ -70,6 +70,29 @@ def separate(n: int) -> dict:
     return d
 
 
+def colours(n: int) -> np.ndarray:
+    """A colour a cube, seeded: (n, 3)."""
+    return np.random.default_rng(3).uniform(0.05, 1.0, (n, 3)).round(4)
+
+
+def distinct(n: int) -> dict:
+    """N cube primitives, each its own inline material (ambient = diffuse = its colour)."""
+    d = separate(n)
+    spec = {"specular": [0.5, 0.5, 0.5], "shininess": 30}
+    for mesh, c in zip(d["meshes"], colours(n).tolist(), strict=True):
+        mesh["material"] = {"ambient": c, "diffuse": c, **spec}
+    return d
+
+
+def merged_coloured(n: int) -> dict:
+    """The merged mesh with each cube's colour on its vertices (GL's colour material: ambient
+    and diffuse): the pixels of ``distinct`` within 1 LSB."""
+    d = merged(n)
+    k = len(unit_cube()[0])
+    d["meshes"][0]["colors"] = np.repeat(np.c_[colours(n), np.ones(n)], k, axis=0).tolist()
+    return d
+
+
 def unit_cube() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The cube primitive's own vertices, normals and faces (assets.geometry)."""
     from wgpu_shade.assets.geometry import build
@@ -113,12 +136,15 @@ def _frames(r: Renderer, scene: Scene, k: int) -> list[dict[str, float]]:
 # the forms: (scene builder, Renderer.instancing); "one draw each" is the separate scene with
 # instancing off (a draw call a mesh, as before instancing), when the tree has the switch
 FORMS = {"separate": (separate, True), "one draw each": (separate, False),
-         "merged": (merged, True)}
+         "merged": (merged, True), "distinct materials": (distinct, True),
+         "merged, vertex colours": (merged_coloured, True)}
+BASE = {"distinct materials": "merged, vertex colours"}  # what a form's ratio divides by
 
 
 def measure(r: Renderer, n: int, blocks: int, per_block: int) -> dict[str, dict[str, float]]:
     """{form: {part: median ms}} for n cubes, the forms' blocks alternating."""
-    switch = "instancing" in vars(r)  # (a tree before instancing has no such switch)
+    # (a tree before instancing has no such switch)
+    switch = hasattr(type(r), "instancing") or "instancing" in vars(r)
     forms = {k: v for k, v in FORMS.items() if v[1] or switch}
     dicts = {k: build(n) for k, (build, _) in forms.items()}
     scenes = {k: Scene.parse(v) for k, v in dicts.items()}
@@ -154,7 +180,8 @@ def _plot(scaling: dict[int, dict], path: Path) -> None:
 
     ns = sorted(scaling)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.4), dpi=110)
-    styles = {"separate": "o-", "one draw each": "v-.", "merged": "s--"}
+    styles = {"separate": "o-", "one draw each": "v-.", "merged": "s--",
+              "distinct materials": "D-", "merged, vertex colours": "x--"}
     for form, style in styles.items():
         have = [n for n in ns if form in scaling[n]]
         if have:
@@ -198,14 +225,14 @@ def _table(scaling: dict[int, dict]) -> list[str]:
     lines = [f"| cubes | form | draws | {head} | / merged: total | cpu_main | cpu_all |",
              "|---:|---|" + "---:|" * (len(parts) + 4)]
     for n in sorted(scaling):
-        one = scaling[n]["merged"]
         for form, row in scaling[n].items():
+            one = scaling[n].get(BASE.get(form, "merged"), scaling[n]["merged"])
             cells = " | ".join([f"{row['draws']:.0f}" if "draws" in row else ""]
                                + [f"{row[p]:.1f}" if p in row else "" for p in parts])
             ratios = " | ".join(f"{row[p] / one[p]:.2f}" if p in row else ""
                                 for p in ("cpu_main", "cpu_all"))
-            ratios = (f"**{row['total'] / one['total']:.2f}** | {ratios}" if form != "merged"
-                      else " | | ")
+            ratios = (f"**{row['total'] / one['total']:.2f}** | {ratios}"
+                      if not form.startswith("merged") else " | | ")
             lines.append(f"| {n} | {form} | {cells} | {ratios} |")
     return lines
 

@@ -8,12 +8,13 @@ override TWO_SIDE: bool = false;  // back faces lit with -N and the back materia
 
 // Draw records (group 1, wgpu_shade/gpu/bindings.py): `draw` is the draw call's (its first
 // mesh's, uniform), `draws[i]` mesh i's.  An instanced draw (INSTANCED: meshes sharing their
-// buffers and materials drawn as instances of one call; the instance index counts from the
-// call's first instance, the first mesh's index) takes each vertex's transforms from
-// draws[instance]; a draw of one mesh reads them from `draw`, as uniforms (storage reads in
-// the vertex stage cost lavapipe ~7 % of a one-mesh frame).  The fragment stages read the
-// materials from `draw` either way, and get the instance as the flat varying draw_id
-// (wgpu_shade/gpu/shaders.py sets `instance`: the exact pass's order word, oit_exact.wgsl).
+// buffers drawn as instances of one call; the instance index counts from the call's first
+// instance, the first mesh's index) takes each vertex's transforms and each instance's material
+// rows from draws[instance] (a thousand cubes of a thousand colours are one call); a draw of
+// one mesh reads them from `draw`, as uniforms (storage reads in the vertex stage cost
+// lavapipe ~7 % of a one-mesh frame).  The fragment stages get the instance as the flat
+// varying draw_id (wgpu_shade/gpu/shaders.py sets `instance`: also the exact pass's order
+// word, oit_exact.wgsl).
 override INSTANCED: bool = false;
 
 var<private> modelview: mat4x4<f32>;
@@ -21,6 +22,7 @@ var<private> normal_matrix: mat4x4<f32>;
 var<private> instance: u32;
 
 fn load_instance(i: u32) {
+    instance = i;
     if (INSTANCED) {
         modelview = draws[i].modelview;
         normal_matrix = draws[i].normal_matrix;
@@ -35,6 +37,20 @@ fn first_triangle() -> u32 {
         return draws[instance].first_triangle;
     }
     return draw.first_triangle;
+}
+
+fn front_row() -> u32 {
+    if (INSTANCED) {
+        return draws[instance].material_front;
+    }
+    return draw.material_front;
+}
+
+fn back_row() -> u32 {
+    if (INSTANCED) {
+        return draws[instance].material_back;
+    }
+    return draw.material_back;
 }
 
 fn to_eye(p: vec3<f32>) -> vec3<f32> {
@@ -54,10 +70,10 @@ struct Sides {
 }
 
 fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
-    let front = light_parts(p, n, material_at(draw.material_front), color);
+    let front = light_parts(p, n, material_at(front_row()), color);
     var back = front;
     if (TWO_SIDE) {
-        back = light_parts(p, -n, material_at(draw.material_back), color);
+        back = light_parts(p, -n, material_at(back_row()), color);
     }
     return Sides(front.color, back.color, front.modulated, back.modulated);
 }
@@ -102,11 +118,11 @@ fn shade_gouraud(f: SmoothOut, is_front: bool) -> vec4<f32> {
 
 fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
     var n = f.eye_normal;
-    var m = material_at(draw.material_front);
+    var m = material_at(front_row());
     if (TWO_SIDE) {
         if (!is_front) {
             n = -n;
-            m = material_at(draw.material_back);
+            m = material_at(back_row());
         }
     }
     let lit = light_parts(f.eye_position, n, m, f.color);

@@ -85,7 +85,7 @@ fn apply_texture(c: vec4<f32>, modulated: vec3<f32>, uv: vec2<f32>, is_front: bo
         rgb = clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0));
     }
     var a = c.a * t.a;
-    let m = material_at(select(draw.material_back, draw.material_front, is_front || !TWO_SIDE));
+    let m = material_at(select(back_row(), front_row(), is_front || !TWO_SIDE));
     // (no branch on the uniform alpha mode alone: see lighting.wgsl's incident_light)
     let mask = m.alpha_mode == ALPHA_MASK;
     if (mask & (a < m.alpha_cutoff)) {

@@ -1,6 +1,7 @@
 """Instanced draws (issue 14, cost per mesh): meshes next to each other in the scene that share
-their buffers, pipeline, texture and materials are one instanced draw, each instance taking its
-transforms (and, in the exact pass, its order word) from its own draw record by instance_index.
+their buffers, pipeline and texture are one instanced draw, each instance taking its transforms,
+its materials (and, in the exact pass, its order word) from its own draw record by
+instance_index.
 The image is the one a draw a mesh gives, bit for bit, in every shading, pass and precision;
 the records a frame may hold are a named budget."""
 
@@ -28,7 +29,8 @@ def _scene(n: int = N, alpha: float = 1.0, primitive: str = "sphere", **render) 
     """``n`` copies of one primitive on a diagonal that runs away from the camera, scene order
     far to near (so the transparency passes' back-to-front order keeps them consecutive), each
     overlapping the next on screen; meshes 4 and 5 have another material and one cube in the
-    middle is another mesh kind: runs of 4, 2, 1 and 6 meshes."""
+    middle is another mesh kind: runs of 6, 1 and 6 meshes (the materials change inside the
+    first)."""
     meshes = []
     for k in range(n):
         t = (k - n / 2) / 2
@@ -91,7 +93,7 @@ def test_instanced_opaque_frames_are_one_draw_a_mesh_frames(renderer, render):
     assert (inst.color[..., :3].max(-1) > 30).mean() > 0.1, "the meshes are on screen, lit"
     passes = 2 if render.get("msaa", 1) > 1 else 1  # (the depth pass draws them again)
     assert one.info["draw_calls"] == passes * (N + 1)
-    assert inst.info["draw_calls"] == passes * 4  # the material and the cube split the runs
+    assert inst.info["draw_calls"] == passes * 3  # the cube splits the runs, materials do not
 
 
 @pytest.mark.parametrize("render", TRANSPARENT.values(), ids=TRANSPARENT.keys())

@@ -14,7 +14,7 @@ import pytest
 from wgpu_shade import Scene, render
 from wgpu_shade.plan.structs import struct_dtypes, wgsl_constants
 from wgpu_shade.reference import render_reference
-from wgpu_shade.scene import MAX_LIGHTS, MAX_MATERIALS
+from wgpu_shade.scene import MAX_LIGHTS
 
 from ..conftest import ADAPTER, compare
 
@@ -95,7 +95,7 @@ def test_msaa_depth_and_hdr(renderer):
 
 def test_struct_layout_is_defined_once():
     consts = wgsl_constants()
-    assert consts["MAX_LIGHTS"] == MAX_LIGHTS and consts["MAX_MATERIALS"] == MAX_MATERIALS
+    assert consts["MAX_LIGHTS"] == MAX_LIGHTS and "MAX_MATERIALS" not in consts  # (storage)
     dt = struct_dtypes()
     # WGSL alignment: vec3 + f32 share 16 bytes; struct sizes round to 16
     assert dt["Light"].fields["spot_exponent"][1] == dt["Light"].fields["spot_direction"][1] + 12

@@ -93,7 +93,8 @@ def declarations(groups: Iterable[Group]) -> str:
 FRAME = Group("frame", 0, (
     Binding(0, "frame", "uniform", "Frame", VERTEX_FRAGMENT),
     Binding(1, "lights", "uniform", "array<Light, MAX_LIGHTS>", VERTEX_FRAGMENT),
-    Binding(2, "materials", "uniform", "array<Material, MAX_MATERIALS>", VERTEX_FRAGMENT),
+    # a storage array: as many materials as a scene has (the device's storage binding size)
+    Binding(2, "materials", "read-only-storage", "array<Material>", VERTEX_FRAGMENT),
     # spectra and intensity diagrams (layout: lighting.wgsl, packed by plan.pack_tables)
     Binding(3, "tables", "read-only-storage", "array<f32>", VERTEX_FRAGMENT),
 ))

@@ -89,10 +89,10 @@ class Draws:
         """Record the draws of meshes ``which`` with the pipelines ``pv`` asks for; with
         ``ranges`` (mesh -> first triangle, count) only those triangles of each.  Meshes next
         to each other in ``which`` and in the scene that share their buffers, pipeline,
-        texture and materials (a thousand copies of one primitive) are one instanced draw:
-        instance k reads the transforms of the run's k-th mesh (mesh.wgsl), the fragments the
-        run's materials, and instances are drawn in order, so the pixels are those of one draw
-        a mesh."""
+        texture (a thousand copies of one primitive, whatever their materials) are one
+        instanced draw: instance k reads the transforms and materials of the run's k-th mesh
+        (mesh.wgsl), and instances are drawn in order, so the pixels are those of one draw a
+        mesh."""
         uniforms = self.uniforms
         pass_.set_bind_group(0, uniforms.frame_group)
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
@@ -140,17 +140,16 @@ def instance_runs(frame: Frame, which: list[int], ranges: dict | None = None,
                   instancing: bool = True) -> list[tuple[int, int]]:
     """``which`` as (first mesh, count) runs of meshes drawn by one instanced draw: consecutive
     in ``which`` and in the scene (their records are then consecutive), the same GpuMesh (the
-    same buffers and mesh variant), texture, material references and triangle range
-    (``ranges``: mesh -> first triangle, count).  Without ``instancing`` each mesh is its own
-    run."""
+    same buffers and mesh variant), texture and triangle range (``ranges``: mesh -> first
+    triangle, count); each instance reads its own materials (mesh.wgsl).  Without
+    ``instancing`` each mesh is its own run."""
     if not instancing:
         return [(i, 1) for i in which]
     meshes, tex = frame.meshes, frame.textures
-    pairs = frame.pairs.kinds.tolist()
     runs: list[list[int]] = []
     last = -2
     for i in which:
-        if (i == last + 1 and meshes[i] is meshes[last] and pairs[i] == pairs[last]
+        if (i == last + 1 and meshes[i] is meshes[last]
                 and (not meshes[i].textured or tex[i] is tex[last])
                 and (ranges is None or ranges[i] == ranges[last])):
             runs[-1][1] += 1

@@ -167,6 +167,7 @@ class Renderer:
         prepared = assets.prepare(self._parsed(scene), max_texels=self.max_texels)
         self.check(prepared.scene)
         plan = self.memo.plan(prepared)
+        self.check_materials(plan)
         compiled = self.pipelines_compiled
         frame = self._frame(prepared, plan)  # meshes and textures uploaded, target
         if plan.values is not None:  # its module is built from these (Draws.mesh_module)
@@ -219,6 +220,15 @@ class Renderer:
             if need not in self.features:
                 raise SceneError(f"render.transparency: {mode!r} needs the device feature "
                                  f"{need}, which this adapter lacks (use peel:N)")
+
+    def check_materials(self, plan: Plan) -> None:
+        """The materials' storage array within the device's storage binding size."""
+        lim = self.limits["max-storage-buffer-binding-size"]
+        if plan.materials.nbytes > lim:
+            most = lim // plan.materials.itemsize
+            raise SceneError(f"materials: {len(plan.materials)} distinct materials, files' "
+                             f"included; this device holds up to {most} (allowed range "
+                             f"1..{most}, one of them the default)")
 
     def color_format(self, scene: Scene) -> str:
         r = scene.render

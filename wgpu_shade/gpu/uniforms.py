@@ -14,7 +14,7 @@ import wgpu
 from ..assets import MaterialPairs
 from ..plan import Plan
 from ..plan.structs import struct_dtypes
-from ..scene import MAX_LIGHTS, MAX_MATERIALS, transforms
+from ..scene import MAX_LIGHTS, transforms
 from . import bindings
 from .frame import Frame
 
@@ -45,25 +45,28 @@ class Uniforms:
         usage = _U.UNIFORM | _U.COPY_DST
         self.frame = device.create_buffer(size=dt["Frame"].itemsize, usage=usage)
         self.lights = device.create_buffer(size=dt["Light"].itemsize * MAX_LIGHTS, usage=usage)
-        self.materials = device.create_buffer(size=dt["Material"].itemsize * MAX_MATERIALS,
-                                              usage=usage)
-        self.tables = self.draws = self.records = None
+        self.materials = self.tables = self.draws = self.records = None
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
         self.written: Plan | None = None  # the plan the group 0 buffers hold
         self.written_models: list | None = None  # and the models the draw records were made of
-        self._tables_buffer(16)
+        self._storage(dt["Material"].itemsize, 16)
 
-    def _tables_buffer(self, nbytes: int) -> None:
-        """The ``tables`` storage buffer (spectra, intensity diagrams), grown as needed; group 0
-        is rebuilt around it."""
-        if self.tables is not None and self.tables.size >= nbytes:
-            return
-        size = max(nbytes, 2 * (self.tables.size if self.tables else 0), 16)
-        self.tables = self.device.create_buffer(size=size, usage=_U.STORAGE | _U.COPY_DST)
-        self.frame_group = self.layouts.bind_group(
-            bindings.FRAME, frame=self.frame, lights=self.lights, materials=self.materials,
-            tables=self.tables)
+    def _storage(self, material_bytes: int, table_bytes: int) -> None:
+        """The ``materials`` and ``tables`` storage buffers, each grown (doubling) to hold what a
+        plan has; group 0 is rebuilt around them when one grows."""
+        grown = False
+        for name, nbytes in (("materials", material_bytes), ("tables", table_bytes)):
+            buf = getattr(self, name)
+            if buf is None or buf.size < nbytes:
+                size = max(nbytes, 2 * (buf.size if buf else 0), 16)
+                setattr(self, name, self.device.create_buffer(
+                    size=size, usage=_U.STORAGE | _U.COPY_DST))
+                grown = True
+        if grown:
+            self.frame_group = self.layouts.bind_group(
+                bindings.FRAME, frame=self.frame, lights=self.lights, materials=self.materials,
+                tables=self.tables)
 
     def _draws_buffer(self, n: int) -> None:
         """Room for ``n`` records (the renderer checked ``n`` against the budget), grown by
@@ -83,10 +86,10 @@ class Uniforms:
         q = self.device.queue
         same_plan = plan is self.written  # (a Plan is immutable: the same one, the same bytes)
         if not same_plan:
+            self._storage(plan.materials.nbytes, plan.tables.nbytes)
             q.write_buffer(self.frame, 0, plan.frame.tobytes())
             q.write_buffer(self.lights, 0, plan.lights.tobytes())
             q.write_buffer(self.materials, 0, plan.materials.tobytes())
-            self._tables_buffer(plan.tables.nbytes)
             q.write_buffer(self.tables, 0, plan.tables.tobytes())
             self.written = plan
         if not frame.meshes or (same_plan and frame.models is self.written_models):

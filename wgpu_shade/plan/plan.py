@@ -15,11 +15,9 @@ from ..assets.photometry import DISTRIBUTION_SAMPLES
 from ..scene import (
     ALPHA_MODES,
     ATTENUATION_FORMS,
-    MAX_MATERIALS,
     Light,
     Material,
     Scene,
-    SceneError,
     transforms,
 )
 from . import baked
@@ -127,11 +125,6 @@ def pack_lights(scene: Scene, view: np.ndarray) -> tuple[np.ndarray, int]:
 
 def pack_materials(mats: list[Material]) -> np.ndarray:
     """The Material array, row i for mats[i] (its spectra are row i of the tables too)."""
-    # checked here, not when the scene is validated: assets.expand_file_materials adds the
-    # file materials after that
-    if len(mats) > MAX_MATERIALS:
-        raise SceneError(f"materials: {len(mats)} distinct materials, files' included "
-                         f"(allowed up to {MAX_MATERIALS}, one of them the default)")
     mat_arr = zeros("Material", len(mats))
     for i, m in enumerate(mats):
         mat_arr[i]["ambient"] = m.ambient

@@ -7,7 +7,6 @@ from .schema import (
     ALPHA_MODES,
     ATTENUATION_FORMS,
     MAX_LIGHTS,
-    MAX_MATERIALS,
     PRIMITIVES,
     TRANSPARENCY_MODES,
     Camera,
@@ -29,7 +28,7 @@ from .schema import (
 )
 
 __all__ = [
-    "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "MAX_MATERIALS", "PRIMITIVES",
+    "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "PRIMITIVES",
     "TRANSPARENCY_MODES", "Camera", "Distribution", "Fog", "Light", "LightModel", "Material",
     "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum", "Transform", "Transparency",
     "add_transparency_mode", "format_errors", "paths", "remove_transparency_mode", "transforms",

@@ -42,7 +42,6 @@ from ..colorimetry import MAX_BINS as MAX_SPECTRAL_BINS
 from . import transforms
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
-MAX_MATERIALS = 256
 MIN_BINS, MAX_BINS = 4, MAX_SPECTRAL_BINS  # render.color = spectral:N (N = 405: 1 nm bins)
 
 
@@ -882,7 +881,7 @@ class Scene(_Model):
     """Global ambient light, viewer and two-sided lighting."""
     lights: Annotated[list[Light], Field(max_length=MAX_LIGHTS)] = []
     """The lights, up to 512 (light 0 first: the gl profile's defaults differ for it)."""
-    materials: Annotated[dict[str, Material], Field(max_length=MAX_MATERIALS - 1)] = {}
+    materials: dict[str, Material] = {}
     """Named materials, referred to by meshes' ``material`` / ``back_material``."""
     meshes: list[Mesh] = []
     """The meshes: primitives, inline arrays or files."""

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..api import expand, scene_counts, triangle_count
 from ..encode import needs
-from ..scene import MAX_MATERIALS, Scene, SceneError
+from ..scene import Scene, SceneError
 from ..scene.paths import scrub
 from .config import ServiceConfig
 from .errors import ApiError, check_limit, invalid, json_number, over_limit, short
@@ -195,9 +195,9 @@ def _check_distributions(data: dict, uploads: Collection[str]) -> None:
             raise invalid(f"{path}: {name!r} is not an IES file (.ies)")
 
 
-def _max_items(path: str) -> int:
-    if path == "materials":
-        return MAX_MATERIALS - 1
+def _max_items(path: str) -> float:
+    if path == "materials":  # as many as the body's bytes hold (max_body_bytes)
+        return float("inf")
     tail = path.rsplit(".", 1)[-1]
     return _MAX_SAMPLES if tail in _SAMPLED or tail.endswith("_spectrum") \
         or tail == "spectrum" else _MAX_ITEMS
