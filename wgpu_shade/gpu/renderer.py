@@ -36,8 +36,8 @@ from ..assets.images import TRIM_AFTER_TEXELS
 from ..image import Image
 from ..memory import MiB, trim_heap
 from ..plan import Plan
-from ..scene import Scene, SceneError
-from . import bindings, device, readback
+from ..scene import Scene
+from . import bindings, device, limits, readback
 from .chunks import CHUNK_S, Stop
 from .draws import MAX_SPECIALIZED_MODULES, Draws
 from .frame import Frame, FrameVariant, GpuMesh, MeshVariant, model_matrices
@@ -53,7 +53,6 @@ from .uniforms import MAX_DRAW_RECORDS, Uniforms, device_draw_records
 # writes them in 64-bit words (passes/exact.py)
 OPTIONAL_FEATURES = ("primitive-index", "float32-blendable", "shader-f16", "shader-f64",
                      "subgroup", "shader-int64")
-PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 MAX_RENDERS = 3  # a frame and up to two reruns (the exact mode growing its pool)
 
 
@@ -165,9 +164,11 @@ class Renderer:
     def _render(self, scene: Scene | dict | str | Path, stop: Stop) -> tuple[Image, int]:
         t0 = time.perf_counter()
         prepared = assets.prepare(self._parsed(scene), max_texels=self.max_texels)
-        self.check(prepared.scene)
+        mode = prepared.scene.transparency.mode
+        limits.check_scene(prepared.scene, self.limits, self.features,
+                           self.uniforms.max_draw_records, pass_for(self.passes, mode).features)
         plan = self.memo.plan(prepared)
-        self.check_materials(plan)
+        limits.check_materials(plan, self.limits)
         compiled = self.pipelines_compiled
         frame = self._frame(prepared, plan)  # meshes and textures uploaded, target
         if plan.values is not None:  # its module is built from these (Draws.mesh_module)
@@ -197,47 +198,6 @@ class Renderer:
         self.memo.keep(data, scene)
         return scene
 
-    def check(self, scene: Scene) -> None:
-        """Device-dependent limits (the schema checks the rest)."""
-        lim = self.limits["max-texture-dimension-2d"]
-        r = scene.render
-        if r.width > lim or r.height > lim:
-            raise SceneError(f"render.width/height: {r.width}x{r.height} exceeds this device's "
-                             f"limit of {lim} pixels a side (allowed range 1..{lim})")
-        need = PRECISION_FEATURE.get(r.precision)
-        if need and need not in self.features:
-            raise SceneError(f"render.precision: {r.precision!r} needs the device feature "
-                             f"{need}, which this adapter lacks (allowed here: f32"
-                             + "".join(f", {p}" for p, f in PRECISION_FEATURE.items()
-                                       if f in self.features) + ")")
-        records = self.uniforms.max_draw_records
-        if len(scene.meshes) > records:
-            raise SceneError(f"meshes: {len(scene.meshes)} meshes, files' included; this "
-                             f"renderer draws up to {records} a frame (max_draw_records; "
-                             f"allowed range 0..{records})")
-        mode = scene.transparency.mode
-        for need in pass_for(self.passes, mode).features:
-            if need not in self.features:
-                raise SceneError(f"render.transparency: {mode!r} needs the device feature "
-                                 f"{need}, which this adapter lacks (use peel:N)")
-
-    def check_materials(self, plan: Plan) -> None:
-        """The materials' storage array within the device's storage binding size."""
-        lim = self.limits["max-storage-buffer-binding-size"]
-        if plan.materials.nbytes > lim:
-            most = lim // plan.materials.itemsize
-            raise SceneError(f"materials: {len(plan.materials)} distinct materials, files' "
-                             f"included; this device holds up to {most} (allowed range "
-                             f"1..{most}, one of them the default)")
-
-    def color_format(self, scene: Scene) -> str:
-        r = scene.render
-        if not r.hdr:
-            return "rgba8unorm-srgb" if scene.output == "srgb" else "rgba8unorm"
-        if r.msaa > 1 or "float32-blendable" not in self.features:
-            return "rgba16float"  # rgba32float can be neither resolved nor (here) blended
-        return "rgba32float"
-
     def _frame(self, prepared: Prepared, plan: Plan) -> Frame:
         """Upload what the frame draws: meshes and textures (cached by content); pick the
         target."""
@@ -249,7 +209,7 @@ class Renderer:
             if t is not None and id(t) not in groups:
                 groups[id(t)] = self.textures.group(t, memo)
         models = self.memo.models(scene, meshes, model_matrices)
-        fmt = self.color_format(scene)
+        fmt = limits.color_format(scene, self.features)
         tgt = self.targets.get(r.width, r.height, fmt, r.msaa, r.depth)
         frame = Frame(scene, plan, meshes, models, [], [], [], tgt, fmt, r.msaa,
                       FrameVariant.of(scene, plan, fmt), pairs=prepared.pairs, depth_target=tgt,

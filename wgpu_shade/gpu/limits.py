@@ -1,0 +1,54 @@
+"""What this device allows a scene, checked before anything is drawn (the schema checks what
+does not depend on the device), and the colour target format it renders the scene into."""
+
+from __future__ import annotations
+
+from ..plan import Plan
+from ..scene import Scene, SceneError
+
+PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
+
+
+def check_scene(scene: Scene, limits, features: set[str], max_draw_records: int,
+                pass_features: tuple[str, ...]) -> None:
+    """The image size, the precision's feature, the meshes a frame may draw and the
+    transparency pass's features (``pass_features``)."""
+    lim = limits["max-texture-dimension-2d"]
+    r = scene.render
+    if r.width > lim or r.height > lim:
+        raise SceneError(f"render.width/height: {r.width}x{r.height} exceeds this device's "
+                         f"limit of {lim} pixels a side (allowed range 1..{lim})")
+    need = PRECISION_FEATURE.get(r.precision)
+    if need and need not in features:
+        raise SceneError(f"render.precision: {r.precision!r} needs the device feature "
+                         f"{need}, which this adapter lacks (allowed here: f32"
+                         + "".join(f", {p}" for p, f in PRECISION_FEATURE.items()
+                                   if f in features) + ")")
+    if len(scene.meshes) > max_draw_records:
+        raise SceneError(f"meshes: {len(scene.meshes)} meshes, files' included; this "
+                         f"renderer draws up to {max_draw_records} a frame (max_draw_records; "
+                         f"allowed range 0..{max_draw_records})")
+    mode = scene.transparency.mode
+    for need in pass_features:
+        if need not in features:
+            raise SceneError(f"render.transparency: {mode!r} needs the device feature "
+                             f"{need}, which this adapter lacks (use peel:N)")
+
+
+def check_materials(plan: Plan, limits) -> None:
+    """The materials' storage array within the device's storage binding size."""
+    lim = limits["max-storage-buffer-binding-size"]
+    if plan.materials.nbytes > lim:
+        most = lim // plan.materials.itemsize
+        raise SceneError(f"materials: {len(plan.materials)} distinct materials, files' "
+                         f"included; this device holds up to {most} (allowed range "
+                         f"1..{most}, one of them the default)")
+
+
+def color_format(scene: Scene, features: set[str]) -> str:
+    r = scene.render
+    if not r.hdr:
+        return "rgba8unorm-srgb" if scene.output == "srgb" else "rgba8unorm"
+    if r.msaa > 1 or "float32-blendable" not in features:
+        return "rgba16float"  # rgba32float can be neither resolved nor (here) blended
+    return "rgba32float"
