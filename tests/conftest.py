@@ -31,7 +31,7 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 # Markers by test module (pyproject.toml declares them): what a fast run leaves out.  A module
-# is `slow` when it takes over ~20 s on a quiet 2-core machine; the rest of the suite runs in
+# is `slow` when it takes over ~12 s on a quiet 2-core machine; the rest of the suite runs in
 # about a minute:  pytest -m "not slow and not browser and not ray and not service"
 MARKED = {
     "browser": ("test_explorer.py",),
@@ -43,7 +43,8 @@ MARKED = {
              "test_docs.py", "test_properties.py", "test_batch.py", "test_plugin.py",
              "test_memory.py", "test_trust.py", "test_clip_conformance.py",
              "test_opengl_parity.py", "test_startup.py", "test_bounds.py", "test_spectral.py",
-             "test_baked.py", "test_against_reference.py"),
+             "test_baked.py", "test_against_reference.py", "test_stability.py",
+             "test_precision.py"),
 }
 
 
