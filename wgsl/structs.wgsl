@@ -6,6 +6,8 @@
 // Every vector here is in eye space (camera at the origin looking down -z), as in OpenGL.
 
 const MAX_LIGHTS: u32 = 512u;
+// materials a uniform array holds (a scene with more reads them from a storage array)
+const MAX_MATERIALS: u32 = 256u;
 
 // Reversed-Z: window depth 1 at the near plane, 0 at the far one (f32 keeps its precision
 // where perspective crowds the depths); nearer() is "less" turned around accordingly.

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from wgpu_shade import Scene, render
+from wgpu_shade.gpu.frame import MAX_UNIFORM_MATERIALS
 from wgpu_shade.plan.structs import struct_dtypes, wgsl_constants
 from wgpu_shade.reference import render_reference
 from wgpu_shade.scene import MAX_LIGHTS
@@ -95,7 +96,7 @@ def test_msaa_depth_and_hdr(renderer):
 
 def test_struct_layout_is_defined_once():
     consts = wgsl_constants()
-    assert consts["MAX_LIGHTS"] == MAX_LIGHTS and "MAX_MATERIALS" not in consts  # (storage)
+    assert consts["MAX_LIGHTS"] == MAX_LIGHTS and consts["MAX_MATERIALS"] == MAX_UNIFORM_MATERIALS
     dt = struct_dtypes()
     # WGSL alignment: vec3 + f32 share 16 bytes; struct sizes round to 16
     assert dt["Light"].fields["spot_exponent"][1] == dt["Light"].fields["spot_direction"][1] + 12

@@ -93,11 +93,15 @@ def declarations(groups: Iterable[Group]) -> str:
 FRAME = Group("frame", 0, (
     Binding(0, "frame", "uniform", "Frame", VERTEX_FRAGMENT),
     Binding(1, "lights", "uniform", "array<Light, MAX_LIGHTS>", VERTEX_FRAGMENT),
-    # a storage array: as many materials as a scene has (the device's storage binding size)
-    Binding(2, "materials", "read-only-storage", "array<Material>", VERTEX_FRAGMENT),
+    Binding(2, "materials", "uniform", "array<Material, MAX_MATERIALS>", VERTEX_FRAGMENT),
     # spectra and intensity diagrams (layout: lighting.wgsl, packed by plan.pack_tables)
     Binding(3, "tables", "read-only-storage", "array<f32>", VERTEX_FRAGMENT),
 ))
+# a scene with more materials than a uniform array holds (MAX_MATERIALS): a storage array as
+# long as the scene's (lavapipe reads storage arrays ~35 % slower a fragment, so only then)
+FRAME_MANY = Group("frame", 0, tuple(
+    replace(b, kind="read-only-storage", wgsl_type="array<Material>")
+    if b.name == "materials" else b for b in FRAME.bindings))
 # the draw call's record (its first mesh's, at a dynamic offset: what the fragment stage reads is
 # uniform) and every record of the frame, indexed by instance (mesh.wgsl): the vertex stage's
 # transforms and the exact pass's order word

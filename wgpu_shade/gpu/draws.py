@@ -43,18 +43,20 @@ class Draws:
         self.composite_module = device.create_shader_module(code=shaders.composite_source())
 
     def mesh_module(self, precision: str, textured: bool = False,
-                    interpolation: str = "perspective", values: str = ""):
+                    interpolation: str = "perspective", values: str = "",
+                    many_materials: bool = False):
         """The mesh shader module, its lighting arithmetic in ``precision``, with the texture
         bindings when ``textured``, its varyings interpolated by ``interpolation``, the
         scene values ``values`` compiled in (a plan.baked key, render.specialize = values;
-        "": read from the uniforms), and the shader parts of every pass the device can run."""
-        key = (precision, textured, interpolation, values)
+        "": read from the uniforms), its materials in a storage array if ``many_materials``,
+        and the shader parts of every pass the device can run."""
+        key = (precision, textured, interpolation, values, many_materials)
         # specialised modules: only the few last ones are kept (their pipelines are cached)
         module = (self.specialized if values else self.modules).get(key)
         if module is None:
             src = self.values.get(values).wgsl() if values else None
             module = self.device.create_shader_module(code=shaders.mesh_source(
-                precision, textured, self.shader_parts, interpolation, src))
+                precision, textured, self.shader_parts, interpolation, src, many_materials))
             if values:
                 self.specialized.put(key, module)
             else:
@@ -69,8 +71,9 @@ class Draws:
         key = (fv, mv, pv, instanced)
         pipe = self.pipelines.get(key)
         if pipe is None:
-            layout, filled = self.layouts.pipeline(mesh_groups(mv, pv))
-            module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values)
+            layout, filled = self.layouts.pipeline(mesh_groups(fv, mv, pv))
+            module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values,
+                                      fv.many_materials)
             pipe = self.pipelines.put(key, mesh_descriptor(fv, mv, pv, module, layout,
                                                            instanced), filled)
         return pipe

@@ -12,7 +12,10 @@ import numpy as np
 
 from ..assets import MaterialPairs
 from ..plan import Plan
+from ..plan.structs import wgsl_constants
 from ..scene import Scene, transforms
+
+MAX_UNIFORM_MATERIALS = wgsl_constants()["MAX_MATERIALS"]  # wgsl/structs.wgsl
 
 
 @dataclass(frozen=True)
@@ -54,13 +57,15 @@ class FrameVariant:
     reversed_z: bool
     interpolation: str = "perspective"  # render.interpolation: picks the mesh module
     values: str = ""  # render.specialize = values: the module's key (plan.baked); "": none
+    many_materials: bool = False  # more than a uniform array holds: a storage array
 
     @classmethod
     def of(cls, scene: Scene, plan: Plan, fmt: str) -> FrameVariant:
         r = scene.render
         return cls(r.shading, r.precision, tuple(sorted(plan.constants.items())), r.msaa, fmt,
                    r.front_face, r.depth_test, r.depth_write, scene.reversed_z,
-                   r.interpolation, plan.values.key if plan.values is not None else "")
+                   r.interpolation, plan.values.key if plan.values is not None else "",
+                   len(plan.materials) > MAX_UNIFORM_MATERIALS)
 
 
 @dataclass

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ..plan import Plan
 from ..scene import Scene, SceneError
+from .frame import MAX_UNIFORM_MATERIALS
 
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 
@@ -36,9 +37,10 @@ def check_scene(scene: Scene, limits, features: set[str], max_draw_records: int,
 
 
 def check_materials(plan: Plan, limits) -> None:
-    """The materials' storage array within the device's storage binding size."""
+    """More materials than a uniform array holds: their storage array within the device's
+    storage binding size."""
     lim = limits["max-storage-buffer-binding-size"]
-    if plan.materials.nbytes > lim:
+    if len(plan.materials) > MAX_UNIFORM_MATERIALS and plan.materials.nbytes > lim:
         most = lim // plan.materials.itemsize
         raise SceneError(f"materials: {len(plan.materials)} distinct materials, files' "
                          f"included; this device holds up to {most} (allowed range "

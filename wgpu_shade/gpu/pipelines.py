@@ -85,8 +85,10 @@ def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
     }
 
 
-def mesh_groups(mv: MeshVariant, pv: PassVariant) -> tuple[bindings.Group, ...]:
-    return ((bindings.FRAME, bindings.DRAW) + ((pv.group,) if pv.group else ())
+def mesh_groups(fv: FrameVariant, mv: MeshVariant, pv: PassVariant
+                ) -> tuple[bindings.Group, ...]:
+    frame = bindings.FRAME_MANY if fv.many_materials else bindings.FRAME
+    return ((frame, bindings.DRAW) + ((pv.group,) if pv.group else ())
             + ((bindings.TEXTURE,) if mv.textured else ()))
 
 

@@ -124,14 +124,17 @@ def stage_interfaces(textured: bool, interpolation: str = "perspective") -> str:
 
 
 def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
-                interpolation: str = "perspective", values: str | None = None) -> str:
+                interpolation: str = "perspective", values: str | None = None,
+                many_materials: bool = False) -> str:
     """The mesh module: lighting arithmetic in ``precision``, the texture bindings when
     ``textured``, varyings interpolated by ``interpolation`` (perspective | screen), the opaque
     pass and every pass part given; ``values``: a value-specialised module's replacement for
-    wgsl/values.wgsl (plan.baked), None for the uniforms."""
+    wgsl/values.wgsl (plan.baked), None for the uniforms; ``many_materials``: the materials in a
+    storage array (bindings.FRAME_MANY)."""
     parts = list(parts)
     enables = (["f16"] if precision == "f16" else []) + [e for p in parts for e in p.enables]
-    groups = (bindings.FRAME, bindings.DRAW) + ((bindings.TEXTURE,) if textured else ())
+    frame = bindings.FRAME_MANY if many_materials else bindings.FRAME
+    groups = (frame, bindings.DRAW) + ((bindings.TEXTURE,) if textured else ())
     src = (wgsl_source(f"precision_{precision}") + "\n"
            + stage_interfaces(textured, interpolation) + "\n" + wgsl_source("structs")
            + "\n" + bindings.declarations(groups)

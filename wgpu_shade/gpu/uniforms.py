@@ -16,7 +16,7 @@ from ..plan import Plan
 from ..plan.structs import struct_dtypes
 from ..scene import MAX_LIGHTS, transforms
 from . import bindings
-from .frame import Frame
+from .frame import MAX_UNIFORM_MATERIALS, Frame
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_DRAW_RECORDS = 1 << 17  # default budget: meshes a frame (400 bytes each: 50 MiB)
@@ -45,28 +45,36 @@ class Uniforms:
         usage = _U.UNIFORM | _U.COPY_DST
         self.frame = device.create_buffer(size=dt["Frame"].itemsize, usage=usage)
         self.lights = device.create_buffer(size=dt["Light"].itemsize * MAX_LIGHTS, usage=usage)
-        self.materials = self.tables = self.draws = self.records = None
+        self.materials = device.create_buffer(
+            size=dt["Material"].itemsize * MAX_UNIFORM_MATERIALS, usage=usage)
+        # more materials than the uniform array holds: a storage array (bindings.FRAME_MANY)
+        self.many = self.tables = self.draws = self.records = None
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
+        self._groups: dict[bool, object] = {}  # many materials -> group 0
         self.written: Plan | None = None  # the plan the group 0 buffers hold
         self.written_models: list | None = None  # and the models the draw records were made of
-        self._storage(dt["Material"].itemsize, 16)
+        self._storage(0, 16)
 
-    def _storage(self, material_bytes: int, table_bytes: int) -> None:
-        """The ``materials`` and ``tables`` storage buffers, each grown (doubling) to hold what a
-        plan has; group 0 is rebuilt around them when one grows."""
+    def _storage(self, many_bytes: int, table_bytes: int) -> None:
+        """The ``tables`` (and, for a plan of many materials, ``many``) storage buffers, each
+        grown (doubling) to hold what a plan has; group 0 is rebuilt around what grew."""
         grown = False
-        for name, nbytes in (("materials", material_bytes), ("tables", table_bytes)):
+        for name, nbytes in (("many", many_bytes), ("tables", table_bytes)):
             buf = getattr(self, name)
-            if buf is None or buf.size < nbytes:
+            if nbytes and (buf is None or buf.size < nbytes):
                 size = max(nbytes, 2 * (buf.size if buf else 0), 16)
                 setattr(self, name, self.device.create_buffer(
                     size=size, usage=_U.STORAGE | _U.COPY_DST))
                 grown = True
         if grown:
-            self.frame_group = self.layouts.bind_group(
+            self._groups = {False: self.layouts.bind_group(
                 bindings.FRAME, frame=self.frame, lights=self.lights, materials=self.materials,
-                tables=self.tables)
+                tables=self.tables)}
+            if self.many is not None:
+                self._groups[True] = self.layouts.bind_group(
+                    bindings.FRAME_MANY, frame=self.frame, lights=self.lights,
+                    materials=self.many, tables=self.tables)
 
     def _draws_buffer(self, n: int) -> None:
         """Room for ``n`` records (the renderer checked ``n`` against the budget), grown by
@@ -86,10 +94,12 @@ class Uniforms:
         q = self.device.queue
         same_plan = plan is self.written  # (a Plan is immutable: the same one, the same bytes)
         if not same_plan:
-            self._storage(plan.materials.nbytes, plan.tables.nbytes)
+            many = len(plan.materials) > MAX_UNIFORM_MATERIALS
+            self._storage(plan.materials.nbytes if many else 0, plan.tables.nbytes)
+            self.frame_group = self._groups[many]
             q.write_buffer(self.frame, 0, plan.frame.tobytes())
             q.write_buffer(self.lights, 0, plan.lights.tobytes())
-            q.write_buffer(self.materials, 0, plan.materials.tobytes())
+            q.write_buffer(self.many if many else self.materials, 0, plan.materials.tobytes())
             q.write_buffer(self.tables, 0, plan.tables.tobytes())
             self.written = plan
         if not frame.meshes or (same_plan and frame.models is self.written_models):
