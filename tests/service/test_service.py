@@ -138,6 +138,12 @@ def _torus_b64() -> dict:
 
 SCENES = {
     "small": SMALL,
+    # past the uniform array's 256 materials (a storage array): no cap but the body's bytes
+    "300 materials": {**SMALL, "materials": {f"m{i}": {"diffuse": [i / 300, 0.5, 1 - i / 300]}
+                                             for i in range(300)},
+                      "meshes": [{"primitive": "cube", "material": f"m{i * 19}", "transform": {
+                          "translate": [i % 4 / 2 - 0.75, i // 4 / 2 - 0.75, 0], "scale": 0.2}}
+                          for i in range(16)]},
     "inline": {**SMALL, "meshes": [{**TRI, "colors": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}]},
     "gl-flat-msaa": {**SMALL, "render": {"width": 96, "height": 64, "shading": "flat",
                                          "msaa": 4, "profile": "gl"}},
@@ -163,7 +169,7 @@ def test_png_equals_library_render(client, renderer, name):
         scene = local = SCENES[name]
     r = client.post("/render", json=scene)
     want = renderer.render(local)
-    assert r.headers["content-type"] == "image/png"
+    assert r.headers["content-type"] == "image/png", r.text
     assert np.array_equal(decode(r), want.color)
     assert np.array_equal(png_decode(r.content), want.color)
     assert r.headers["x-shader-variant"] == want.info["variant"]
@@ -442,7 +448,6 @@ def test_body_and_upload_limits(client):
                              "faces": [[0, 0, 0]]}]}).encode(), 422, "meshes.0.vertices_b64[0]"),
     (b'{"meshes": [{"vertices_b64": "", "vertices": [[0, 0, 0]], "faces": [[0, 0, 0]]}]}', 422,
      "not both"),
-    (json.dumps({"materials": {f"m{i}": {} for i in range(300)}}).encode(), 422, "materials"),
     (json.dumps({"meshes": [{"vertices": ["a"] * 50_000, "faces": [[0, 0, 0]]}]}).encode(), 422,
      "meshes.0.vertices"),
 ])
