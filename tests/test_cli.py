@@ -50,3 +50,15 @@ def test_bad_scene_exits_2_naming_the_field(tmp_path, capsys):
     assert main(["render", "-o", str(tmp_path / "x.png"), "--color", "spectral:2"]) == 2
     assert "render.color" in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_a_file_no_reader_takes_is_one_line_naming_what_works(tmp_path, capsys):
+    tds = tmp_path / "tp.3ds"
+    tds.write_bytes(b"MM\xff\xfe\x00\x80binary")
+    assert main(["render", str(tds), "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "neither a scene" in err[0] and ".obj, .ply, .stl" in err[0], err
+    assert main(["render", str(tmp_path / "none.ply"), "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err  # no note about the fitted camera before the error
+    assert "mesh file not found" in err and "note" not in err
+    assert not (tmp_path / "x.png").exists()

@@ -16,7 +16,8 @@ from pathlib import Path
 from . import render_cli
 from .api import NoAdapterError
 from .encode import FORMATS, FormatError, needs
-from .scene import Scene, SceneError
+from .scene import Scene, SceneError, sources
+from .scene.sources import MESH_SUFFIXES
 
 
 def default_scene() -> Scene:
@@ -64,7 +65,8 @@ def _render(args: argparse.Namespace) -> int:
         return 0
     fmt = render_cli.check_output(args.output, args.format)  # before rendering
     scene = _scene(args, fmt)
-    for note in render_cli.notes(scene):
+    mesh_file = args.scene is not None and sources.is_mesh_path(args.scene)
+    for note in render_cli.notes(scene, mesh_file):
         print(f"wgpu-shade: note: {note}", file=sys.stderr)
     if args.reference:
         from .api import render_reference
@@ -99,7 +101,7 @@ def _bench(argv: list[str]) -> int:
 
 def _add_render_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("scene", nargs="?", type=Path,
-                   help="scene JSON file, or a mesh file (" + ", ".join(render_cli.MESH_SUFFIXES)
+                   help="scene JSON file, or a mesh file (" + ", ".join(MESH_SUFFIXES)
                    + ") rendered with a fitted camera and a headlight")
     r.add_argument("-o", "--output", type=Path, default=Path("out.png"),
                    help=render_cli.output_help())  # both: encode.FORMATS as it is now

@@ -30,6 +30,7 @@ import numpy as np
 
 from . import encode
 from .image import Image
+from .scene import sources
 
 if TYPE_CHECKING:
     import httpx
@@ -55,13 +56,19 @@ def _plain(v: Any) -> Any:
     raise TypeError(f"cannot send a {type(v).__name__} in a scene")
 
 
-def _load(scene: dict | str | Path, base_dir: str | Path | None) -> tuple[dict, Path]:
-    if isinstance(scene, dict):
-        return json.loads(json.dumps(scene, default=_plain)), Path(base_dir or ".")
-    if isinstance(scene, str) and scene.lstrip().startswith("{"):
-        return json.loads(scene), Path(base_dir or ".")
-    path = Path(scene)
-    return json.loads(path.read_text()), Path(base_dir or path.resolve().parent)
+def _load(scene: Any, base_dir: str | Path | None) -> tuple[dict, Path]:
+    """The scene as plain JSON data, and the folder its files are read from; ``scene`` is
+    anything Scene.parse takes (scene.sources), a Scene as its fields."""
+    if hasattr(scene, "model_dump"):
+        base_dir = base_dir or scene.base_dir
+        scene = scene.model_dump(mode="json", exclude={"base_dir"}, exclude_none=True)
+    data, folder = sources.scene_data(scene)
+    if isinstance(data, str):
+        try:
+            data = json.loads(data)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"scene is not valid JSON: {e}") from None
+    return json.loads(json.dumps(data, default=_plain)), Path(base_dir or folder or ".")
 
 
 class _Uploads:
@@ -221,7 +228,7 @@ class Client:
             raise box[0]
         return box[0]
 
-    def request(self, scene: dict | str | Path, format: str = "png",
+    def request(self, scene: Any, format: str = "png",
                 base_dir: str | Path | None = None, *, root: str | Path | None = None):
         """POST /render?format=: the scene with its files (multipart when it names any);
         returns the httpx response (read whole), raises :class:`ServiceError` for a non-2xx
@@ -242,13 +249,13 @@ class Client:
             raise _error(r)
         return r
 
-    def render_bytes(self, scene: dict | str | Path, format: str = "png",
+    def render_bytes(self, scene: Any, format: str = "png",
                      base_dir: str | Path | None = None, *,
                      root: str | Path | None = None) -> bytes:
         """The reply's file in ``format`` (any of :func:`formats`: exr, jpeg, ...)."""
         return self.request(scene, format, base_dir, root=root).content
 
-    def render(self, scene: dict | str | Path, base_dir: str | Path | None = None, *,
+    def render(self, scene: Any, base_dir: str | Path | None = None, *,
                root: str | Path | None = None) -> Image:
         """The scene rendered by the service as an Image: ``color`` from the PNG reply; when the
         scene asks for ``render.hdr`` / ``render.depth``, those too (one more render each).

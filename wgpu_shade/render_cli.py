@@ -14,7 +14,6 @@ from .encode import FORMATS, FormatError, by_suffix, format_for
 from .scene import Scene
 
 # what `wgpu-shade render MESH -o out.png` takes as the scene itself (trimesh's loaders)
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf")
 INFO_KEYS = ("adapter", "variant", "transparency", "color", "lights", "triangles",
              "pipelines_compiled", "ms")
 # what --transparency says of each mode; the modes themselves are scene.TRANSPARENCY_MODES
@@ -54,18 +53,9 @@ def format_help() -> str:
                  + " (default: from the -o suffix)")
 
 
-def is_mesh_file(path: Path | None) -> bool:
-    return path is not None and path.suffix.lower() in MESH_SUFFIXES
-
-
 def source_scene(path: Path | None, default: Scene) -> Scene:
-    """The scene file; a mesh file as a scene of that one mesh (no camera, no lights: it gets
-    the fitted camera and the headlight); or ``default``."""
-    if path is None:
-        return default
-    if is_mesh_file(path):
-        return Scene.parse({"meshes": [{"file": str(path)}]})
-    return Scene.parse(path)
+    """The scene file or mesh file (scene.sources), or ``default``."""
+    return default if path is None else Scene.parse(path)
 
 
 def check_output(path: Path, fmt: str | None) -> str:
@@ -92,14 +82,20 @@ def dump(scene: Scene) -> str:
     return json.dumps(data, indent=2)
 
 
-def notes(scene: Scene) -> list[str]:
+def notes(scene: Scene, mesh_file: bool = False) -> list[str]:
     """One line for each setting that another one changed, or a default the user may not
-    expect, for the scene about to render."""
+    expect, for the scene about to render; ``mesh_file``: the scene is a mesh file given on
+    the command line, whose fitted camera and headlight are what was asked for."""
     out = []
     given = scene.model_fields_set
     r = scene.render
     blended = any(scene.material_opacity(m) < 1 for m in scene.meshes)
-    if scene.meshes and "camera" not in given and "lights" not in given:
+    fog = scene.fog
+    if (scene.is_gl and fog is not None and fog.mode == "linear"
+            and not {"start", "end"} & fog.model_fields_set):
+        out.append("fog: the gl profile keeps OpenGL's linear range, start 0 and end 1 (the "
+                   "standard profile spans the meshes' depths); set fog.start and fog.end")
+    if scene.meshes and "camera" not in given and "lights" not in given and not mesh_file:
         out.append("the scene names no camera and no lights: a camera fitted to its meshes"
                    + ("" if scene.is_gl else " and a headlight") + " (--dump-scene shows them)")
     if r.transparency is None and r.msaa != 1 and not scene.is_gl and blended:

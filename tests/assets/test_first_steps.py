@@ -58,7 +58,7 @@ def test_mesh_file_on_the_command_line(renderer, dragon, tmp_path, capsys):
     out = tmp_path / "dragon.png"
     assert main(["render", str(dragon), "-o", str(out), "--width", "96", "--height", "72",
                  "--shading", "flat"]) == 0
-    assert "fitted to its meshes and a headlight" in capsys.readouterr().err
+    assert "note" not in capsys.readouterr().err  # a mesh file asks for the fitted view
     want = renderer.render({"meshes": [{"file": str(dragon)}],
                             "render": {**SIZE, "shading": "flat"}})
     assert np.array_equal(np.asarray(PILImage.open(out)), want.color)

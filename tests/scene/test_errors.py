@@ -48,7 +48,7 @@ TRI = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "faces": [[0, 1, 2]]}
      "less than or equal to 8"),
     ({"meshes": [{"primitive": "sphere", "transform": {"scale": 0}}]}, "meshes.0.transform",
      "invertible"),
-    ({"lights": [{"bogus": 1}]}, "lights.0.bogus", "Extra inputs are not permitted"),
+    ({"lights": [{"bogus": 1}]}, "lights.0.bogus", "unknown field (fields here: position"),
 ])
 def test_invalid_scene_names_field_and_range(scene, where, says):
     with pytest.raises(SceneError) as e:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 from PIL import Image as PILImage
 
 from wgpu_shade import Scene
@@ -73,6 +74,21 @@ def test_obj_with_mtl_and_texture_map(renderer, server, obj_folder):
     assert np.array_equal(decode(exr, "exr")["hdr"], want.hdr.astype(np.float16))
     tex = want.color[want.color[..., :3].sum(-1) > 30][:, :3]
     assert tex.std() > 10  # the ramp shows: the MTL's texture map reached the service
+
+
+def test_a_mesh_path_and_a_trimesh_render_as_locally(renderer, server, tmp_path):
+    stl = tmp_path / "ball.stl"
+    trimesh.creation.icosphere(2).export(stl)
+    want = renderer.render(stl)
+    with Client(server.url) as c:
+        via_path = c.render(stl)  # uploaded as the scene's one mesh file
+        via_object = c.render(trimesh.load(stl))  # sent inline
+        (tmp_path / "tp.3ds").write_bytes(b"MM\xff\xfe\x00\x80binary")
+        with pytest.raises(ValueError, match=r"neither a scene .*\.obj"):
+            c.render(tmp_path / "tp.3ds")
+    assert np.array_equal(via_path.color, want.color)
+    assert np.array_equal(via_object.color, renderer.render(trimesh.load(stl)).color)
+    assert (via_path.color[..., :3].std()) > 10
 
 
 def test_error_reply_is_a_service_error(server):

@@ -124,15 +124,44 @@ def defaults(written: Scene, prepared: Scene) -> dict:
         out["camera"] = fitted_camera(*box, aspect)
     if light and not prepared.lights:  # a glTF file's lights light it already
         out["lights"] = [HEADLIGHT]
+    if fog_spans(written) and (box := bounds(prepared)) is not None:
+        start, end = depth_range(*box, out.get("camera", prepared.camera))
+        out["fog"] = prepared.fog.model_copy(update={"start": start, "end": end})
     return out
 
 
+def fog_spans(written: Scene) -> bool:
+    """A linear fog given without start and end, in the standard profile: it spans the
+    meshes' depth range (OpenGL's start 0, end 1 would fog a scene a unit away to its colour;
+    the gl profile keeps them)."""
+    fog = written.fog
+    return (fog is not None and fog.mode == "linear" and not written.is_gl
+            and not {"start", "end"} & fog.model_fields_set)
+
+
+def depth_range(lo: np.ndarray, hi: np.ndarray, camera: Camera) -> tuple[float, float]:
+    """The eye depths (along the view axis) of the nearest and the farthest corner of the box
+    [lo, hi], the nearest at least 0; a box of no depth gets a unit range."""
+    eye = np.asarray(camera.eye, np.float64)
+    ahead = np.asarray(camera.center, np.float64) - eye
+    ahead /= np.linalg.norm(ahead)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    depth = (corners - eye) @ ahead
+    start = max(float(depth.min()), 0.0)
+    end = float(depth.max())
+    return start, end if end > start else start + 1.0
+
+
 def added(written: Scene, prepared: Scene) -> dict:
-    """What :func:`apply` added to ``prepared`` (its camera and headlight), for ``written``."""
+    """What :func:`apply` added to ``prepared`` (its camera, headlight and fog range), for
+    ``written``."""
     fit, _ = wants(written)
     out: dict = {"camera": prepared.camera} if fit else {}
     if any(light is HEADLIGHT for light in prepared.lights):
         out["lights"] = [HEADLIGHT]
+    if fog_spans(written):
+        out["fog"] = prepared.fog
     return out
 
 

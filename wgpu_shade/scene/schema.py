@@ -19,10 +19,13 @@ field path (``lights.0.spot_cutoff``) and the allowed range.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
+import re
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args
+from types import UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
 from pydantic import (
@@ -39,7 +42,8 @@ from pydantic import (
 )
 
 from ..colorimetry import MAX_BINS as MAX_SPECTRAL_BINS
-from . import transforms
+from ..colorimetry import srgb_decode
+from . import sources, transforms
 
 MAX_LIGHTS = 512  # the uniform array's size; wgsl/structs.wgsl declares the same (a test checks)
 MIN_BINS, MAX_BINS = 4, MAX_SPECTRAL_BINS  # render.color = spectral:N (N = 405: 1 nm bins)
@@ -78,11 +82,38 @@ def _listed(v: Any) -> Any:
 
 
 def _rgba(v: Any) -> Any:
-    """Accept RGB or RGBA; RGB gets alpha 1."""
+    """Accept RGB or RGBA (RGB gets alpha 1), or a CSS colour name or hex string."""
     v = _listed(v)
+    if isinstance(v, str):
+        return named_color(v)
     if isinstance(v, (list, tuple)) and len(v) == 3:
         return [*v, 1.0]
+    if isinstance(v, (list, tuple)) and len(v) != 4:
+        raise ValueError("a colour is [r, g, b] or [r, g, b, a] in 0..1, or a name or hex "
+                         "string such as 'white' or '#ff8000'")
     return v
+
+
+def named_color(text: str) -> list[float]:
+    """A CSS colour name or hex string (Pillow's ImageColor) as linear RGBA: CSS colours are
+    sRGB, so they are decoded as three.js decodes them ('#808080' is 0.216 linear, which the
+    default sRGB output writes back as 128)."""
+    from PIL import ImageColor
+
+    try:
+        rgba = ImageColor.getrgb(text)
+    except ValueError:
+        raise ValueError(f"unknown colour {text!r}{did_you_mean(text, ImageColor.colormap)}: "
+                         "a CSS name ('white', 'teal'), '#rrggbb', '#rrggbbaa' or "
+                         "[r, g, b(, a)] in 0..1") from None
+    rgb = srgb_decode(np.asarray(rgba[:3], np.float64) / 255.0)
+    return [*map(float, rgb), rgba[3] / 255.0 if len(rgba) == 4 else 1.0]
+
+
+def did_you_mean(name: str, known: Any) -> str:
+    """'; did you mean 'x'?' for the nearest known name, or ''."""
+    close = difflib.get_close_matches(str(name).lower(), [str(k) for k in known], n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def _point(v: Any) -> Any:
@@ -114,6 +145,13 @@ BLACK = (0.0, 0.0, 0.0, 1.0)
 class _Model(BaseModel):
     # each field's docstring is its schema description (the docs' scene reference shows them)
     model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        where = _FIELD_OF_SCENE.get(type(self).__name__, "")
+        raise AttributeError(
+            f"{type(self).__name__}.{name} cannot be assigned: a Scene and its parts are "
+            f"immutable (renderers cache by them); make a changed copy with "
+            f"scene = scene.set({where + name!r}, {value!r})")
 
 
 class Camera(_Model):
@@ -895,8 +933,10 @@ class Scene(_Model):
             for key in ("material", "back_material"):
                 name = getattr(m, key)
                 if isinstance(name, str) and name not in self.materials:
-                    known = ", ".join(sorted(self.materials)) or "none defined"
-                    raise ValueError(f"meshes.{i}.{key}: unknown material {name!r} ({known})")
+                    known = ", ".join(map(repr, sorted(self.materials))) or "none"
+                    raise ValueError(f"meshes.{i}.{key}: unknown material {name!r}"
+                                     f"{did_you_mean(name, self.materials)} (materials "
+                                     f"defined: {known})")
         return self
 
     # -- profile defaults: one place --------------------------------------------------------
@@ -996,17 +1036,15 @@ class Scene(_Model):
 
     @classmethod
     def parse(cls, data: Scene | dict | str | Path, base_dir: str | Path | None = None) -> Scene:
-        """A Scene from a Scene, a dict, a JSON string or a JSON file path."""
+        """A Scene from a Scene, a dict, JSON text, a scene file's path, a mesh file's path or
+        a trimesh object (scene.sources: what each becomes)."""
         if isinstance(data, Scene):
             return data
-        if isinstance(data, Path) or (isinstance(data, str) and not data.lstrip().startswith("{")):
-            path = Path(data)
-            try:
-                text = path.read_text()
-            except OSError as e:
-                raise SceneError(f"cannot read scene file {path}: {e.strerror}") from None
-            base_dir = base_dir or path.resolve().parent
-            data = text
+        try:
+            data, folder = sources.scene_data(data)
+        except ValueError as e:
+            raise SceneError(str(e)) from None
+        base_dir = base_dir or folder
         if isinstance(data, str):
             try:
                 data = json.loads(data)
@@ -1022,20 +1060,116 @@ class Scene(_Model):
             raise SceneError(format_errors(e)) from None
 
 
+def _field_prefixes() -> dict[str, str]:
+    """Where each part of a Scene sits in it, for the frozen-assignment message: RenderSettings
+    at 'render.', Light at 'lights.0.', Material at 'materials.m.'."""
+    out = {"Scene": ""}
+    for name, f in Scene.model_fields.items():
+        kind = _unwrap(f.annotation)
+        model = _model_in(kind)
+        if model is not None:
+            item = {list: "0.", dict: "m."}.get(get_origin(kind), "")
+            out.setdefault(model.__name__, f"{name}.{item}")
+    return out
+
+
 def format_errors(e: ValidationError) -> str:
-    lines = []
-    for err in e.errors():
-        path = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
+    """One line per mistake, each with its field path: an unknown field gets the nearest known
+    name, a tuple too short one line (not one per missing item)."""
+    lines: dict[str, None] = {}
+    errors = e.errors()
+    for err in [err for err in errors if _branch_fits(err)] or errors:
+        loc = [p for p in err["loc"] if not str(p).startswith("function-") and p not in _TAGS]
         msg = err["msg"].removeprefix("Value error, ")
         got = err.get("input")
+        if err["type"] == "extra_forbidden":
+            fields = fields_at(loc)
+            msg = (f"unknown field{did_you_mean(loc[-1], fields)} (fields here: "
+                   f"{', '.join(fields)})")
+        elif err["type"] == "missing" and loc and isinstance(loc[-1], int):
+            loc, msg = loc[:-1], "too few numbers"  # a tuple's missing items: one line
+            got = _at(e, loc)
+        path = ".".join(map(str, loc))
         # an object's own check names its fields and values in the message: the object itself
         # (every field of it) would bury them
-        shown = "" if isinstance(got, dict) else f" (got {_short(got)})"
-        lines.append(f"{path or '<scene>'}: {msg}{shown}")
+        shown = "" if isinstance(got, dict) or got is _NOTHING else f" (got {_short(got)})"
+        named = not path and _NAMED.match(msg)  # the scene's own check names the field
+        lines[f"{msg}" if named else f"{path or '<scene>'}: {msg}{shown}"] = None
     return "invalid scene:\n  " + "\n  ".join(lines)
+
+
+def _branch_fits(err: dict) -> bool:
+    """False for a union member's refusal of an input of another kind ("should be a valid
+    string" for a material given as an object): the mistake is in the member that fits."""
+    tag = err["loc"][-1] if err["loc"] else None
+    if tag not in _TAGS:
+        return True
+    return (tag == "str") == isinstance(err.get("input"), str)
+
+
+_NAMED = re.compile(r"^[\w.]+: ")
+_NOTHING = object()
+
+
+def _at(e: ValidationError, loc: list) -> Any:
+    """What the input held at ``loc`` (a missing tuple item's tuple), from the error list."""
+    for err in e.errors():
+        if [p for p in err["loc"] if not str(p).startswith("function-")][:len(loc)] == loc:
+            return err.get("input", _NOTHING)
+    return _NOTHING
+
+
+def fields_at(loc: list) -> list[str]:
+    """The field names of the model that holds the last key of ``loc`` (a path into Scene)."""
+    kind: Any = Scene
+    for key in loc[:-1]:
+        kind = _step(kind, key)
+    model = _model_in(kind)
+    return list(model.model_fields) if model else []
+
+
+def _model_in(kind: Any) -> type[BaseModel] | None:
+    if isinstance(kind, type) and issubclass(kind, BaseModel):
+        return kind
+    for arg in get_args(kind):
+        found = _model_in(arg)
+        if found:
+            return found
+    return None
+
+
+def _unwrap(kind: Any) -> Any:
+    """Annotated[X, ...] and X | None as X."""
+    while True:
+        args = [a for a in get_args(kind) if a is not type(None)]
+        if get_origin(kind) is Annotated or (get_origin(kind) in (Union, UnionType)
+                                             and len(args) == 1):
+            kind = args[0]
+        else:
+            return kind
+
+
+def _step(kind: Any, key: Any) -> Any:
+    """The type one key further into ``kind``: a model's field, a list's or dict's item."""
+    kind = _unwrap(kind)
+    if get_origin(kind) in (list, tuple):
+        return get_args(kind)[0]
+    if get_origin(kind) is dict:
+        return get_args(kind)[1]
+    model = _model_in(kind)
+    if model is not None and isinstance(key, str) and key in model.model_fields:
+        return model.model_fields[key].annotation
+    if model is not None and isinstance(key, str) and key == model.__name__:
+        return model  # a union member's tag
+    return kind  # list index or dict key: the item's type holds the model
 
 
 def _short(v: Any) -> str:
     s = repr(v)
     return s if len(s) < 80 else s[:77] + "..."
 
+
+
+_FIELD_OF_SCENE = _field_prefixes()
+# pydantic's names for a union's members in an error's path (str | Material: "str", "Material")
+_TAGS = {"str", *(m.__name__ for m in _Model.__subclasses__())}

@@ -25,10 +25,10 @@ from ..api import expand, scene_counts, triangle_count
 from ..encode import needs
 from ..scene import Scene, SceneError
 from ..scene.paths import scrub
+from ..scene.sources import MESH_SUFFIXES
 from .config import ServiceConfig
 from .errors import ApiError, check_limit, invalid, json_number, over_limit, short
 
-MESH_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")  # textures (MTL map_Kd / map_d, Material fields)
 IES_SUFFIXES = (".ies",)  # intensity diagrams (lights[].distribution.ies)
 UPLOAD_SUFFIXES = (*MESH_SUFFIXES, ".mtl", ".bin", *IMAGE_SUFFIXES, *IES_SUFFIXES)  # .bin: glTF
