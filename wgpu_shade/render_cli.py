@@ -108,4 +108,13 @@ def notes(scene: Scene, mesh_file: bool = False) -> list[str]:
 
 
 def info(img: Image) -> str:
-    return json.dumps({k: img.info[k] for k in INFO_KEYS if k in img.info}, indent=2)
+    """--info's JSON: times in ms to 0.01 ms (a timer's last digits say nothing)."""
+    return json.dumps({k: _rounded(img.info[k]) for k in INFO_KEYS if k in img.info}, indent=2)
+
+
+def _rounded(v: object) -> object:
+    if isinstance(v, float):
+        return round(v, 2)
+    if isinstance(v, dict):
+        return {k: _rounded(x) for k, x in v.items()}
+    return v

@@ -124,7 +124,9 @@ def test_notes_and_info_say_what_was_chosen(tmp_path, capsys):
     assert main([*args, "--msaa", "4", "--info"]) == 0
     out = capsys.readouterr()
     assert "msaa 4 switches transparency from 'exact' to 'sorted'" in out.err
-    assert json.loads(out.out)["transparency"] == "sorted"
+    info = json.loads(out.out)
+    assert info["transparency"] == "sorted"
+    assert all(round(ms, 2) == ms for ms in info["ms"].values())  # no timer noise digits
     assert main([*args, "--transparency", "none"]) == 0
     assert "viewers show washed out" in capsys.readouterr().err
     assert main([*args, "--transparency", "exact"]) == 0

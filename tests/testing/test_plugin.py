@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -217,3 +218,18 @@ def test_tolerance_share_and_psnr():
 def test_bad_tolerance_names_the_argument(kwargs, field):
     with pytest.raises(ValueError, match=re.escape(field)):
         cmp.Tolerance(**kwargs)
+
+
+def test_quiet_and_light_in_a_run_that_does_not_use_it(project):
+    """An unrelated project's pytest run (the plugin loaded through its entry point, as every
+    run in the venv loads it) prints nothing of wgpu-shade; importing the plugin loads no wgpu,
+    pydantic or numpy module (they come with the first fixture: its import cost, about 1.5 s
+    under load, is paid only by runs that render)."""
+    project.makepyfile(test_plain="def test_one():\n    assert 1 + 1 == 2\n")
+    run = project.runpytest_subprocess()
+    run.assert_outcomes(passed=1)
+    assert "wgpu-shade:" not in run.stdout.str() + run.stderr.str()  # (pytest lists plugins)
+    probe = project.run(sys.executable, "-c", (
+        "import sys, wgpu_shade.testing.pytest_plugin; "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'wgpu', 'pydantic', 'numpy'}))"))
+    assert probe.ret == 0 and probe.outlines[-1] == "[]", probe.outlines
