@@ -41,6 +41,8 @@ def _scene(args: argparse.Namespace, fmt: str) -> Scene:
         data = scene.model_dump(exclude_unset=True)
         data["render"] = {**data.get("render", {}), **overrides}
         scene = Scene.parse(data)
+    if args.up:
+        scene = scene.set("up", args.up)
     for text in args.sets:  # --set PATH=VALUE: the dotted paths of Scene.set
         path, values = _assignment(text)
         scene = scene.set(path, values[0])
@@ -115,6 +117,9 @@ def _add_render_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("--width", type=int)
     r.add_argument("--height", type=int)
     r.add_argument("--shading", choices=["flat", "gouraud", "phong"])
+    r.add_argument("--up", choices=["y", "z"],
+                   help="the up axis a mesh file is framed with (default: y; an STL file "
+                        "resting on z = 0 is taken as z-up)")
     r.add_argument("--interpolation", choices=["perspective", "screen"],
                    help="varyings across a triangle: perspective-correct (default) or linear "
                         "in screen space (the lecture's scan-line rule)")

@@ -19,6 +19,8 @@ from wgpu_shade.assets import framing
 from wgpu_shade.assets.framing import HEADLIGHT
 from wgpu_shade.cli import main
 
+MESHES = Path(__file__).resolve().parents[2] / "examples" / "meshes"
+
 SIZE = {"width": 96, "height": 72}
 
 
@@ -134,16 +136,51 @@ def test_notes_and_info_say_what_was_chosen(tmp_path, capsys):
 
 
 def test_file_boxes_are_kept_within_their_budget(tmp_path):
-    """The fitted camera needs each mesh file's box; it is kept (BOX_CACHE_ENTRIES files, by
+    """The fitted camera needs each mesh file's points; they are kept (BOX_CACHE_ENTRIES files, by
     name, modification time and size), and a file that changes is measured again."""
-    framing._file_box.cache_clear()
+    framing._file_points.cache_clear()
     tri = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
     for i in range(framing.BOX_CACHE_ENTRIES + 5):
         path = tmp_path / f"t{i}.stl"
         tri.copy().apply_scale(i + 1).export(path)
         lo, hi = framing.bounds(Scene.parse({"meshes": [{"file": str(path)}]}))
         assert np.allclose(hi, [i + 1, i + 1, 0])
-    assert framing._file_box.cache_info().currsize == framing.BOX_CACHE_ENTRIES
+    assert framing._file_points.cache_info().currsize == framing.BOX_CACHE_ENTRIES
     tri.copy().apply_scale(100).export(path)  # the last file, changed
     assert np.allclose(framing.bounds(Scene.parse({"meshes": [{"file": str(path)}]}))[1],
                        [100, 100, 0])
+
+
+def _lit(img) -> np.ndarray:
+    c = img.color[..., :3].astype(int)
+    return np.abs(c - c[0, 0]).sum(-1) > 10
+
+
+@pytest.mark.parametrize("name", ["teapot.obj", "spot.obj", "CornellBox-Glossy.obj"])
+def test_the_fitted_camera_frames_the_silhouette(renderer, name):
+    """The mesh, not its box, fills the frame: at least 80 % of it along the limiting axis,
+    and nothing cut at the border."""
+    img = renderer.render({"meshes": [{"file": str(MESHES / name)}],
+                           "render": {"width": 160, "height": 120}})
+    ys, xs = np.nonzero(_lit(img))
+    span = max((xs.max() - xs.min() + 1) / 160, (ys.max() - ys.min() + 1) / 120)
+    assert span >= 0.8, span
+    assert xs.min() > 0 and ys.min() > 0 and xs.max() < 159 and ys.max() < 119
+
+
+def test_a_z_up_stl_is_seen_from_the_side(renderer, tmp_path):
+    """An STL resting on z = 0 (the 3D-printing convention) is framed z-up: it looks as the same
+    model y-up does; --up y (Scene.up) says otherwise."""
+    m = trimesh.load(MESHES / "teapot.obj", force="mesh", process=False)
+    m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    m.apply_translation([0, 0, -m.bounds[0][2]])
+    stl = tmp_path / "teapot.stl"
+    m.export(stl)
+    size = {"render.width": 96, "render.height": 72}
+    y_up = _lit(renderer.render(Scene.parse(MESHES / "teapot.obj").update(size)))
+    guessed = renderer.render(Scene.parse(stl).update(size))
+    assert guessed.scene.camera.up == (0.0, 0.0, 1.0)
+    iou = (y_up & _lit(guessed)).sum() / (y_up | _lit(guessed)).sum()
+    assert iou > 0.97, iou
+    told = _lit(renderer.render(Scene.parse(stl).update({**size, "up": "y"})))
+    assert (y_up & told).sum() / (y_up | told).sum() < 0.9  # seen from above, as before

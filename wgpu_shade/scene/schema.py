@@ -925,6 +925,10 @@ class Scene(_Model):
     """The meshes: primitives, inline arrays or files."""
     fog: Fog | None = None
     """Fog or depth cue (none when left out)."""
+    up: Literal["y", "z"] | None = None
+    """The world's up axis for a fitted camera (a scene with neither camera nor lights): y, or
+    z (CAD and 3D-printing files); left out, y, except for an STL file that rests on z = 0 and
+    not on y = 0, taken as z-up (see wgpu_shade.assets.framing)."""
     base_dir: str | None = Field(None, description="where relative mesh files are looked up")
 
     @model_validator(mode="after")
