@@ -87,6 +87,7 @@ nav:
       - Explorer: guides/explorer.md
       - Startup and scenes of many meshes: guides/startup-and-many-meshes.md
       - The pytest plugin: guides/pytest-plugin.md
+      - "Coming from pyrender": guides/pyrender.md
       - Performance: guides/performance.md
   - Performance and accuracy:
       - Overview and how it was measured: measurements.md

@@ -20,4 +20,8 @@ fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null
 .venv/bin/python -m pip install -q -e ".[test]"
+# pyrender, for tests/test_offscreen.py's one-line switch: its PyOpenGL==3.1.0 pin conflicts with
+# the gl profile's OSMesa tests (>= 3.1.5, in the test extra), so it goes in without its pins
+.venv/bin/python -m pip install -q --no-deps "pyrender==0.1.45" "pyglet<2" freetype-py imageio \
+    networkx
 echo "set-up done: .venv/bin/wgpu-shade and .venv/bin/python -m pytest are ready" >&2

@@ -18,6 +18,7 @@ PUBLIC = {
     **dict.fromkeys(("Camera", "Fog", "Light", "LightModel", "Material", "Mesh",
                      "RenderSettings", "Scene", "SceneError"), "scene"),
     "batch": "batching", "tune": "tuning",
+    "OffscreenRenderer": "offscreen", "RenderFlags": "offscreen",
 }
 __all__ = sorted(PUBLIC)
 
@@ -32,6 +33,7 @@ if TYPE_CHECKING:
         render_reference,
     )
     from .batching import batch
+    from .offscreen import OffscreenRenderer, RenderFlags
     from .scene import (
         Camera,
         Fog,

@@ -64,6 +64,24 @@ class Image:
         path.write_bytes(data)
         return path
 
+    def to_pil(self):
+        """``color`` as a Pillow image (RGBA)."""
+        from PIL import Image as PILImage
+
+        return PILImage.fromarray(np.ascontiguousarray(self.color), "RGBA")
+
+    def show(self) -> None:
+        """Shows the image: inline in a notebook (IPython's display), else Pillow's viewer."""
+        try:
+            from IPython import get_ipython
+            from IPython.display import display
+        except ImportError:
+            get_ipython = None
+        if get_ipython is not None and get_ipython() is not None:
+            display(self)  # _repr_png_
+        else:
+            self.to_pil().show()
+
     def _repr_png_(self) -> bytes:
         """Jupyter shows the image inline: the 8-bit colour as a PNG."""
         return png8_pillow(self.color)
