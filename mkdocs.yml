@@ -24,6 +24,7 @@ exclude_docs: |
 
 plugins:
   - search
+  - offline  # Material's: search and navigation work from file:// (no server)
   - gen-files:
       scripts:
         - docs/gen/home.py
@@ -38,6 +39,7 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions: [docs/gen/griffe_rst.py:SphinxInlineMarkup]
             docstring_style: sphinx
             show_source: false
             show_root_heading: true
@@ -60,6 +62,11 @@ markdown_extensions:
 
 extra_css:
   - assets/extra.css
+
+extra:
+  # the offline plugin's worker polyfill, shipped here (it would fetch one from a CDN)
+  polyfills:
+    - assets/javascripts/iframe-worker-shim.js
 
 validation:
   omitted_files: warn

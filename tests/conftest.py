@@ -34,7 +34,7 @@ def pytest_configure(config: pytest.Config) -> None:
 # is `slow` when it takes over ~12 s on a quiet 2-core machine; the rest of the suite runs in
 # about a minute:  pytest -m "not slow and not browser and not ray and not service"
 MARKED = {
-    "browser": ("test_explorer.py",),
+    "browser": ("test_explorer.py", "test_docs_offline.py"),
     "ray": ("test_batch_ray.py", "test_ray_serve.py"),
     "service": ("test_service.py", "test_http.py", "test_schemathesis.py", "test_metrics.py",
                 "test_hardening.py", "test_client.py", "test_timeout.py", "test_registry.py",

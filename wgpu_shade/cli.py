@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["bench"]:  # every later argument is the benchmark's own
         return _bench(argv[1:])
-    p = argparse.ArgumentParser(prog="wgpu-shade", description=__doc__)
+    p = argparse.ArgumentParser(prog="wgpu-shade", description=render_cli.plain(__doc__))
     sub = p.add_subparsers(dest="command", required=True)
     _add_render_arguments(sub.add_parser(
         "render", help="render a scene (default: the built-in one) or a mesh file to PNG, "

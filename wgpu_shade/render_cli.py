@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 from . import scene as scenes
@@ -26,8 +27,16 @@ TRANSPARENCY_DOC = {
     "exact": "default; every fragment sorted per pixel"}
 
 
+def plain(text: str) -> str:
+    """A docstring's text for a terminal: Sphinx's ``code`` and :role:`~a.b` markup as plain
+    words."""
+    text = re.sub(r":(?:func|class|attr|meth|mod|data|exc):`~?([^`]+)`",
+                  lambda m: m.group(1).split(".")[-1], text)
+    return text.replace("``", "")
+
+
 def _help(text: str) -> str:
-    return text.replace("%", "%%")  # argparse formats help with %: a doc's own % is literal
+    return plain(text).replace("%", "%%")  # argparse formats help with %: a % is literal
 
 
 def transparency_help() -> str:
