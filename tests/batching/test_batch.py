@@ -111,7 +111,7 @@ def test_local_batch_of_twelve_one_invalid(renderer, tmp_path):
     got = check_twelve(renderer, paths, out)
     assert len({r["worker"] for r in got.values() if r["status"] == "ok"}) == 2  # both worked
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"{p.stem}.png" for p in paths if p.stem != BAD] + ["manifest.jsonl"])
+        [f"{p.stem}.png" for p in paths if p.stem != BAD] + ["index.html", "manifest.jsonl"])
 
 
 def test_sweep_grid_names_values_count(renderer, tmp_path):
@@ -122,7 +122,7 @@ def test_sweep_grid_names_values_count(renderer, tmp_path):
                                           "render.shading=flat,gouraud,phong"], workers=0)
     assert s.exit_code == 0 and s.rendered == 6 and len(s.rows) == 6
     names = [r["name"] for r in s.rows]
-    assert names == [f"base__materials.m.shininess={v}__render.shading={sh}"
+    assert names == [f"base_shininess-{v}_shading-{sh}"  # short: the recipe is in "values"
                      for v in (3, 160) for sh in ("flat", "gouraud", "phong")]
     assert [r["values"] for r in s.rows] == [
         {"materials.m.shininess": v, "render.shading": sh}
@@ -133,6 +133,9 @@ def test_sweep_grid_names_values_count(renderer, tmp_path):
             want = want.set(path, value)
         assert (out / r["output"]).read_bytes() == expected_png(renderer, want), r["name"]
     assert len({(out / r["output"]).read_bytes() for r in s.rows}) == 6
+    sheet = (out / "index.html").read_text()  # the contact sheet: a grid by the swept values
+    assert sheet.count("<img ") == 6 and sheet.count("<tr>") == 3  # a header row, 2 lines
+    assert "render.shading = gouraud" in sheet and "materials.m.shininess = 160" in sheet
 
 
 def test_formats_and_single_value_set(renderer, tmp_path):
@@ -252,7 +255,7 @@ def test_resume_after_a_killed_batch_renders_the_rest_once(renderer, tmp_path):
     assert pngs == sorted(r["output"] for r in final.values()) and not list(out.glob(".*"))
     for r in final.values():
         assert sha256_file(out / r["output"]) == r["sha256"]
-    r = final["base__materials.m.shininess=30"]
+    r = final["base_shininess-30"]
     want = Scene.parse(base).set("materials.m.shininess", 30)
     assert (out / r["output"]).read_bytes() == expected_png(renderer, want)
 

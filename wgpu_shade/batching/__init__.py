@@ -45,7 +45,7 @@ def batch(inputs: Sequence[str | Path] | str | Path = (), out_dir: str | Path = 
           ray_address: str | None = None, gpus_per_worker: float = 0.0,
           limits: Limits | None = None, transform: Callable[[Scene], Scene] | None = None,
           progress: bool = False, adapter: str = "auto", tune: str | dict[str, Any] | None = None,
-          tune_sample: int = 1) -> Summary:
+          tune_sample: int = 1, orbit: int = 0) -> Summary:
     """Renders every scene of ``inputs`` (none: the built-in scene) into ``out_dir``, once per
     point of the ``sets`` sweep (``"PATH=V1,V2"`` strings); returns the Summary (its ``rows``
     are the manifest's, ``exit_code`` 0 when all are ok, else 1).
@@ -57,13 +57,15 @@ def batch(inputs: Sequence[str | Path] | str | Path = (), out_dir: str | Path = 
     ``tune`` (``"max-rmse=1"``, or :func:`wgpu_shade.tune`'s keywords as a dict): the tuner's
     cheapest settings within that budget, chosen on the first ``tune_sample`` valid scenes (the
     most faithful of their choices; kept from ``out_dir/tune.json`` on a rerun), applied to
-    every scene and recorded in each row (``tuned``).  Raises UsageError for a bad input, --set,
-    format or budget, and TuneError when a sampled scene cannot meet the budget (nothing is
-    rendered)."""
+    every scene and recorded in each row (``tuned``). ``orbit`` N: each scene from N camera
+    azimuths, with animations (batching.orbit). ``progress``: a bar on a terminal, plain lines
+    elsewhere. Every run writes ``out_dir/index.html``, the contact sheet. Raises UsageError for
+    a bad input, --set, format or budget, and TuneError when a sampled scene cannot meet the
+    budget (nothing is rendered)."""
     if isinstance(inputs, str | Path):
         inputs = [inputs]
     limits = limits or Limits()
-    plan = plan_batch(inputs, sets, overrides, format, transform)
+    plan = plan_batch(inputs, sets, overrides, format, transform, orbit)
     if tune is not None:
         if transform is not None:
             raise UsageError("tune and transform: give one of them")

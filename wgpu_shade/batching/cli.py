@@ -45,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tune-sample", type=int, default=1, metavar="K",
                    help="tune on the first K scenes and take the most faithful choice "
                         "(default 1)")
+    p.add_argument("--orbit", type=int, default=0, metavar="N",
+                   help="a turntable: each scene from N camera azimuths, as frames and an "
+                        "animated WebP / GIF (MP4 with imageio-ffmpeg)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
 
 
@@ -55,8 +58,8 @@ def main(args: argparse.Namespace) -> int:
         s = batch(args.inputs, args.output, sets=args.sets, format=args.format,
                   executor=args.executor, workers=args.workers, ray_address=args.ray_address,
                   gpus_per_worker=args.gpus_per_worker, limits=limits,
-                  progress=not args.quiet and sys.stderr.isatty(), tune=args.tune,
-                  tune_sample=args.tune_sample)
+                  progress=not args.quiet, tune=args.tune, tune_sample=args.tune_sample,
+                  orbit=args.orbit)
     except (UsageError, ValueError, NoAdapterError) as e:
         print(f"wgpu-shade batch: {e}", file=sys.stderr)
         return 2
@@ -67,7 +70,7 @@ def main(args: argparse.Namespace) -> int:
         rate = s.rendered / s.seconds if s.seconds > 0 else 0.0
         print(f"wgpu-shade batch: {s.rendered} rendered, {s.skipped} already done, "
               f"{s.failed} failed in {s.seconds:.1f} s ({rate:.2f} images/s); "
-              f"{s.manifest}", file=sys.stderr)
+              f"{s.manifest}; contact sheet {s.index}", file=sys.stderr)
         for row in s.rows:
             if row["status"] != "ok":
                 print(f"  {row['name']}: {row['error']}", file=sys.stderr)

@@ -1,5 +1,6 @@
 """What a batch renders: its inputs (scene files, folders and globs of them, ``.jsonl`` files
-with a scene a line) expanded into sources, each with a name for its outputs.  Reading a
+with a scene a line, mesh files named or globbed: a scene of that mesh, as everywhere, see
+scene.sources) expanded into sources, each with a name for its outputs.  Reading a
 source's text is cheap and happens here; parsing it is the driver's, per item, so that a bad
 scene is an error row and never a stopped batch."""
 
@@ -7,10 +8,14 @@ from __future__ import annotations
 
 import glob
 import hashlib
+import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+
+from ..scene import sources
+from ..scene.sources import MESH_SUFFIXES
 
 SCENE_SUFFIXES = (".json", ".jsonl")
 MAX_INPUT_BYTES = 64 * 1024 * 1024  # one scene file or one .jsonl line (a named limit)
@@ -58,7 +63,10 @@ def _lines(path: Path) -> Iterator[Source]:
 
 
 def _file(path: Path, name: str) -> Iterator[Source]:
-    if path.suffix.lower() == ".jsonl":
+    if path.suffix.lower() in MESH_SUFFIXES:
+        data, folder = sources.scene_data(path)
+        yield Source(name, str(path), json.dumps(data), str(folder))
+    elif path.suffix.lower() == ".jsonl":
         yield from _lines(path)
     else:
         yield Source(name, str(path), _read(path), str(path.resolve().parent))
@@ -86,7 +94,8 @@ def expand(inputs: Iterable[str | Path]) -> list[Source]:
             found = list(_file(path, path.stem))
         elif glob.has_magic(given):
             found = [s for p in sorted(glob.glob(given, recursive=True))
-                     if Path(p).is_file() and Path(p).suffix.lower() in SCENE_SUFFIXES
+                     if Path(p).is_file()
+                     and Path(p).suffix.lower() in (*SCENE_SUFFIXES, *MESH_SUFFIXES)
                      for s in _file(Path(p), Path(p).stem)]
         else:
             raise UsageError(f"input {given!r}: no such file or folder")

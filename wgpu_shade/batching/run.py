@@ -18,7 +18,9 @@ from ..scene import Scene, SceneError
 from .executor import Executor, Limits, Outcome
 from .inputs import Source, UsageError, expand
 from .manifest import Manifest, remove_temporaries, sha256_file, write_atomic
-from .sweep import Item, items, parse_sets
+from .orbit import frame_name, orbit_camera, write_animations
+from .sheet import write_index
+from .sweep import MAX_ITEMS, Item, items, parse_sets
 from .work import Task
 
 
@@ -34,6 +36,7 @@ class Summary:
     seconds: float = 0.0
     max_in_flight: int = 0
     replaced: int = 0
+    index: Path | None = None  # OUT_DIR/index.html, the contact sheet
 
     @property
     def ok(self) -> int:
@@ -57,6 +60,7 @@ class BatchPlan:
     overrides: dict[str, Any] = field(default_factory=dict)
     transform: Callable[[Scene], Scene] | None = None
     tuned: dict[str, Any] | None = None  # batch --tune: the choice, recorded in every row
+    swept: list[str] = field(default_factory=list)  # the --set paths of more than one value
 
     @property
     def suffix(self) -> str:
@@ -66,7 +70,8 @@ class BatchPlan:
         """What the output depends on: the scene text, its values, the overrides, the format
         (and a transform's ``key``); a row whose recipe differs is rendered again."""
         spec = json.dumps([item.source.digest, item.values, self.overrides, self.fmt,
-                           getattr(self.transform, "key", None)], sort_keys=True, default=str)
+                           getattr(self.transform, "key", None), item.azimuth],
+                          sort_keys=True, default=str)
         return hashlib.sha256(spec.encode()).hexdigest()[:16]
 
     def scene(self, item: Item) -> Scene:
@@ -83,12 +88,15 @@ class BatchPlan:
         changes = {**needed, **self.overrides, **item.values}
         if changes:
             scene = scene.update(changes)
-        return self.transform(scene) if self.transform else scene
+        scene = self.transform(scene) if self.transform else scene
+        return scene if item.azimuth is None else orbit_camera(scene, item.azimuth)
 
 
 def plan_batch(inputs: Sequence[str | Path], sets: Sequence[str] = (),
                overrides: dict[str, Any] | None = None, fmt: str = "png",
-               transform: Callable[[Scene], Scene] | None = None) -> BatchPlan:
+               transform: Callable[[Scene], Scene] | None = None, orbit: int = 0) -> BatchPlan:
+    """The batch's items: every input at every sweep point (and, with ``orbit`` N, from N
+    camera azimuths, orbit.py)."""
     if fmt not in FORMATS:
         raise UsageError(f"--format {fmt!r}: use one of {', '.join(FORMATS)}")
     parsed = parse_sets(sets)
@@ -97,7 +105,40 @@ def plan_batch(inputs: Sequence[str | Path], sets: Sequence[str] = (),
     its = items(expand(inputs), sweep)
     if single:
         its = [Item(i.source, {**i.values, **single}, i.name) for i in its]
-    return BatchPlan(its, fmt, dict(overrides or {}), transform)
+    if orbit < 0 or len(its) * orbit > MAX_ITEMS:
+        raise UsageError(f"--orbit {orbit}: 0 (none) up to {MAX_ITEMS // max(len(its), 1)} "
+                         "frames a scene")
+    if orbit:
+        its = [Item(i.source, i.values, frame_name(i.name, k), 360.0 * k / orbit)
+               for i in its for k in range(orbit)]
+    return BatchPlan(its, fmt, dict(overrides or {}), transform, swept=[p for p, _ in sweep])
+
+
+class ProgressLines:
+    """Progress for a log (stderr not a terminal): a plain line at every tenth of the batch
+    (by count, not time: the same lines on every run), and at the end."""
+
+    def __init__(self, total: int) -> None:
+        self.total, self.done, self.t0 = total, 0, time.perf_counter()
+        self.every = max(1, total // 10)
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self.done % self.every == 0 or self.done == self.total:
+            print(f"batch: {self.done}/{self.total} images, "
+                  f"{time.perf_counter() - self.t0:.1f} s", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def progress_bar(total: int) -> Any:
+    """tqdm's bar on a terminal, plain lines elsewhere (a CI log)."""
+    if not sys.stderr.isatty():
+        return ProgressLines(total)
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="img", file=sys.stderr, desc="batch", dynamic_ncols=True)
 
 
 def _row(plan: BatchPlan, item: Item, **kw: Any) -> dict[str, Any]:
@@ -176,10 +217,7 @@ class _Driver:
         remove_temporaries(self.out_dir)
         keys = self.todo()
         if self.progress and keys:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=len(keys), unit="img", file=sys.stderr, desc="batch",
-                            dynamic_ncols=True)
+            self.bar = progress_bar(len(keys))
         try:
             if keys:
                 for outcome in executor.run(self.tasks(keys)):
@@ -190,6 +228,8 @@ class _Driver:
             self.manifest.compact([i.name for i in self.plan.items])
         s = self.summary
         s.rows = [self.rows[k] for k in sorted(self.rows)]
+        s.index = write_index(self.out_dir, s.rows, self.plan.swept,
+                              write_animations(self.out_dir, s.rows))
         s.seconds = time.perf_counter() - t0
         s.max_in_flight = executor.max_seen_in_flight
         s.replaced = getattr(executor, "replaced", 0)

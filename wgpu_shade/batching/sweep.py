@@ -1,5 +1,7 @@
 """Sweeps: the Cartesian product of ``--set PATH=V1,V2,...`` over every source, each point
-named by its values (``base__render.shading=flat``) so that a rerun finds the same names."""
+named by its values, short (``dragon_shading-flat_shininess-4``: each path by its last part, or
+as many parts as tell the sweep's paths apart), so that a rerun finds the same names; the full
+recipe is in the manifest's ``values``."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ class Item:
     source: Source
     values: dict[str, Any]
     name: str
+    azimuth: float | None = None  # --orbit: the camera turned by this many degrees
 
 
 def parse_sets(sets: Sequence[str]) -> list[tuple[str, list[Any]]]:
@@ -50,6 +53,21 @@ def label(value: Any) -> str:
     return re.sub(r"[^\w.,+=-]", "_", text)
 
 
+def short_names(paths: Sequence[str]) -> dict[str, str]:
+    """Each path's shortest ending (in dotted parts) that no other path of the sweep ends with:
+    materials.m.shininess -> shininess; lights.0.diffuse and lights.1.diffuse -> 0.diffuse and
+    1.diffuse."""
+    out = {}
+    for path in paths:
+        parts = path.split(".")
+        for k in range(1, len(parts) + 1):
+            end = ".".join(parts[-k:])
+            if not any(o != path and (o == end or o.endswith("." + end)) for o in paths):
+                break
+        out[path] = end
+    return out
+
+
 def items(sources: Sequence[Source], sets: Sequence[tuple[str, list[Any]]],
           max_items: int = MAX_ITEMS) -> list[Item]:
     """Every (source, sweep point), sources outer, the last --set varying fastest; names made
@@ -62,10 +80,11 @@ def items(sources: Sequence[Source], sets: Sequence[tuple[str, list[Any]]],
                          f"{len(sources) * points} images, over the limit of {max_items}")
     out, seen = [], {}
     paths = [p for p, _ in sets]
+    short = short_names(paths)
     for src in sources:
         for combo in itertools.product(*(v for _, v in sets)):
             values = dict(zip(paths, combo, strict=True))
-            name = "__".join([src.name, *(f"{p}={label(v)}" for p, v in values.items())])
+            name = "_".join([src.name, *(f"{short[p]}-{label(v)}" for p, v in values.items())])
             n = seen.get(name, 0) + 1
             seen[name] = n
             out.append(Item(src, values, name if n == 1 else f"{name}~{n}"))
