@@ -250,3 +250,30 @@ def test_settings_apply_to_any_scene_and_merge():
     assert most_demanding([{"render.transparency": "peel:16"},
                            {"render.transparency": "exact"}])["render.transparency"] == "exact"
     assert parse_budget("max-rmse=1, max-error=8") == {"max_rmse": 1.0, "max_error": 8.0}
+
+
+def test_the_scene_keeps_its_geometry_and_one_truth_is_kept(renderer, monkeypatch):
+    """Tessellation is varied only when asked for (a figure's subdivisions 1 stays 1); the
+    truth is computed once a scene and size and reused by a second tune of the same scene;
+    each time comes with its spread (min, median, max of its frames)."""
+    from wgpu_shade.tuning import measure
+
+    measure.TRUTHS.clear()
+    made = []
+    real = measure.render_reference
+    monkeypatch.setattr(measure, "render_reference", lambda s: made.append(s) or real(s))
+    scene = sphere_scene(96, 1, specular=0.5, shininess=20)
+    r = wgpu_shade.tune(scene, max_rmse=40.0, frames=3, renderer=renderer,
+                        log=lambda _m: None, clock="wall")
+    assert "tessellation" not in [k.name for k in r.knobs]
+    assert not any("subdivisions" in p for p in r.settings)
+    assert [m.subdivisions for m in Scene.parse(r.apply()).meshes] == [1]
+    assert [m.subdivisions for m in made[0].meshes] == [1]  # the truth: the same geometry
+    assert len(made) == 1  # 96 px: tuned at the full size, one truth
+    wgpu_shade.tune(scene, max_rmse=40.0, frames=3, renderer=renderer, log=lambda _m: None,
+                    clock="wall")
+    assert len(made) == 1  # the same scene again: its truth is kept
+    lo, mid, hi = r.chosen.spread()
+    assert lo <= mid <= hi and mid == r.chosen.ms and len(r.chosen.frames_ms) >= 3
+    assert "ms min–max" in r.table() and r.summary()["chosen"]["ms_min_median_max"][1] == \
+        round(r.chosen.ms, 3)

@@ -6,17 +6,21 @@ flip-evaluator is installed)."""
 from __future__ import annotations
 
 import gc
+import hashlib
+import json
 import math
 import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..api import Renderer, estimated_frame_s, render_reference
 from ..image import to_8bit
+from ..memory import LruCache, array_bytes
 from ..scene import Scene, SceneError
 from .knobs import Knob, apply_to_dict, scene_data
 
@@ -24,6 +28,31 @@ try:  # mean FLIP of the sRGB-encoded images (the bench extra)
     import flip_evaluator
 except ImportError:  # pragma: no cover - depends on the extras installed
     flip_evaluator = None
+
+
+# the truths (float64 references, 8-bit RGBA) by content: a scene tuned again, by batch --tune's
+# samples or a tuner in a long-lived process, pays for its reference once
+TRUTH_CACHE_BYTES = 64 << 20
+TRUTHS = LruCache("tune_truths", TRUTH_CACHE_BYTES, None, sizeof=array_bytes)
+
+
+def content_key(data: dict, size: tuple[int, int]) -> str:
+    """What a truth depends on: the scene's data (inline arrays by their bytes), its size, and
+    each mesh file's modification time and size (an edited file is a new truth)."""
+    def plain(v: Any) -> Any:
+        if isinstance(v, np.ndarray | np.generic):
+            a = np.ascontiguousarray(v)
+            return [str(a.dtype), a.shape, hashlib.sha256(a.tobytes()).hexdigest()]
+        raise TypeError(type(v).__name__)
+
+    files = []
+    for mesh in data.get("meshes", []):
+        if isinstance(mesh, dict) and mesh.get("file"):
+            path = Path(data.get("base_dir") or ".") / mesh["file"]
+            st = path.stat() if path.is_file() else None
+            files.append([str(path), st and st.st_mtime_ns, st and st.st_size])
+    text = json.dumps([data, list(size), files], sort_keys=True, default=plain)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 @dataclass
@@ -47,6 +76,13 @@ class Candidate:
     @property
     def ok(self) -> bool:
         return not self.error
+
+    def spread(self) -> tuple[float, float, float]:
+        """(min, median, max) of its frame times by the run's clock (``ms`` is the median)."""
+        frames = self.frames_cpu_ms if self.ms == self.cpu_ms else self.frames_ms
+        if not frames:
+            return (self.ms, self.ms, self.ms)
+        return (min(frames), statistics.median(frames), max(frames))
 
     def label(self) -> str:
         return ", ".join(f"{k} {v}" for k, v in self.values.items())
@@ -131,14 +167,20 @@ class Measurer:
         return Scene.parse(data)
 
     def truth(self, size: tuple[int, int]) -> np.ndarray:
-        """The float64 reference at every applicable knob's most faithful value."""
+        """The float64 reference at every applicable knob's most faithful value: one a scene
+        and size, kept by its content (TRUTHS) for every knob and every later tune of it."""
         if size not in self.truths:
-            t = time.perf_counter()
             settings = {k.path: k.truth for k in self.all_knobs}
-            self.truths[size] = render_reference(self.scene_at(settings, size)).color
-            dt = time.perf_counter() - t
-            self.reference_s += dt
-            self.log(f"truth at {size[0]}x{size[1]}: float64 reference in {dt:.1f} s")
+            scene = self.scene_at(settings, size)
+            key = content_key(apply_to_dict(self.data, settings), size)
+            img = TRUTHS.get(key)
+            if img is None:
+                t = time.perf_counter()
+                img = TRUTHS.put(key, render_reference(scene).color)
+                dt = time.perf_counter() - t
+                self.reference_s += dt
+                self.log(f"truth at {size[0]}x{size[1]}: float64 reference in {dt:.1f} s")
+            self.truths[size] = img
         return self.truths[size]
 
     def image(self, settings: dict[str, Any], size: tuple[int, int]) -> np.ndarray:

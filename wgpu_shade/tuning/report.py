@@ -49,9 +49,10 @@ class TuneResult:
             "budget": self.budget.describe(),
             "settings": self.settings,
             "clock": self.clock,
-            "chosen": None if c is None else {"ms": round(c.ms, 3), "wall_ms": round(c.wall_ms, 3),
-                                              "cpu_ms": round(c.cpu_ms, 3), "max_lsb": c.max_lsb,
-                                              "rmse_lsb": round(c.rmse_lsb, 4), "flip": c.flip},
+            "chosen": None if c is None else {
+                "ms": round(c.ms, 3), "ms_min_median_max": [round(t, 3) for t in c.spread()],
+                "wall_ms": round(c.wall_ms, 3), "cpu_ms": round(c.cpu_ms, 3),
+                "max_lsb": c.max_lsb, "rmse_lsb": round(c.rmse_lsb, 4), "flip": c.flip},
             "tuned_at": list(self.tune_size), "full_size": list(self.full_size),
             "full_size_check": self.full_check,
             "candidates": len(self.candidates),
@@ -63,7 +64,8 @@ class TuneResult:
         """Markdown: every candidate, in the order tried; the chosen one in bold."""
         flip = any(c.flip is not None for c in self.candidates)
         other = "wall" if self.clock == "cpu" else "cpu"
-        head = ["#", *[k.name for k in self.knobs], f"{self.clock} ms", f"{other} ms", "max",
+        head = ["#", *[k.name for k in self.knobs], f"{self.clock} ms",
+                f"{self.clock} ms min–max", f"{other} ms", "max",
                 "RMSE", *(["FLIP"] * flip), "budget", "step"]
         right = ("#", "max", "RMSE", "FLIP", f"{self.clock} ms", f"{other} ms")
         out = ["| " + " | ".join(head) + " |",
@@ -129,10 +131,12 @@ def _choice(settings: dict[str, Any]) -> str:
 def _row(i: int, c: Candidate, knobs: list[Knob], flip: bool, chosen: bool) -> list[str]:
     vals = [str(c.values[k.name]) for k in knobs]
     if not c.ok:
-        return [str(i), *vals, "—", "—", "—", "—", *(["—"] * flip),
+        return [str(i), *vals, "—", "—", "—", "—", "—", *(["—"] * flip),
                 f"cannot render: {c.error}", c.stage]
     other = c.wall_ms if c.ms == c.cpu_ms else c.cpu_ms
-    cells = [f"{c.ms:.2f}", f"{other:.2f}", str(c.max_lsb), f"{c.rmse_lsb:.2f}"]
+    lo, _, hi = c.spread()
+    cells = [f"{c.ms:.2f}", f"{lo:.2f}–{hi:.2f}", f"{other:.2f}", str(c.max_lsb),
+             f"{c.rmse_lsb:.2f}"]
     if flip:
         cells.append("—" if c.flip is None or math.isnan(c.flip) else f"{c.flip:.4f}")
     verdict = "**chosen**" if chosen else ("within" if c.within else "over")

@@ -55,7 +55,9 @@ def tune(scene: Scene | dict | str | Path, *, max_rmse: float | None = None,
     settings; with ``time_budget_ms`` the most accurate within that frame time (``clock``:
     ``cpu``, the process's CPU time a frame, ``wall``, or ``auto``: cpu on a CPU adapter such
     as lavapipe, wall on a GPU).  ``knobs``
-    (default: every knob the scene has) and ``fix`` say which vary.  Errors are measured with
+    (default: every knob the scene has but tessellation, which changes what the scene shows:
+    it is varied, and the truth tessellated finer, only when named) and ``fix`` say which
+    vary.  Errors are measured with
     the longer side at ``tune_size`` and the choice is checked again at the full size (tuned
     again there if it fails).  Raises TuneError (its ``result`` has every candidate) when
     nothing meets the budget: it never returns a choice over it."""
@@ -66,6 +68,8 @@ def tune(scene: Scene | dict | str | Path, *, max_rmse: float | None = None,
     t0 = time.perf_counter()
     m = Measurer(scene, tune_size, frames, renderer, log, clock)
     m.all_knobs = knob_defs.applicable(m.scene, m.transparent(), truth_subdivisions, truth_bins)
+    if "tessellation" not in (knobs or []):  # the scene's own geometry, in the truth too
+        m.all_knobs = [k for k in m.all_knobs if k.name != "tessellation"]
     m.knobs = knob_defs.select(m.all_knobs, knobs, fix)
     result = _search(m, budget, max_candidates)
     if result.chosen is not None and m.tune_size != m.full:
