@@ -62,8 +62,9 @@ def browser():
 class Page:
     """One explorer tab, with what it logged and every /render request it made."""
 
-    def __init__(self, browser, url: str) -> None:
-        self.page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    def __init__(self, browser, url: str, scale: float = 1) -> None:
+        self.page = browser.new_page(viewport={"width": 1400, "height": 1000},
+                                     device_scale_factor=scale)
         self.errors: list[str] = []
         self.renders: list = []
         self.other_origins: list[str] = []
@@ -71,6 +72,8 @@ class Page:
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.on("request", self._request)
         self.origin = url.split("/?")[0].rstrip("/")
+        if "/?" in url and "size=" not in url:  # the tests' fixed size (the page fits its width)
+            url += f"&size={SIDE}"
         self.page.goto(url)
         self.idle()
 
@@ -379,3 +382,38 @@ def test_an_obsolete_render_is_aborted(server, browser, renderer):
         assert not tab.errors, tab.errors
     finally:
         tab.close()
+
+
+def test_fits_the_display_keeps_its_state_in_the_address_and_exports(server, browser, renderer,
+                                                                     tmp_path):
+    """Rendered at the displayed width times the device pixel ratio (not a small image drawn
+    large); the edited scene in the address, so a reload or a shared link shows it again; the
+    scene exported as JSON."""
+    tab = Page(browser, f"{server.url}/?figure={FIGURE}&size=fit", scale=2)
+    try:
+        css = tab.page.evaluate("document.getElementById('view').clientWidth")
+        shown = tab.image()
+        assert shown.shape[1] == round(css * 2) and css > 300, (shown.shape, css)
+        assert shown.shape[1] > 256  # larger than the old fixed 256 px, drawn at 1:1
+        tab.set_value("materials.m.shininess", 5)
+        tab.idle()
+        edited = tab.image()
+        address = tab.page.url
+        assert "scene=" in address and "size=fit" in address
+        with tab.page.expect_download() as dl:
+            tab.page.click("#export")
+        path = tmp_path / "exported.json"
+        dl.value.save_as(path)
+        exported = json.loads(path.read_text())
+        assert exported["materials"]["m"]["shininess"] == 5
+    finally:
+        tab.close()
+    again = Page(browser, address, scale=2)  # the link, opened anew
+    try:
+        assert_same(again.image(), edited)
+        assert not again.errors, again.errors
+    finally:
+        again.close()
+    sized = {**exported, "render": {**exported.get("render", {}), "width": 256, "height": 128}}
+    assert_same(renderer.render(Scene.parse(sized, GALLERY_DIR)).color,
+                renderer.render(figure_scene(m={"shininess": 5.0})).color)
