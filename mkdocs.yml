@@ -33,6 +33,7 @@ plugins:
         - docs/gen/service_reference.py
         - docs/gen/figures.py
         - docs/gen/cli_reference.py
+        - docs/gen/cookbook.py
   - mkdocstrings:
       default_handler: python
       handlers:
@@ -78,6 +79,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - First steps: guides/first-steps.md
+  - Cookbook: cookbook.md
   - The lecture, idea by idea: lecture.md
   - The scene:
       - Shapes, sizes and axes: scene/geometry.md

@@ -95,3 +95,26 @@ def compare(renderer: Renderer, scene: dict | Scene, edge_px: float = 0.0,
     n_cov = int(covered.sum())
     return Comparison(int(diff[mask].max()) if mask.any() else 0, int(mask.sum()), n_cov,
                       1 - mask.sum() / max(n_cov, 1), np.where(mask, diff, 0))
+
+
+DOCS_BUILD_TIMEOUT_S = 600  # a strict build: ~10 s rendering nothing, ~40 s with the cookbook
+
+
+@pytest.fixture(scope="session")
+def site(tmp_path_factory):
+    """The documentation site, built once a session with ``mkdocs build --strict`` (a broken
+    link, a missing anchor or reference, or a failing generator, such as a cookbook recipe that
+    stops working, fails it); tests/test_docs.py and tests/test_docs_offline.py read it."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path_factory.mktemp("site")
+    env = {**os.environ, "PYTHONPATH": str(root), "DISABLE_MKDOCS_2_WARNING": "true",
+           "NO_MKDOCS_2_WARNING": "1"}
+    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
+                       cwd=root, env=env, capture_output=True, text=True,
+                       timeout=DOCS_BUILD_TIMEOUT_S)
+    assert r.returncode == 0, f"mkdocs build --strict failed:\n{r.stdout[-2000:]}\n" \
+                              f"{r.stderr[-6000:]}"
+    return out

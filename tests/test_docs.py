@@ -21,29 +21,16 @@ from PIL import Image as PILImage
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "gen"))
+import cookbook_doc  # noqa: E402, F401 - tests/test_docs reads its recipes
 import gallery_doc  # noqa: E402
 import schema_doc  # noqa: E402
 
-BUILD_TIMEOUT_S = 600  # a strict build takes ~10 s alone on 2 cores (rendering nothing)
 README_MAX_LINES = 150
 
 
 def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(ROOT), "DISABLE_MKDOCS_2_WARNING": "true",
             "NO_MKDOCS_2_WARNING": "1"}
-
-
-@pytest.fixture(scope="session")
-def site(tmp_path_factory) -> Path:
-    """The site, built once a session with ``mkdocs build --strict`` (a broken link, a missing
-    anchor or reference, or a failing generator fails it)."""
-    out = tmp_path_factory.mktemp("site")
-    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
-                       cwd=ROOT, env=_env(), capture_output=True, text=True,
-                       timeout=BUILD_TIMEOUT_S)
-    assert r.returncode == 0, f"mkdocs build --strict failed:\n{r.stdout[-2000:]}\n" \
-                              f"{r.stderr[-6000:]}"
-    return out
 
 
 def _nav_pages() -> list[str]:
@@ -65,6 +52,18 @@ def _is_blank(png: bytes | Path) -> bool:
     data = png.read_bytes() if isinstance(png, Path) else png
     a = np.asarray(PILImage.open(io.BytesIO(data)).convert("RGB"), np.float64)
     return a.std() < 1.0 or a.max() < 8  # one flat colour, or black
+
+
+def test_the_cookbook_shows_every_recipe_with_the_image_it_made(site):
+
+    page = (site / "cookbook.html").read_text()
+    text = html.unescape(re.sub(r"<[^>]+>", "", page))  # the code as shown, highlighting gone
+    for r in cookbook_doc.RECIPES:
+        img = site / "cookbook" / f"{r.slug}.png"
+        assert f'src="cookbook/{r.slug}.png"' in page and img.is_file(), r.slug
+        assert not _is_blank(img), r.slug
+        assert r.code.strip().splitlines()[0] in text, r.slug
+    assert len(cookbook_doc.RECIPES) >= 11
 
 
 def test_built_pages_images_exist_and_are_not_blank(site):

@@ -11,7 +11,6 @@ import pytest
 
 from wgpu_shade.cli import main
 
-from .test_docs import site  # noqa: F401 - the strict build, a fixture
 from .test_gallery import chromium
 
 RAW = re.compile(r":(?:func|class|attr|meth|mod|data|exc):`|``")
@@ -27,7 +26,7 @@ def browser():
         b.close()
 
 
-def test_search_works_from_the_file_system(site, browser):  # noqa: F811
+def test_search_works_from_the_file_system(site, browser):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -45,7 +44,7 @@ def test_search_works_from_the_file_system(site, browser):  # noqa: F811
     assert page.locator(".md-search-result__item").count() >= 1
 
 
-def test_api_page_and_cli_help_show_no_raw_markup(site, capsys):  # noqa: F811
+def test_api_page_and_cli_help_show_no_raw_markup(site, capsys):
     text = re.sub(r"<[^>]+>", "", (site / "reference" / "api.html").read_text())
     assert "eye_depth" in text and not RAW.search(text), RAW.search(text)
     for argv in ([], ["render"], ["serve"], ["gallery"], ["tune"], ["batch"]):
