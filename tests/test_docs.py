@@ -172,6 +172,18 @@ def test_readme_is_short():
     assert len((ROOT / "README.md").read_text().splitlines()) <= README_MAX_LINES
 
 
+def test_commands_are_runnable_as_written():
+    """A newcomer's shell has no wgpu-shade on its PATH: each code block of the README that runs
+    a bare ``wgpu-shade`` activates the venv first, and no page says to pip install the package
+    by name (it is not on PyPI)."""
+    readme = (ROOT / "README.md").read_text()
+    for block in re.findall(r"```sh\n(.*?)```", readme, re.S):
+        bare = [x for x in block.splitlines() if x.startswith("wgpu-shade ")]
+        assert not bare or "source .venv/bin/activate" in block.split(bare[0])[0], bare[0]
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]:
+        assert not re.search(r"pip install wgpu-shade\b(?![\[@])", page.read_text()), page
+
+
 def _check_output(path: Path) -> None:
     if path.is_dir():  # a batch's folder: its manifest and images
         assert (path / "manifest.jsonl").is_file(), f"{path.name}/manifest.jsonl was not written"
