@@ -37,6 +37,14 @@ def render_reference(scene: Scene | dict | str | Path, **kwargs) -> Image:
     return reference(scene, **kwargs)
 
 
+def render_truth(scene: Scene | dict | str | Path, **kwargs):
+    """The physical reference (Mitsuba 3; wgpu_shade.truth.render_truth, imported on first
+    use): a TruthImage with the HDR radiance, its Monte Carlo noise and the conversions."""
+    from .truth import render_truth as truth
+
+    return truth(scene, **kwargs)
+
+
 def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     """One-call convenience: render with a process-wide Renderer (or the float64 reference)."""
     global _default

@@ -143,6 +143,7 @@ FRONT_ENDS = {
             "time), measured on the scene against the float64 reference",
     "batch": "render many scenes and sweeps to a folder with a manifest (local worker processes "
              "or Ray)",
+    "truth": "the scene through the physical reference (Mitsuba 3): HDR radiance and its noise",
 }
 
 
@@ -154,6 +155,8 @@ def _front_end(command: str):
         from . import gallery as module
     elif command == "tune":
         from .tuning import cli as module
+    elif command == "truth":
+        from . import truth_cli as module
     else:
         from .batching import cli as module
     return module
@@ -193,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         if name == command:  # only the command that runs imports its module
             _front_end(name).add_arguments(parser)
     args = p.parse_args(argv)
-    if args.command in ("serve", "tune", "batch"):
+    if args.command in ("serve", "tune", "batch", "truth"):
         return _front_end(args.command).main(args)
     if args.command == "gallery":
         from . import gallery

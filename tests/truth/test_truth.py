@@ -1,0 +1,80 @@
+"""The physical reference (wgpu_shade.truth, Mitsuba 3's scalar variants): where the classic
+model and light transport must agree they do, within the Monte Carlo noise measured by two
+seeds; what has no physical meaning is converted by a stated rule, or refused with --strict
+naming the field; and global illumination shows what the classic model lacks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from wgpu_shade import Scene
+from wgpu_shade.api import render_reference, render_truth
+from wgpu_shade.cli import main
+from wgpu_shade.truth import StrictError
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+
+# a sphere, one point light falling off as 1/d², Lambert only, no ambient: no shadow can fall
+# and nothing needs a conversion, so the classic model is the direct-lighting integral
+LAMBERT = {"render": {"width": 64, "height": 64, "output": "linear", "hdr": True},
+           "camera": {"eye": [0, 0, 4], "fovy": 40},
+           "light_model": {"ambient": [0, 0, 0, 1]},
+           "lights": [{"position": [2, 2, 3, 1], "diffuse": [1, 1, 1], "specular": [0, 0, 0],
+                       "constant_attenuation": 0, "linear_attenuation": 0,
+                       "quadratic_attenuation": 1}],
+           "materials": {"m": {"ambient": [0, 0, 0], "diffuse": [0.8, 0.5, 0.3],
+                               "specular": [0, 0, 0]}},
+           "meshes": [{"primitive": "sphere", "subdivisions": 5, "material": "m"}]}
+
+
+def test_a_lambert_sphere_agrees_with_mitsuba_direct_within_the_noise():
+    truth = render_truth(LAMBERT, integrator="direct", spp=32, strict=True)
+    assert truth.conversions == [] and truth.noise_rmse > 0
+    classic = render_reference(LAMBERT).hdr[..., :3]
+    lit = ndimage.binary_erosion(classic.sum(-1) > 0.02, iterations=2)  # off the silhouette
+    assert lit.mean() > 0.2  # a lit sphere, not an empty frame
+    diff = truth.hdr[lit] - classic[lit]
+    assert np.sqrt(np.mean(diff ** 2)) <= 3 * truth.noise_rmse  # units, camera, pixel centres
+    assert np.abs(diff.mean(0)).max() <= 0.01 * classic[lit].mean()  # no bias over 1 %
+    # the image is not upside down or mirrored: its brightest pixels agree too
+    assert np.argmax(truth.hdr.sum(-1)) in np.argsort(classic.sum(-1).ravel())[-20:]
+
+
+def test_conversions_are_stated_and_strict_names_the_field(tmp_path, capsys):
+    scene = {**LAMBERT, "light_model": {"ambient": [0.2, 0.2, 0.2, 1]},
+             "lights": [{**LAMBERT["lights"][0], "constant_attenuation": 1,
+                         "quadratic_attenuation": 0.1}]}
+    t = render_truth(scene, spp=4)
+    fields = [c.field for c in t.conversions]
+    assert fields == ["light_model.ambient", "lights.0.attenuation"], fields
+    assert "read as 1/d², matched at d_ref" in t.conversions[1].rule
+    with pytest.raises(StrictError, match="light_model.ambient"):
+        render_truth(scene, spp=4, strict=True)
+    path = tmp_path / "s.json"
+    path.write_text(Scene.parse(scene).model_dump_json(exclude_unset=True))
+    assert main(["truth", str(path), "-o", str(tmp_path / "t.exr"), "--strict"]) == 2
+    assert "light_model.ambient" in capsys.readouterr().err
+    assert main(["truth", str(path), "-o", str(tmp_path / "t.exr"), "--spp", "4"]) == 0
+    err = capsys.readouterr().err
+    assert "converted lights.0.attenuation" in err and (tmp_path / "t.exr").is_file()
+    with pytest.raises(ValueError, match="spp"):
+        render_truth(scene, spp=0)
+
+
+def test_the_cornell_box_bleeds_colour_only_with_global_illumination():
+    """The ceiling beside the red wall: red above green in ``path``, not in ``direct``."""
+    scene = Scene.parse(ROOT / "examples" / "gallery" / "mesh_cornell.json").update(
+        {"render.width": 64, "render.height": 64})
+    direct = render_truth(scene, integrator="direct", spp=16).hdr
+    path = render_truth(scene, integrator="path", spp=32).hdr
+    left, right = (slice(2, 8), slice(6, 18)), (slice(2, 8), slice(46, 58))
+
+    def red_over_green(img, where):
+        c = img[where].reshape(-1, 3).mean(0)
+        return (c[0] - c[1]) / c.mean()
+
+    assert abs(red_over_green(direct, left)) < 0.05  # lit white, straight from the lamp
+    assert red_over_green(path, left) > 0.15  # the red wall's light, bounced
+    assert red_over_green(path, right) < red_over_green(path, left) - 0.15  # green side
