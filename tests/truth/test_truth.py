@@ -78,3 +78,30 @@ def test_the_cornell_box_bleeds_colour_only_with_global_illumination():
     assert abs(red_over_green(direct, left)) < 0.05  # lit white, straight from the lamp
     assert red_over_green(path, left) > 0.15  # the red wall's light, bounced
     assert red_over_green(path, right) < red_over_green(path, left) - 0.15  # green side
+
+
+@pytest.mark.parametrize("n", [1, 10, 100])
+def test_the_lobes_are_energy_normalised(n):
+    """At normal incidence the Blinn lobe with the exact factor reflects all it receives (k_s = 1),
+    the Phong lobe with (n + 2)/2π at most all; integrated over the hemisphere numerically."""
+    from wgpu_shade.truth.bsdf import blinn_factor, phong_factor
+
+    t = np.linspace(0, np.pi / 2, 20001)
+    dt = t[1] - t[0]
+    cos, sin = np.cos(t), np.sin(t)
+    # view along N: H halfway between N and L (angle t / 2 from N); R = N
+    blinn = blinn_factor(n) * np.cos(t / 2) ** n * cos * sin * 2 * np.pi
+    phong = phong_factor(n) * cos ** n * cos * sin * 2 * np.pi
+    assert abs(blinn.sum() * dt - 1) < 2e-3
+    assert 0.9 < phong.sum() * dt <= 1 + 2e-3
+
+
+def test_a_specular_sphere_gets_the_normalised_lobe():
+    shiny = {**LAMBERT, "render": {**LAMBERT["render"], "width": 32, "height": 32},
+             "lights": [{**LAMBERT["lights"][0], "specular": [1, 1, 1]}],
+             "materials": {"m": {**LAMBERT["materials"]["m"], "specular": [0.5, 0.5, 0.5],
+                                 "shininess": 40}}}
+    matte = render_truth({**shiny, "materials": LAMBERT["materials"]}, spp=4).hdr
+    lobe = render_truth(shiny, spp=4)
+    assert lobe.conversions == [] and np.isfinite(lobe.hdr).all()
+    assert lobe.hdr.max() > 3 * matte.max()  # the highlight, (n + 8)/8 brighter than k_s alone

@@ -15,7 +15,9 @@ field (:class:`StrictError`):
 - GL attenuation 1/(c1 + c2·d + c3·d²): read as 1/d², the intensity matched at the reference
   distance d_ref (the light's distance to the centre of the meshes' box):
   I = π·I_d·att(d_ref)·d_ref² (exact for c1 = c2 = 0, c3 = 1);
-- a specular term (Phong or Blinn lobe): not converted yet (the Lambert part only);
+- a specular term: the classic lobe, energy-normalised (bsdf.py: Phong by (n + 2)/2π, Blinn by
+  the exact (n + 2)(n + 4)/(8π(2^(−n/2) + n))), lit by the light's diffuse colour (a light has
+  one colour in the truth; a different specular colour is a stated conversion);
 - fog: left out;
 - spot lights: Mitsuba's ``spot`` with the cutoff as its cutoff angle and the exponent's
   half-power angle as its beam width."""
@@ -32,6 +34,7 @@ import numpy as np
 
 from ..assets import Prepared
 from ..scene import transforms
+from . import bsdf
 
 FIELD_OF_VIEW_AXIS = "y"  # gluPerspective's fovy
 
@@ -95,11 +98,18 @@ def _box_centre(prepared: Prepared) -> np.ndarray:
 def _bsdf(scene, i: int, notes: _Notes) -> dict:
     mesh = scene.meshes[i]
     m = scene.material_of(mesh.material)
-    if max(m.specular[:3]) > 0 and any(max(scene.light_specular(k)[:3]) > 0
-                                       for k in range(len(scene.lights))):
+    if max(m.specular[:3]) == 0:
+        return {"type": "diffuse", "reflectance": _rgb(m.diffuse)}
+    blinn = scene.render.specular == "blinn"
+    spec = np.asarray(scene.light_specular(0)[:3], np.float64) if scene.lights else np.ones(3)
+    diff = np.asarray(scene.light_diffuse(0)[:3], np.float64) if scene.lights else np.ones(3)
+    if len(scene.lights) and not np.allclose(spec, diff):
         notes.add(f"meshes.{i}.material.specular",
-                  "the specular lobe is not converted yet: the truth has the Lambert part only")
-    return {"type": "diffuse", "reflectance": _rgb(m.diffuse)}
+                  "a light's specular colour differs from its diffuse one: the truth's lights "
+                  "have one colour (the diffuse), the lobe keeps the material's k_s")
+    return {"type": bsdf.NAME, "n": float(m.shininess), "blinn": blinn,
+            **{f"kd_{c}": float(v) for c, v in zip("rgb", m.diffuse[:3], strict=True)},
+            **{f"ks_{c}": float(v) for c, v in zip("rgb", m.specular[:3], strict=True)}}
 
 
 def _light(scene, i: int, centre: np.ndarray, notes: _Notes) -> dict:

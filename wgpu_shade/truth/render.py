@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import assets
 from ..scene import Scene
+from . import bsdf
 from .convert import Conversion, to_mitsuba
 
 INTEGRATORS = ("direct", "path")
@@ -63,6 +64,7 @@ def render_truth(scene: Scene | dict | str | Path, *, integrator: str = "direct"
         raise RuntimeError("the truth needs Mitsuba 3: pip install 'wgpu-shade[truth]'") from None
     t0 = time.perf_counter()
     used = _variant(variant)
+    bsdf.register()
     prepared = assets.prepare(scene)
     with tempfile.TemporaryDirectory() as tmp:
         desc, notes = to_mitsuba(prepared, Path(tmp), spp=spp, integrator=integrator,
