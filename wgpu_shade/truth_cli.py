@@ -25,9 +25,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--spp", type=int, default=16, help="samples a pixel (two seeds each)")
     p.add_argument("--strict", action="store_true",
                    help="refuse a scene that needs a conversion (names the field)")
+    p.add_argument("--report", type=Path, metavar="DIR",
+                   help="instead: the decomposition of the classic model's distance to the "
+                        "path-traced image, into DIR (report.md, report.json, images)")
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.report:
+        from .truth_report import report
+
+        try:
+            r = report(args.scene, args.report, spp=args.spp)
+        except (SceneError, ValueError) as e:
+            print(f"wgpu-shade truth: {e}", file=sys.stderr)
+            return 2
+        print((args.report / "report.md").read_text())
+        print(f"wrote {args.report}/report.md ({len(r['parts'])} parts)", file=sys.stderr)
+        return 0
     try:
         scene = Scene.parse(args.scene)
         t = render_truth(scene, integrator=args.integrator, spp=args.spp, strict=args.strict)

@@ -105,3 +105,26 @@ def test_a_specular_sphere_gets_the_normalised_lobe():
     lobe = render_truth(shiny, spp=4)
     assert lobe.conversions == [] and np.isfinite(lobe.hdr).all()
     assert lobe.hdr.max() > 3 * matte.max()  # the highlight, (n + 8)/8 brighter than k_s alone
+
+
+def test_the_report_splits_the_distance(tmp_path):
+    """On a convex object alone nothing inter-reflects: the indirect part is within the noise;
+    the report's files are written and its parts add up to a whole that is not zero."""
+    from wgpu_shade.truth_report import fitted_ambient, report
+
+    scene = {**LAMBERT, "render": {**LAMBERT["render"], "width": 32, "height": 32},
+             "light_model": {"ambient": [0.1, 0.1, 0.1, 1]},
+             "materials": {"m": {**LAMBERT["materials"]["m"], "ambient": [0.8, 0.5, 0.3]}}}
+    r = report(scene, tmp_path, spp=8)
+    names = [p["name"].split(" (")[0] for p in r["parts"]]
+    assert names == ["ambient and fog", "BRDF, normalisation and shadows", "indirect light",
+                     "the whole distance"]
+    indirect = r["parts"][2]["rmse"]
+    assert indirect <= 3 * (r["noise_rmse"]["direct"] ** 2 + r["noise_rmse"]["path"] ** 2) ** .5
+    assert r["parts"][0]["rmse"] > 0 and r["parts"][3]["rmse"] > 0
+    for f in ("report.md", "report.json", "classic.png", "path.png", "diff_3.png"):
+        assert (tmp_path / f).is_file(), f
+    assert "light_model.ambient" in (tmp_path / "report.md").read_text()
+    # the fit is the least-squares one: a known ambient is found again
+    base, ka = np.full((4, 4, 3), 0.1), np.full((4, 4, 3), 0.5)
+    assert np.allclose(fitted_ambient(base, ka, base + 0.3 * ka), 0.3)
