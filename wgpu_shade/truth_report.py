@@ -12,9 +12,10 @@ The chain, each step one change (images are linear HDR at the scene's size):
 
 Parts: ambient and fog (1 → 2), BRDF, normalisation and shadows (2 → 3), indirect light
 (3 → 4), and the whole distance (1 → 4).  Then the fitted ambient (the cheapest step toward
-the real world): the global ambient a, per channel, that brings ``classic, no ambient`` + a·k_a
-closest to ``path`` in least squares (closed form: the ambient term is linear in a), and how
-much of the indirect part it removes."""
+the real world): the global ambient a, per channel, that brings ``direct`` + a·k_a closest to
+``path`` in least squares (closed form: the ambient term is linear in a; k_a per pixel is the
+classic render with the lights off and a unit ambient), and how much of the indirect part
+(3 → 4) it removes."""
 
 from __future__ import annotations
 
@@ -103,9 +104,9 @@ def report(scene: Scene | dict | str | Path, out_dir: str | Path, *, spp: int = 
         file = f"diff_{k}.png"
         _difference(a, b, out / file)
         parts.append(Part(name, float(np.sqrt(np.mean((a - b) ** 2))), _flip(a, b), file))
-    a = fitted_ambient(plain, ka, path.hdr)
-    fitted = plain + a * ka
-    before = float(np.sqrt(np.mean((plain - path.hdr) ** 2)))
+    a = fitted_ambient(direct.hdr, ka, path.hdr)  # on top of the physical direct light
+    fitted = direct.hdr + a * ka
+    before = float(np.sqrt(np.mean((direct.hdr - path.hdr) ** 2)))
     after = float(np.sqrt(np.mean((fitted - path.hdr) ** 2)))
     for name, img in (("classic", classic), ("direct", direct.hdr), ("path", path.hdr),
                       ("fitted_ambient", fitted)):
@@ -139,9 +140,9 @@ def markdown(r: dict) -> str:
         flip = "—" if p["flip"] is None else f"{p['flip']:.4f}"
         lines.append(f"| {p['name']} | {p['rmse']:.4g} | {flip} | ![]({p['image']}) |")
     f = r["fitted_ambient"]
-    lines += ["", f"Fitted global ambient {[round(x, 4) for x in f['ambient']]}: RMSE to path "
-              f"{f['rmse_to_path_before']:.4g} → {f['rmse_to_path_after']:.4g} "
-              f"({100 * f['removed']:.0f} % of the no-ambient classic image's distance "
+    lines += ["", f"Fitted global ambient {[round(x, 4) for x in f['ambient']]} on top of "
+              f"direct: RMSE to path {f['rmse_to_path_before']:.4g} → "
+              f"{f['rmse_to_path_after']:.4g} ({100 * f['removed']:.0f} % of the indirect part "
               "removed).", "", "Conversions:", ""]
     lines += [f"- `{c['field']}`: {c['rule']}" for c in r["conversions"]] or ["- none"]
     return "\n".join(lines) + "\n"

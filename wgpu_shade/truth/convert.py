@@ -128,13 +128,17 @@ def _light(scene, i: int, centre: np.ndarray, notes: _Notes) -> dict:
         return {"type": "directional", "direction": (-d).tolist(),
                 "irradiance": _rgb(math.pi * diffuse)}
     pos = p[:3] / p[3]
-    c1, c2, c3 = (light.constant_attenuation, light.linear_attenuation,
-                  light.quadratic_attenuation)
     d_ref = max(float(np.linalg.norm(centre - pos)), 1e-6)
-    att = 1.0 / (c1 + c2 * d_ref + c3 * d_ref ** 2)
-    if (c1, c2, c3) != (0, 0, 1):
+    att = _attenuation(light, d_ref)
+    if att is None:  # 1/d² itself: no conversion
+        att = 1.0 / d_ref ** 2
+    else:
+        c = (light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation)
+        law = {"gl": "1/({:g} + {:g}·d + {:g}·d²)",
+               "clamped": "min(1/({:g} + {:g}·d + {:g}·d²), 1)",
+               "range_window": "glTF's range window"}[light.attenuation].format(*c)
         notes.add(f"lights.{i}.attenuation",
-                  f"GL attenuation 1/({c1:g} + {c2:g}·d + {c3:g}·d²) read as 1/d², matched at "
+                  f"{light.attenuation} attenuation {law} read as 1/d², matched at "
                   f"d_ref = {d_ref:.3g} (the light to the meshes' centre)")
     intensity = math.pi * diffuse * att * d_ref ** 2
     if light.spot_cutoff != 180:
@@ -148,6 +152,18 @@ def _light(scene, i: int, centre: np.ndarray, notes: _Notes) -> dict:
                 "beam_width": float(min(beam, light.spot_cutoff)),
                 "to_world": _look_at(pos, pos + spot_dir, None)}
     return {"type": "point", "position": pos.tolist(), "intensity": _rgb(intensity)}
+
+
+def _attenuation(light, d: float) -> float | None:
+    """The classic attenuation at distance ``d``; None where it is 1/d² exactly."""
+    c1, c2, c3 = light.constant_attenuation, light.linear_attenuation, light.quadratic_attenuation
+    form = light.attenuation
+    if form == "inverse_square" or (form == "gl" and (c1, c2, c3) == (0, 0, 1)):
+        return None
+    if form == "range_window":
+        return max(min(1 - (d / light.range) ** 4, 1.0), 0.0) / d ** 2
+    att = 1.0 / (c1 + c2 * d + c3 * d ** 2)
+    return min(att, 1.0) if form == "clamped" else att
 
 
 def _look_at(eye, target, up):
