@@ -97,6 +97,7 @@ nav:
       - Startup and scenes of many meshes: guides/startup-and-many-meshes.md
       - The pytest plugin: guides/pytest-plugin.md
       - "Coming from pyrender": guides/pyrender.md
+      - "Real world vs OpenGL: the physical reference": guides/truth.md
       - Performance: guides/performance.md
   - Performance and accuracy:
       - Overview and how it was measured: measurements.md
