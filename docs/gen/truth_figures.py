@@ -112,7 +112,7 @@ def lobes() -> bytes:
         d = a * a / (math.pi * ((h[:, 1] ** 2) * (a * a - 1) + 1) ** 2)
         f = 0.04 + 0.96 * (1 - np.clip(h @ wi, 0, 1)) ** 5
 
-        def g1(cos):
+        def g1(cos, a=a):  # Smith's masking for GGX
             return 2 * cos / (cos + np.sqrt(a * a + (1 - a * a) * cos ** 2))
 
         cos_o, cos_i = np.clip(wo[:, 1], 1e-6, 1), wi[1]
