@@ -118,7 +118,7 @@ fn shade_gouraud(f: SmoothOut, is_front: bool) -> vec4<f32> {
 
 fn shade_phong(f: PhongOut, is_front: bool) -> vec4<f32> {
     var n = f.eye_normal;
-    var m = material_at(front_row());
+    var m = phong_front(f);  // (wgpu_shade/gpu/shaders.py: from the array or flat varyings)
     if (TWO_SIDE) {
         if (!is_front) {
             n = -n;

@@ -56,9 +56,27 @@ def test_more_materials_than_a_uniform_array_held(renderer):
     assert diff.max() <= 1, f"{diff.max()} LSB apart"
 
 
-def test_many_materials_against_the_reference(renderer):
-    c = compare(renderer, _scene(cubes()["meshes"], 48))
+@pytest.mark.parametrize("interpolation", ["perspective", "screen"])
+def test_many_materials_against_the_reference(renderer, interpolation):
+    # (the per-fragment stage gets its front material as flat varyings here: gpu/shaders.py)
+    scene = _scene(cubes()["meshes"], 48)
+    scene["render"]["interpolation"] = interpolation
+    c = compare(renderer, scene)
     assert c.max_lsb <= 1 and c.compared > 1000
+
+
+def test_many_two_sided_materials_against_the_reference(renderer):
+    """Back faces (their material read from the array) and front faces (from the varyings) of
+    open quads, seen from both sides."""
+    quads = [{"primitive": "plane", "size": 0.8, "material": m["material"],
+              "back_material": {"diffuse": [0.2, 0.9 - 0.002 * i, 0.3, 1], **SPEC},
+              "transform": {"translate": _where(i), "rotate": [70 if i % 2 else -110, 1, 0, 0]}}
+             for i, m in enumerate(cubes()["meshes"])]
+    scene = _scene(quads, 48)
+    scene["render"]["cull"] = "none"
+    scene["light_model"] = {"two_side": True}
+    c = compare(renderer, scene)
+    assert c.max_lsb <= 1 and c.compared > 500
 
 
 def test_past_the_device_is_a_scene_error():

@@ -114,12 +114,54 @@ class ShaderPart:
                 + "".join(o.wgsl(s, interpolation) for o in self.outputs for s in SHADINGS))
 
 
-def stage_interfaces(textured: bool, interpolation: str = "perspective") -> str:
-    """The texture prelude (the mesh stages' interfaces), with their screen-space forms when
+# The per-fragment stage's front material (mesh.wgsl's shade_phong): read from the materials'
+# array, or, for a scene whose materials are a storage array, handed on from the vertex stage as
+# flat varyings (lavapipe gathers a storage read lane by lane: a thousand cubes of a thousand
+# materials spent ~25 of their ~56 ms in that read; a flat varying is the provoking vertex's
+# bits, so the pixels are the same).  Back faces of two-sided meshes still read the array.
+FRONT_MATERIAL = ("fn phong_front(f: PhongOut) -> Material {\n"
+                  "    return material_at(front_row());\n}\n")
+_MATERIAL_VARYINGS = (("material_ambient", "vec4<f32>", "m.ambient"),
+                      ("material_diffuse", "vec4<f32>", "m.diffuse"),
+                      ("material_specular", "vec4<f32>", "m.specular"),
+                      ("material_emission", "vec4<f32>", "m.emission"),
+                      ("material_scalars", "vec4<f32>",
+                       "vec4<f32>(m.shininess, m.alpha, m.alpha_cutoff, 0.0)"),
+                      ("material_words", "vec2<u32>", "vec2<u32>(m.spectrum_row, m.alpha_mode)"))
+FRONT_MATERIAL_VARYINGS = (
+    "fn phong_front(f: PhongOut) -> Material {\n"
+    "    return Material(f.material_ambient, f.material_diffuse, f.material_specular,\n"
+    "                    f.material_emission, f.material_scalars.x, f.material_scalars.y,\n"
+    "                    f.material_words.x, f.material_scalars.z, f.material_words.y,\n"
+    "                    0u, 0u, 0u);\n}\n")
+
+
+def _material_varyings(prelude: str) -> str:
+    """The prelude with the front material's fields added to PhongOut as flat varyings, filled
+    by phong_out in the vertex stage."""
+    body = re.search(r"struct PhongOut \{\n(.*?)\n\}", prelude, re.S)
+    last = max(int(m) for m in re.findall(r"@location\((\d+)\)", body.group(1)))
+    fields = "".join(f"\n    @location({last + 1 + k}) @interpolate(flat) {name}: {t},"
+                     for k, (name, t, _) in enumerate(_MATERIAL_VARYINGS))
+    out = prelude[:body.end(1)] + fields + prelude[body.end(1):]
+    values = ", ".join(v for _, _, v in _MATERIAL_VARYINGS)
+    ret = re.search(r"(fn phong_out\(.*?\n)(\s*)return PhongOut\((.*?)\);", out, re.S)
+    return (out[:ret.start(2)] + f"{ret.group(2)}let m = material_at(front_row());"
+            f"{ret.group(2)}return PhongOut({ret.group(3)}, {values});" + out[ret.end():])
+
+
+def stage_interfaces(textured: bool, interpolation: str = "perspective",
+                     many_materials: bool = False) -> str:
+    """The texture prelude (the mesh stages' interfaces), with the front material as flat
+    varyings when ``many_materials``, and their screen-space forms when
     ``render.interpolation`` is screen."""
     if interpolation not in INTERPOLATIONS:
         raise ValueError(f"interpolation: {interpolation!r} (allowed: {INTERPOLATIONS})")
     src = wgsl_source(TEXTURE_PRELUDE[textured])
+    if many_materials:
+        src = _material_varyings(src) + "\n" + FRONT_MATERIAL_VARYINGS
+    else:
+        src = src + "\n" + FRONT_MATERIAL
     return src + "\n" + _screen_forms(src) if interpolation == "screen" else src
 
 
@@ -136,7 +178,8 @@ def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
     frame = bindings.FRAME_MANY if many_materials else bindings.FRAME
     groups = (frame, bindings.DRAW) + ((bindings.TEXTURE,) if textured else ())
     src = (wgsl_source(f"precision_{precision}") + "\n"
-           + stage_interfaces(textured, interpolation) + "\n" + wgsl_source("structs")
+           + stage_interfaces(textured, interpolation, many_materials) + "\n"
+           + wgsl_source("structs")
            + "\n" + bindings.declarations(groups)
            + (wgsl_source("values") if values is None else values) + "\n"
            + wgsl_source("lighting", "fog", "mesh") + "\n"
