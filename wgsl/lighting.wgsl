@@ -29,6 +29,7 @@ override CLAMP_COLOR: bool = false;     // clamp lit colours to [0, 1] as fixed-
 override VERTEX_COLORS: bool = false;   // per-vertex colours replace ambient and diffuse
 override SPECTRAL_BINS: u32 = 0u;       // render.color = spectral:N: N wavelength bins; 0: rgb
 override HAS_DISTRIBUTION: bool = false; // any light with an intensity diagram
+override HAS_SHADOWS: bool = false;     // any light with a shadow map (shadow_map.wgsl)
 // Uniform reads the scene makes needless are left out: on lavapipe each read a light costs a
 // fragment about as much as an add and a multiply.  The arithmetic stays as it is, so the image
 // is the same bit for bit.  (Leaving a zero light ambient term out altogether is not: the
@@ -301,6 +302,16 @@ fn reflect_light(n: vec3<real>, l: vec3<real>, v: vec3<real>, shininess: real) -
 
 // ---- the sum over the lights --------------------------------------------------------------
 
+// Light i's diffuse and specular factors where its shadow map says how much of it arrives
+// (HAS_SHADOWS; the ambient term is never shadowed: it stands for light from everywhere).
+fn shadowed(i: u32, s: Surface, r: Reflected) -> Reflected {
+    if (HAS_SHADOWS) {
+        let seen = shadow_visibility(i, s.p_f32, s.n);
+        return Reflected(r.diffuse * seen, r.specular * seen);
+    }
+    return r;
+}
+
 // The shade point: eye-space position, unit normal and view direction, the material's (or the
 // vertex colour's) reflectances, and the distance below which a light is on the surface.
 struct Surface {
@@ -313,6 +324,7 @@ struct Surface {
     shininess: real,
     on_surface: real,
     alpha: f32,
+    p_f32: vec3<f32>,  // p as given (f16 arithmetic would round it: the shadow maps' lookup)
 }
 
 fn surface_point(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32>) -> Surface {
@@ -332,7 +344,7 @@ fn surface_point(p_in: vec3<f32>, n_in: vec3<f32>, m: Material, vcolor: vec4<f32
     }
     let on_surface = real(ON_SURFACE) * length(p);  // lights nearer than this have no direction
     return Surface(p, n, v, ka, kd, vec3<real>(m.specular.rgb), real(m.shininess), on_surface,
-                   alpha);
+                   alpha, p_in);
 }
 
 // The lit colour and the part of it a texture scales (rgb mode with TEXTURED only; else 0).
@@ -354,7 +366,7 @@ fn light_rgb(s: Surface, m: Material) -> Sum {
     for (var i = 0u; i < N_LIGHTS; i++) {
         let light = light_at(i);
         let inc = incident_light(i, s.p, s.on_surface);
-        let r = reflect_light(s.n, inc.direction, s.v, s.shininess);
+        let r = shadowed(i, s, reflect_light(s.n, inc.direction, s.v, s.shininess));
         // the diffuse part: the terms proportional to the surface colour
         let diffuse = s.ka * vec3<real>(light.ambient.rgb)
                     + r.diffuse * s.kd * vec3<real>(light.diffuse.rgb);
@@ -381,7 +393,7 @@ fn light_spectral(s: Surface, m: Material, vcolor: vec4<f32>) -> Sum {
     }
     for (var i = 0u; i < N_LIGHTS; i++) {
         let inc = incident_light(i, s.p, s.on_surface);
-        let r = reflect_light(s.n, inc.direction, s.v, s.shininess);
+        let r = shadowed(i, s, reflect_light(s.n, inc.direction, s.v, s.shininess));
         let lb = light_spectra_base() + i * 3u * nb;  // ambient, diffuse, specular
         for (var b = 0u; b < nb; b++) {
             var e = surface_bin(mb, 0u, b, vcolor) * real(tables[lb + b])

@@ -55,6 +55,25 @@ struct Material {
     _pad2: u32,
 }
 
+// Shadow maps (lights[i].shadow: wgpu_shade/plan/shadows.py), one row a light: its maps are
+// shadow_layers[layer .. layer + faces) (faces 0: no shadow; 6: a cube), looked up over a pcf x pcf
+// neighbourhood; a map texel at a point is texel x its clip w wide, and the point is moved
+// normal_offset texels along its normal first.
+struct ShadowLight {
+    layer: u32,
+    faces: u32,
+    pcf: u32,
+    _pad0: u32,
+    texel: f32,
+    normal_offset: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+struct ShadowPass {            // the shadow pass's layer (shadow_depth.wgsl)
+    matrix: mat4x4<f32>,
+}
+
 struct Frame {
     projection: mat4x4<f32>,
     global_ambient: vec4<f32>,

@@ -15,6 +15,7 @@ from ..plan.structs import struct_dtypes
 from .keys import descriptor_key
 
 FRAGMENT = wgpu.ShaderStage.FRAGMENT
+VERTEX = wgpu.ShaderStage.VERTEX
 VERTEX_FRAGMENT = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
 
 _BUFFERS = {"uniform": "<uniform>", "storage": "<storage, read_write>",
@@ -33,6 +34,7 @@ class Binding:
     wgsl_type: str
     visibility: int = FRAGMENT
     dynamic: bool = False  # a dynamic-offset uniform: at least one ``wgsl_type`` struct long
+    view: str = "2d"  # a texture's view dimension
 
     def declaration(self, group: int) -> str:
         return (f"@group({group}) @binding({self.index}) var{_BUFFERS.get(self.kind, '')} "
@@ -45,10 +47,10 @@ class Binding:
             if self.dynamic:
                 entry["buffer"].update(has_dynamic_offset=True,
                                        min_binding_size=struct_dtypes()[self.wgsl_type].itemsize)
-        elif self.kind == "sampler":
-            entry["sampler"] = {"type": "filtering"}
+        elif self.kind in ("sampler", "comparison"):
+            entry["sampler"] = {"type": "filtering" if self.kind == "sampler" else "comparison"}
         else:
-            entry["texture"] = {"sample_type": _TEXTURES[self.kind], "view_dimension": "2d"}
+            entry["texture"] = {"sample_type": _TEXTURES[self.kind], "view_dimension": self.view}
         return entry
 
     def resource(self, value) -> object:
@@ -102,6 +104,26 @@ FRAME = Group("frame", 0, (
 FRAME_MANY = Group("frame", 0, tuple(
     replace(b, kind="read-only-storage", wgsl_type="array<Material>")
     if b.name == "materials" else b for b in FRAME.bindings))
+# shadow maps (lights[i].shadow: shadow_map.wgsl), added to group 0 of a scene that has them
+SHADOW_BINDINGS = (
+    Binding(4, "shadow_maps", "depth", "texture_depth_2d_array", VERTEX_FRAGMENT,
+            view="2d-array"),
+    Binding(5, "shadow_sampler", "comparison", "sampler_comparison", VERTEX_FRAGMENT),
+    Binding(6, "shadow_lights", "read-only-storage", "array<ShadowLight>", VERTEX_FRAGMENT),
+    Binding(7, "shadow_layers", "read-only-storage", "array<mat4x4<f32>>", VERTEX_FRAGMENT),
+)
+FRAME_GROUPS = {(many, shadowed): Group("frame", 0, base.bindings
+                                        + (SHADOW_BINDINGS if shadowed else ()))
+                for many, base in ((False, FRAME), (True, FRAME_MANY))
+                for shadowed in (False, True)}
+FRAME_GROUPS[False, False], FRAME_GROUPS[True, False] = FRAME, FRAME_MANY
+
+
+def frame_group(many_materials: bool, shadowed: bool) -> Group:
+    """Group 0 of a mesh module: materials a uniform or a storage array, shadow maps or not."""
+    return FRAME_GROUPS[many_materials, shadowed]
+
+
 # the draw call's record (its first mesh's, at a dynamic offset: what the fragment stage reads is
 # uniform) and every record of the frame, indexed by instance (mesh.wgsl): the vertex stage's
 # transforms and the exact pass's order word
@@ -121,6 +143,9 @@ EXACT = Group("exact", 2, (  # oit_exact.wgsl: the per-pixel lists
 ))
 EXACT_32 = Group("exact_32", 2, tuple(  # the same layout, u32 words: devices without shader-int64
     replace(b, wgsl_type="array<u32>") if b.name == "nodes" else b for b in EXACT.bindings))
+SHADOW_PASS = Group("shadow_pass", 0, (  # shadow_depth.wgsl: the layer drawn
+    Binding(0, "shadow_pass", "uniform", "ShadowPass", VERTEX, dynamic=True),
+))
 TEXTURE = Group("texture", 3, (  # texture_map.wgsl
     Binding(0, "surface_map", "texture", "texture_2d<f32>"),
     Binding(1, "surface_sampler", "sampler", "sampler"),

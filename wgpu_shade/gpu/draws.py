@@ -16,6 +16,7 @@ from .pipelines import (
     composite_descriptor,
     mesh_descriptor,
     mesh_groups,
+    shadow_descriptor,
 )
 from .shaders import ShaderPart
 from .uniforms import Uniforms
@@ -41,22 +42,25 @@ class Draws:
         self.specialized = LruCache("specialized_modules", None, max_specialized_modules,
                                     on_evict=lambda _, module: self.pipelines.forget(module))
         self.composite_module = device.create_shader_module(code=shaders.composite_source())
+        self.shadow_module = None  # made when a scene first has shadows
 
     def mesh_module(self, precision: str, textured: bool = False,
                     interpolation: str = "perspective", values: str = "",
-                    many_materials: bool = False):
+                    many_materials: bool = False, shadowed: bool = False):
         """The mesh shader module, its lighting arithmetic in ``precision``, with the texture
         bindings when ``textured``, its varyings interpolated by ``interpolation``, the
         scene values ``values`` compiled in (a plan.baked key, render.specialize = values;
         "": read from the uniforms), its materials in a storage array if ``many_materials``,
-        and the shader parts of every pass the device can run."""
-        key = (precision, textured, interpolation, values, many_materials)
+        the shadow maps' lookup if ``shadowed``, and the shader parts of every pass the device
+        can run."""
+        key = (precision, textured, interpolation, values, many_materials, shadowed)
         # specialised modules: only the few last ones are kept (their pipelines are cached)
         module = (self.specialized if values else self.modules).get(key)
         if module is None:
             src = self.values.get(values).wgsl() if values else None
             module = self.device.create_shader_module(code=shaders.mesh_source(
-                precision, textured, self.shader_parts, interpolation, src, many_materials))
+                precision, textured, self.shader_parts, interpolation, src, many_materials,
+                shadowed))
             if values:
                 self.specialized.put(key, module)
             else:
@@ -73,9 +77,21 @@ class Draws:
         if pipe is None:
             layout, filled = self.layouts.pipeline(mesh_groups(fv, mv, pv))
             module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values,
-                                      fv.many_materials)
+                                      fv.many_materials, fv.shadowed)
             pipe = self.pipelines.put(key, mesh_descriptor(fv, mv, pv, module, layout,
                                                            instanced), filled)
+        return pipe
+
+    def shadow_pipeline(self) -> Pipeline:
+        """The shadow pass's depth-only pipeline (shadow_depth.wgsl)."""
+        pipe = self.pipelines.get("shadow")
+        if pipe is None:
+            if self.shadow_module is None:
+                self.shadow_module = self.device.create_shader_module(
+                    code=shaders.shadow_source())
+            layout, filled = self.layouts.pipeline((bindings.SHADOW_PASS, bindings.DRAW))
+            pipe = self.pipelines.put("shadow", shadow_descriptor(self.shadow_module, layout),
+                                      filled)
         return pipe
 
     def composite_pipeline(self, cv: CompositeVariant) -> Pipeline:

@@ -58,6 +58,7 @@ class FrameVariant:
     interpolation: str = "perspective"  # render.interpolation: picks the mesh module
     values: str = ""  # render.specialize = values: the module's key (plan.baked); "": none
     many_materials: bool = False  # more than a uniform array holds: a storage array
+    shadowed: bool = False  # some light has a shadow map (plan.shadows)
 
     @classmethod
     def of(cls, scene: Scene, plan: Plan, fmt: str) -> FrameVariant:
@@ -65,7 +66,7 @@ class FrameVariant:
         return cls(r.shading, r.precision, tuple(sorted(plan.constants.items())), r.msaa, fmt,
                    r.front_face, r.depth_test, r.depth_write, scene.reversed_z,
                    r.interpolation, plan.values.key if plan.values is not None else "",
-                   len(plan.materials) > MAX_UNIFORM_MATERIALS)
+                   len(plan.materials) > MAX_UNIFORM_MATERIALS, plan.shadows is not None)
 
 
 @dataclass

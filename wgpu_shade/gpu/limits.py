@@ -4,10 +4,12 @@ does not depend on the device), and the colour target format it renders the scen
 from __future__ import annotations
 
 from ..plan import Plan
+from ..plan.shadows import layer_count
 from ..scene import Scene, SceneError
 from .frame import MAX_UNIFORM_MATERIALS
 
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
+MAX_SHADOW_BYTES = 512 * 2**20  # a frame's shadow maps (one depth32float array): 4 B a texel
 
 
 def check_scene(scene: Scene, limits, features: set[str], max_draw_records: int,
@@ -29,11 +31,35 @@ def check_scene(scene: Scene, limits, features: set[str], max_draw_records: int,
         raise SceneError(f"meshes: {len(scene.meshes)} meshes, files' included; this "
                          f"renderer draws up to {max_draw_records} a frame (max_draw_records; "
                          f"allowed range 0..{max_draw_records})")
+    if scene.has_shadows:
+        check_shadows(scene, limits)
     mode = scene.transparency.mode
     for need in pass_features:
         if need not in features:
             raise SceneError(f"render.transparency: {mode!r} needs the device feature "
                              f"{need}, which this adapter lacks (use peel:N)")
+
+
+def check_shadows(scene: Scene, limits) -> None:
+    """Shadow maps: their size within the device's texture side, their layers within its
+    array layers, their bytes within MAX_SHADOW_BYTES."""
+    shadowed = [(i, light) for i, light in enumerate(scene.lights) if light.shadow is not None]
+    size = max(light.shadow.size for _, light in shadowed)
+    side = limits["max-texture-dimension-2d"]
+    if size > side:
+        i = next(i for i, light in shadowed if light.shadow.size == size)
+        raise SceneError(f"lights.{i}.shadow.size: {size} exceeds this device's limit of "
+                         f"{side} texels a side (allowed range 16..{side})")
+    layers = sum(layer_count(light) for _, light in shadowed)
+    most = limits["max-texture-array-layers"]
+    if layers > most:
+        raise SceneError(f"lights: {len(shadowed)} shadowed lights need {layers} shadow maps "
+                         f"(a point light 6, others 1); this device holds up to {most}")
+    nbytes = 4 * size * size * layers
+    if nbytes > MAX_SHADOW_BYTES:
+        raise SceneError(f"lights: shadow maps of {layers} layers at {size}² take "
+                         f"{nbytes / 2**20:.0f} MiB, over the budget of "
+                         f"{MAX_SHADOW_BYTES // 2**20} MiB (lower lights[i].shadow.size)")
 
 
 def check_materials(plan: Plan, limits) -> None:

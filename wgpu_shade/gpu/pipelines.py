@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ..memory import LruCache
+from ..plan.shadows import DEPTH_SLOPE_BIAS
 from . import bindings
 from .blends import BLENDS
 from .frame import FrameVariant, MeshVariant
@@ -87,7 +88,7 @@ def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
 
 def mesh_groups(fv: FrameVariant, mv: MeshVariant, pv: PassVariant
                 ) -> tuple[bindings.Group, ...]:
-    frame = bindings.FRAME_MANY if fv.many_materials else bindings.FRAME
+    frame = bindings.frame_group(fv.many_materials, fv.shadowed)
     return ((frame, bindings.DRAW) + ((pv.group,) if pv.group else ())
             + ((bindings.TEXTURE,) if mv.textured else ()))
 
@@ -165,6 +166,20 @@ class CompositeVariant:
     blend: str
     group: bindings.Group
     reversed_z: bool
+
+
+def shadow_descriptor(module, layout) -> dict:
+    """The shadow pass's pipeline: positions only (every mesh's first vertex buffer), both
+    faces, depth only, with a slope-scaled depth bias (plan.shadows.DEPTH_SLOPE_BIAS)."""
+    return {
+        "layout": layout,
+        "vertex": {"module": module, "entry_point": "vs_shadow",
+                   "buffers": [vertex_layouts(False, False)[0]]},
+        "primitive": {"topology": "triangle-list", "cull_mode": "none"},
+        "depth_stencil": {"format": "depth32float", "depth_write_enabled": True,
+                          "depth_compare": "less", "depth_bias_slope_scale": DEPTH_SLOPE_BIAS},
+        "multisample": {"count": 1},
+    }
 
 
 def composite_descriptor(cv: CompositeVariant, module, layout) -> dict:

@@ -165,21 +165,24 @@ def stage_interfaces(textured: bool, interpolation: str = "perspective",
     return src + "\n" + _screen_forms(src) if interpolation == "screen" else src
 
 
+SHADOW_PRELUDE = {False: "shadow_none", True: "shadow_map"}  # lights[i].shadow
+
+
 def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
                 interpolation: str = "perspective", values: str | None = None,
-                many_materials: bool = False) -> str:
+                many_materials: bool = False, shadowed: bool = False) -> str:
     """The mesh module: lighting arithmetic in ``precision``, the texture bindings when
     ``textured``, varyings interpolated by ``interpolation`` (perspective | screen), the opaque
     pass and every pass part given; ``values``: a value-specialised module's replacement for
     wgsl/values.wgsl (plan.baked), None for the uniforms; ``many_materials``: the materials in a
-    storage array (bindings.FRAME_MANY)."""
+    storage array; ``shadowed``: the shadow maps' bindings and lookup (bindings.frame_group)."""
     parts = list(parts)
     enables = (["f16"] if precision == "f16" else []) + [e for p in parts for e in p.enables]
-    frame = bindings.FRAME_MANY if many_materials else bindings.FRAME
+    frame = bindings.frame_group(many_materials, shadowed)
     groups = (frame, bindings.DRAW) + ((bindings.TEXTURE,) if textured else ())
     src = (wgsl_source(f"precision_{precision}") + "\n"
            + stage_interfaces(textured, interpolation, many_materials) + "\n"
-           + wgsl_source("structs")
+           + wgsl_source("structs", SHADOW_PRELUDE[shadowed])
            + "\n" + bindings.declarations(groups)
            + (wgsl_source("values") if values is None else values) + "\n"
            + wgsl_source("lighting", "fog", "mesh") + "\n"
@@ -187,6 +190,12 @@ def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
            + "".join(OPAQUE.wgsl(s, interpolation) for s in SHADINGS)
            + "".join(p.wgsl(interpolation) for p in parts))
     return "".join(f"enable {e};\n" for e in enables) + src
+
+
+def shadow_source() -> str:
+    """The shadow pass's module (depth only)."""
+    return (wgsl_source("structs", "shadow_depth") + "\n"
+            + bindings.declarations((bindings.SHADOW_PASS, bindings.DRAW)))
 
 
 def composite_source() -> str:

@@ -16,7 +16,7 @@ from . import readback
 from .chunks import Chunks, Draw, PassParts, Stop
 from .draws import Draws
 from .frame import Frame
-from .passes import TransparencyPass, opaque_pass, resolve_pass
+from .passes import TransparencyPass, opaque_pass, resolve_pass, shadow_pass
 
 
 class Submitter:
@@ -30,6 +30,7 @@ class Submitter:
         depth pass under MSAA, the copies to the readback buffers.  With ``stop`` active, an
         opaque pass estimated over ``stop.chunk_s`` goes first, chunk by chunk, and so does a
         transparency pass (in parts: gpu.chunks.PassParts)."""
+        self._shadow_maps(frame)
         depth = None
         if frame.depth_target is not frame.target:
             depth = replace(frame, transparent=[], target=frame.depth_target, samples=1,
@@ -62,6 +63,13 @@ class Submitter:
             opaque_pass(self.draws, enc, depth)
         readback.copy_out(enc, frame)
         self.device.queue.submit([enc.finish()])
+
+    def _shadow_maps(self, frame: Frame) -> None:
+        """The shadow maps, submitted first: every later pass (and chunk) reads them."""
+        if frame.plan.shadows is not None:
+            enc = self.device.create_command_encoder()
+            shadow_pass(self.draws, enc, frame)
+            self.device.queue.submit([enc.finish()])
 
     @staticmethod
     def _parts(frame: Frame, tpass: TransparencyPass, chunk_s: float) -> PassParts | None:

@@ -13,6 +13,7 @@ import wgpu
 
 from ..assets import MaterialPairs
 from ..plan import Plan
+from ..plan.shadows import ShadowMaps, pack_layers
 from ..plan.structs import struct_dtypes
 from ..scene import MAX_LIGHTS, transforms
 from . import bindings
@@ -21,6 +22,7 @@ from .frame import MAX_UNIFORM_MATERIALS, Frame
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_DRAW_RECORDS = 1 << 17  # default budget: meshes a frame (400 bytes each: 50 MiB)
 _U = wgpu.BufferUsage
+_U_TEX = wgpu.TextureUsage
 DRAW = struct_dtypes()["Draw"]  # (read once: a frame's records need no call into the plan)
 
 
@@ -51,7 +53,8 @@ class Uniforms:
         self.many = self.tables = self.draws = self.records = None
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
-        self._groups: dict[bool, object] = {}  # many materials -> group 0
+        self._groups: dict[tuple[bool, bool], object] = {}  # (many, shadowed) -> group 0
+        self.shadows = Shadows(device, layouts)
         self.written: Plan | None = None  # the plan the group 0 buffers hold
         self.written_models: list | None = None  # and the models the draw records were made of
         self._storage(0, 16)
@@ -68,13 +71,19 @@ class Uniforms:
                     size=size, usage=_U.STORAGE | _U.COPY_DST))
                 grown = True
         if grown:
-            self._groups = {False: self.layouts.bind_group(
-                bindings.FRAME, frame=self.frame, lights=self.lights, materials=self.materials,
-                tables=self.tables)}
-            if self.many is not None:
-                self._groups[True] = self.layouts.bind_group(
-                    bindings.FRAME_MANY, frame=self.frame, lights=self.lights,
-                    materials=self.many, tables=self.tables)
+            self._groups = {}
+
+    def _group0(self, many: bool, shadowed: bool):
+        """Group 0 for a plan of ``many`` materials, with shadow maps or not (made when first
+        asked for, again after a buffer or the shadow maps it names were replaced)."""
+        key = (many, shadowed)
+        group = self._groups.get(key)
+        if group is None:
+            extra = self.shadows.resources() if shadowed else {}
+            group = self._groups[key] = self.layouts.bind_group(
+                bindings.frame_group(many, shadowed), frame=self.frame, lights=self.lights,
+                materials=self.many if many else self.materials, tables=self.tables, **extra)
+        return group
 
     def _draws_buffer(self, n: int) -> None:
         """Room for ``n`` records (the renderer checked ``n`` against the budget), grown by
@@ -96,7 +105,9 @@ class Uniforms:
         if not same_plan:
             many = len(plan.materials) > MAX_UNIFORM_MATERIALS
             self._storage(plan.materials.nbytes if many else 0, plan.tables.nbytes)
-            self.frame_group = self._groups[many]
+            if plan.shadows is not None and self.shadows.fit(plan.shadows):
+                self._groups = {k: g for k, g in self._groups.items() if not k[1]}
+            self.frame_group = self._group0(many, plan.shadows is not None)
             q.write_buffer(self.frame, 0, plan.frame.tobytes())
             q.write_buffer(self.lights, 0, plan.lights.tobytes())
             q.write_buffer(self.many if many else self.materials, 0, plan.materials.tobytes())
@@ -119,6 +130,63 @@ class Uniforms:
     @staticmethod
     def offset(i: int) -> list[int]:
         return [i * DRAW_STRIDE]
+
+
+class Shadows:
+    """The shadow maps on the device (plan.shadows): one depth texture array, the largest size
+    and layer count a scene asked for (grown, never shrunk below the last scene's), its rows and
+    layer matrices, and the shadow pass's per-layer uniform slots (group 0 of that pass)."""
+
+    def __init__(self, device, layouts: bindings.Layouts) -> None:
+        self.device, self.layouts = device, layouts
+        self.key: tuple[int, int] | None = None  # (size, layers) of the texture
+        self.texture = self.array_view = self.layer_views = None
+        self.lights = self.layers = self.slots = self.pass_group = None
+        self.sampler = device.create_sampler(compare="less-equal", mag_filter="linear",
+                                             min_filter="linear")
+
+    @property
+    def nbytes(self) -> int:
+        return 0 if self.key is None else 4 * self.key[0] ** 2 * self.key[1]
+
+    def fit(self, maps: ShadowMaps) -> bool:
+        """Make room for ``maps`` and write its rows and matrices; True when the texture or the
+        buffers were made anew (the groups naming them must be too)."""
+        size, n = maps.key
+        made = False
+        if self.key is None or self.key[0] != size or self.key[1] < n:
+            self.key = (size, max(n, 1))
+            self.texture = self.device.create_texture(
+                size=(size, size, self.key[1]), format="depth32float",
+                usage=_U_TEX.RENDER_ATTACHMENT | _U_TEX.TEXTURE_BINDING)
+            self.array_view = self.texture.create_view(dimension="2d-array")
+            self.layer_views = [self.texture.create_view(
+                dimension="2d", base_array_layer=k, array_layer_count=1)
+                for k in range(self.key[1])]
+            self.slots = self.device.create_buffer(size=self.key[1] * DRAW_STRIDE,
+                                                   usage=_U.UNIFORM | _U.COPY_DST)
+            self.pass_group = self.layouts.bind_group(bindings.SHADOW_PASS, shadow_pass={
+                "buffer": self.slots, "offset": 0, "size": 64})
+            made = True
+        rows, layers = maps.lights, pack_layers(maps)
+        for name, data in (("lights", rows), ("layers", layers)):
+            buf = getattr(self, name)
+            if buf is None or buf.size < data.nbytes:
+                setattr(self, name, self.device.create_buffer(
+                    size=max(data.nbytes, 2 * (buf.size if buf else 0), 64),
+                    usage=_U.STORAGE | _U.COPY_DST))
+                made = True
+        q = self.device.queue
+        q.write_buffer(self.lights, 0, rows.tobytes())
+        q.write_buffer(self.layers, 0, layers.tobytes())
+        slots = np.zeros((len(layers), DRAW_STRIDE), np.uint8)
+        slots[:, :64] = layers.view(np.uint8).reshape(len(layers), 64)
+        q.write_buffer(self.slots, 0, slots)
+        return made
+
+    def resources(self) -> dict:
+        return {"shadow_maps": self.array_view, "shadow_sampler": self.sampler,
+                "shadow_lights": self.lights, "shadow_layers": self.layers}
 
 
 def draw_record(plan: Plan, model: np.ndarray, front: int, back: int, index: int,

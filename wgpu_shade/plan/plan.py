@@ -22,6 +22,7 @@ from ..scene import (
 )
 from . import baked
 from .baked import Values
+from .shadows import ShadowMaps, shadow_maps
 from .structs import ALL_ATTENUATION_FORMS, wgsl_constants, zeros
 
 _FOG = {"none": 0, "linear": 1, "depth_cue": 1, "exp": 2, "exp2": 3}
@@ -46,6 +47,7 @@ class Plan:
     projection: np.ndarray  # float64 eye -> clip
     tables: np.ndarray = field(default_factory=lambda: np.zeros(4, np.float32))  # pack_tables
     values: Values | None = None  # render.specialize = values: what the module compiles in
+    shadows: ShadowMaps | None = None  # lights[i].shadow: the maps (plan.shadows)
 
 
 def eye_lights(scene: Scene, view: np.ndarray) -> list[dict]:
@@ -258,8 +260,11 @@ def make_plan(prepared: Prepared) -> Plan:
     if r.specialize:  # (the ubershader reads every light's own)
         constants["SHARED_LIGHT"] = float(shared_light_fields(lights))
     frame, index = pack_frame_uniform(scene, proj), {m: i for i, m in enumerate(mats)}
+    maps = shadow_maps(prepared, view)
+    if maps is not None:  # (set only where used: variants without shadows keep their names)
+        constants["HAS_SHADOWS"] = 1.0
     vals = None
     if r.specialize == "values":
         vals = baked.values(lights, frame, mat_arr, baked.single_material(scene, index))
     return Plan(constants, frame, lights, mat_arr, index, view, proj,
-                pack_tables(prepared, mats), vals)
+                pack_tables(prepared, mats), vals, maps)

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..assets import Prepared, Spectra, photometry
 from ..scene import Material, Mesh, Scene
+from . import shadows
 
 ON_SURFACE, SPECULAR_GATE = 1e-6, 1e-5  # see wgsl/lighting.wgsl
 
@@ -45,6 +46,7 @@ class EyeLights:
     light: list  # the scene's Light of each row
     distribution: list  # per light: photometry table or None
     spectra: Spectra | None  # render.color = spectral:N: the scene's colours per bin
+    occluders: np.ndarray | None = None  # some light has a shadow: what casts (shadows.py)
 
 
 def eye_lights(prepared: Prepared, view: np.ndarray) -> EyeLights:
@@ -64,7 +66,19 @@ def eye_lights(prepared: Prepared, view: np.ndarray) -> EyeLights:
     if sp is not None and rows:  # spectral: the colours are per-bin spectra
         terms = np.stack(sp.lights)
         arr[1:4] = terms[:, 0], terms[:, 1], terms[:, 2]
-    return EyeLights(*arr, list(cols[8]), list(scene.lights), prepared.distributions, sp)
+    tris = shadows.occluders(prepared, view) if scene.has_shadows else None
+    return EyeLights(*arr, list(cols[8]), list(scene.lights), prepared.distributions, sp, tris)
+
+
+def seen(lights: EyeLights, i: int, p: np.ndarray) -> np.ndarray | None:
+    """Light i's visibility at points p (shadows.visible), None for a light without shadow."""
+    if lights.occluders is None or lights.light[i].shadow is None:
+        return None
+    lp = lights.pos[i]
+    directional = lp[3] == 0
+    to_light = (np.broadcast_to(unit(lp[:3]), p.shape) if directional
+                else lp[:3] / lp[3] - p)
+    return shadows.visible(lights.occluders, p, to_light, directional)
 
 
 # --- the incident part: where the light comes from and how much of it arrives --------------
@@ -204,6 +218,9 @@ def light_points(scene: Scene, lights: EyeLights, p: np.ndarray, n: np.ndarray,
         light = incident(lights, i, p)
         diffuse, specular = reflect(n, light.direction, v, surf, lights.diffuse[i],
                                     lights.specular[i], blinn)
+        vis = seen(lights, i, p)
+        if vis is not None:  # (the ambient term is never shadowed: lighting.wgsl's shadowed)
+            diffuse, specular = diffuse * vis[:, None], specular * vis[:, None]
         term = surf.ka * lights.ambient[i] + diffuse
         mod = mod + light.scale[:, None] * term
         term = term + specular

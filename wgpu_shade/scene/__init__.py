@@ -19,6 +19,7 @@ from .schema import (
     RenderSettings,
     Scene,
     SceneError,
+    Shadow,
     Spectrum,
     Transform,
     Transparency,
@@ -30,6 +31,7 @@ from .schema import (
 __all__ = [
     "ALPHA_MODES", "ATTENUATION_FORMS", "MAX_LIGHTS", "PRIMITIVES",
     "TRANSPARENCY_MODES", "Camera", "Distribution", "Fog", "Light", "LightModel", "Material",
-    "Mesh", "RenderSettings", "Scene", "SceneError", "Spectrum", "Transform", "Transparency",
+    "Mesh", "RenderSettings", "Scene", "SceneError", "Shadow", "Spectrum", "Transform",
+    "Transparency",
     "add_transparency_mode", "format_errors", "paths", "remove_transparency_mode", "transforms",
 ]

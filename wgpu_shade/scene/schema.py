@@ -38,6 +38,7 @@ from pydantic import (
     Strict,
     ValidationError,
     WithJsonSchema,
+    field_validator,
     model_validator,
 )
 
@@ -402,6 +403,28 @@ AttenuationForm = Literal["gl", "clamped", "inverse_square", "range_window"]
 ATTENUATION_FORMS: tuple[str, ...] = get_args(AttenuationForm)
 
 
+MAX_SHADOW_SIZE = 4096  # a shadow map's side, texels (WebGPU's default 2D texture limit is 8192)
+
+
+class Shadow(_Model):
+    """A shadow map for one light (``lights[i].shadow``; off unless given): the scene's depth
+    seen from the light, rendered before the frame, and each shade point lit by that light only
+    where the light sees it.  Point lights get six maps (a cube), spot lights one perspective
+    map over their cone, directional lights one orthographic map over the scene's bounds.
+    Shadows scale the light's diffuse and specular terms, never its ambient one (the lecture's
+    ambient stands for light arriving from everywhere)."""
+
+    size: Annotated[int, Field(ge=16, le=MAX_SHADOW_SIZE)] = 1024
+    """Texels along each side of the map (each cube face of a point light)."""
+    pcf: Literal[1, 3, 5] = 3
+    """Percentage-closer filtering: the k × k neighbourhood of map texels averaged (each tap
+    itself a bilinear 2 × 2 comparison), so edges are soft over about k texels."""
+    bias: Annotated[Finite, Field(ge=0, le=64)] = 1.5
+    """Normal offset in map texels: the point looked up is moved this many texels' width along
+    its normal, which keeps a lit surface from shadowing itself (acne); too much detaches
+    shadows from their casters (peter-panning).  The depth test adds a slope-scaled bias of 1."""
+
+
 class Light(_Model):
     """glLight. ``position`` w = 0 is a directional light (xyz points *towards* the light);
     three numbers ``[x, y, z]`` are a point light (w = 1).
@@ -469,6 +492,13 @@ class Light(_Model):
     distribution: Distribution | None = None
     """An intensity diagram (table or IES file) about ``spot_direction``, multiplying the spot
     term."""
+    shadow: Shadow | None = None
+    """A shadow map for this light (standard profile); ``true`` gives the defaults."""
+
+    @field_validator("shadow", mode="before")
+    @classmethod
+    def _shadow_shorthand(cls, v: Any) -> Any:
+        return {} if v is True else (None if v is False else v)
 
     @model_validator(mode="after")
     def _check(self) -> Light:
@@ -941,6 +971,11 @@ class Scene(_Model):
                     raise ValueError(f"meshes.{i}.{key}: unknown material {name!r}"
                                      f"{did_you_mean(name, self.materials)} (materials "
                                      f"defined: {known})")
+        if self.render.profile == "gl":  # (OpenGL's fixed function has no shadows)
+            for i, light in enumerate(self.lights):
+                if light.shadow is not None:
+                    raise ValueError(f"lights.{i}.shadow: shadow maps are the standard "
+                                     f"profile's (render.profile = gl has none)")
         return self
 
     # -- profile defaults: one place --------------------------------------------------------
@@ -994,6 +1029,11 @@ class Scene(_Model):
             return t
         return Transparency("none" if self.is_gl else
                             ("exact" if self.render.msaa == 1 else "sorted"))
+
+    @property
+    def has_shadows(self) -> bool:
+        """Some light has a shadow map."""
+        return any(light.shadow is not None for light in self.lights)
 
     @property
     def fog_mode(self) -> str:

@@ -6,10 +6,11 @@ from ...scene import TRANSPARENCY_MODES
 from . import exact, peel, weighted
 from .base import PASSES, TransparencyPass, pass_for, register, unregister
 from .opaque import opaque_pass, resolve_pass
+from .shadow import shadow_pass
 
 if sorted(PASSES) != sorted(TRANSPARENCY_MODES):  # every mode the schema accepts is drawn
     raise RuntimeError(f"transparency passes {sorted(PASSES)} != the scene's modes "
                        f"{sorted(TRANSPARENCY_MODES)}")
 
 __all__ = ["PASSES", "TransparencyPass", "exact", "opaque_pass", "pass_for", "peel",
-           "register", "resolve_pass", "unregister", "weighted"]
+           "register", "resolve_pass", "shadow_pass", "unregister", "weighted"]
