@@ -32,8 +32,11 @@ fn shadow_visibility(i: u32, p_in: vec3<f32>, n_in: vec3<real>) -> real {
     let q = m * vec4<f32>(p.xyz + moved, 1.0);
     let ndc = q.xyz / q.w;
     let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
-    let inside = q.w > 0.0 && all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0))
-                 && ndc.z <= 1.0;
+    // (a cube's faces cover every direction: the face picked holds the point, and rounding
+    // that puts it a hair outside must not light a seam, so only single maps test the edges;
+    // taps past a face's edge read its border texels)
+    let in_map = sl.faces > 1u || (all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0)));
+    let inside = q.w > 0.0 && in_map && ndc.z <= 1.0;
     let k = i32(sl.pcf / 2u);
     let step = 1.0 / f32(textureDimensions(shadow_maps).x);
     var sum = 0.0;

@@ -133,3 +133,22 @@ def test_what_cannot_be_held_is_a_scene_error_naming_the_field(renderer):
     r.limits = {**r.limits, "max-texture-dimension-2d": 512}
     with pytest.raises(SceneError, match=r"lights\.0\.shadow\.size: 1024 exceeds"):
         r.render(shadowed("spot"))
+
+
+def test_no_seam_of_a_point_lights_cube_lets_light_through(renderer):
+    """A shadow across the edge between two cube faces stays whole (a lookup rounded a hair
+    past its face's edge once lit a line through it)."""
+    scene = {"render": {"width": 160, "height": 160},
+             "camera": {"eye": [0, 3, 6], "center": [0, 0.4, 0], "fovy": 40},
+             "lights": [{"position": [2.5, 4, 1.5, 1], "diffuse": [12, 12, 12],
+                         "attenuation": "inverse_square", "shadow": True}],
+             "meshes": [{"primitive": "plane", "size": 6, "transform": {"rotate": [-90, 1, 0, 0]}},
+                        {"primitive": "sphere", "subdivisions": 3, "radius": 0.7,
+                         "transform": {"translate": [0, 1.0, 0]}}]}
+    ref = render_reference(scene).color
+    plain = render_reference({**scene, "lights": [{**scene["lights"][0], "shadow": None}]})
+    shadow, _ = _band(ref, plain.color)
+    deep = ndimage.binary_erosion(shadow, iterations=3)
+    assert deep.sum() > 500
+    diff = np.abs(renderer.render(scene).color.astype(int) - ref.astype(int)).max(-1)
+    assert diff[deep].max() <= 1, np.argwhere(deep & (diff > 1))[:5].tolist()

@@ -128,3 +128,33 @@ def test_the_report_splits_the_distance(tmp_path):
     # the fit is the least-squares one: a known ambient is found again
     base, ka = np.full((4, 4, 3), 0.1), np.full((4, 4, 3), 0.5)
     assert np.allclose(fitted_ambient(base, ka, base + 0.3 * ka), 0.3)
+
+
+# a plane and a sphere above it, one point light falling off as 1/d², Lambert only, no
+# ambient: Mitsuba's direct integrator is the classic model with exact hard shadows
+SHADOWED = {**LAMBERT, "camera": {"eye": [0, 3, 6], "center": [0, 0.4, 0], "fovy": 40},
+            "lights": [{**LAMBERT["lights"][0], "position": [2.5, 4, 1.5, 1],
+                        "diffuse": [12, 12, 12], "shadow": {"size": 1024}}],
+            "meshes": [{"primitive": "plane", "size": 6, "material": "m",
+                        "transform": {"rotate": [-90, 1, 0, 0]}},
+                       {"primitive": "sphere", "subdivisions": 4, "radius": 0.7,
+                        "material": "m", "transform": {"translate": [0, 1.0, 0]}}]}
+
+
+def test_shadow_maps_agree_with_mitsuba_direct_outside_the_penumbra(renderer):
+    truth = render_truth(SHADOWED, integrator="direct", spp=32, strict=True)
+    assert truth.conversions == []  # (a shadow map is no conversion: the truth has shadows)
+    gpu = renderer.render(SHADOWED).hdr[..., :3]
+    unshadowed = {**SHADOWED, "lights": [{**SHADOWED["lights"][0], "shadow": None}]}
+    plain = renderer.render(unshadowed).hdr[..., :3]
+    shadow = (plain - gpu).sum(-1) > 0.05  # where the map took light away
+    assert shadow.mean() > 0.03
+    lit = ndimage.binary_erosion(plain.sum(-1) > 0.02, iterations=2)  # off the silhouettes
+    edge = ndimage.binary_dilation(shadow, iterations=2) & ~ndimage.binary_erosion(
+        shadow, iterations=2)  # the filtered edge (pcf 3 at 1024² is under a pixel here)
+    keep = lit & ~edge
+    rmse = np.sqrt(np.mean((truth.hdr[keep] - gpu[keep]) ** 2))
+    assert rmse <= 3 * truth.noise_rmse, (rmse, truth.noise_rmse)
+    # and it can fail: without the map the shadow's pixels are lit, far from the truth
+    inside = shadow & keep
+    assert np.sqrt(np.mean((truth.hdr[inside] - plain[inside]) ** 2)) > 10 * truth.noise_rmse
