@@ -102,6 +102,12 @@ class Page:
         self.page.eval_on_selector(f'[data-path="{path}"]', """(e, v) => { e.value = v;
             e.dispatchEvent(new Event('input', {bubbles: true})); }""", value)
 
+    def set_values(self, path: str, values: list[float]) -> None:
+        """The slider dragged through ``values``: every input event in one task of the page, so
+        no timer (the debounce) can run between them, however busy the machine is."""
+        self.page.eval_on_selector(f'[data-path="{path}"]', """(e, vs) => { for (const v of vs) {
+            e.value = v; e.dispatchEvent(new Event('input', {bubbles: true})); } }""", values)
+
     def close(self) -> None:
         self.page.close()
 
@@ -163,14 +169,13 @@ def test_rapid_moves_are_debounced_and_the_last_one_wins(server, browser, render
     tab = Page(browser, f"{server.url}/?figure={FIGURE}")
     try:
         first = len(tab.renders)
-        values = [float(v) for v in range(100, 140, 2)]  # 20 moves
-        for i, v in enumerate(values):
-            tab.set_value("materials.m.shininess", v)
-            if i == 9:
-                time.sleep(0.15)  # past the debounce: a render starts, then becomes obsolete
+        values = [float(v) for v in range(100, 140, 2)]  # 20 moves, in two drags
+        with tab.page.expect_event("request", lambda r: r.url.endswith("/render")):
+            tab.set_values("materials.m.shininess", values[:10])  # (sent after the debounce)
+        tab.set_values("materials.m.shininess", values[10:])  # that render is now obsolete
         tab.idle()
         sent = len(tab.renders) - first
-        assert 1 <= sent <= 5, f"20 moves sent {sent} renders"
+        assert sent == 2, f"20 moves in two drags sent {sent} renders"
         body = json.loads(tab.renders[-1].post_data)
         assert body["materials"]["m"]["shininess"] == values[-1]
         expected = renderer.render(figure_scene(m={"shininess": values[-1]})).color
