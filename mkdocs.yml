@@ -98,6 +98,7 @@ nav:
       - The pytest plugin: guides/pytest-plugin.md
       - "Coming from pyrender": guides/pyrender.md
       - "Real world vs OpenGL: the physical reference": guides/truth.md
+      - Shadow maps: guides/shadows.md
       - Performance: guides/performance.md
   - Performance and accuracy:
       - Overview and how it was measured: measurements.md

@@ -21,7 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from common import add_run_args, adapter_name, check_run_args, run_header  # noqa: E402
+from common import adapter_name, add_run_args, check_run_args, run_header  # noqa: E402
 
 from tests.gpu.test_shadows import shadowed  # noqa: E402
 from wgpu_shade import Renderer, Scene  # noqa: E402

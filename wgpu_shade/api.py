@@ -120,6 +120,13 @@ def estimated_frame_s(scene: Scene | dict | str | Path) -> float:
                       r.msaa) for i, m in enumerate(s.meshes))
 
 
+def shadow_texels(scene: Scene) -> int:
+    """The texels the scene's shadow maps take on the device (4 bytes each; plan.shadows)."""
+    from .plan.shadows import texels
+
+    return texels(scene)
+
+
 def configure_caches(**budgets: tuple[int | None, int | None]) -> None:
     """(bytes, entries) budgets of the process's asset caches, by name: ``textures`` (decoded
     textures' mip levels), ``mesh_files`` (loaded glTF files), ``file_expansions`` (mesh files

@@ -6,6 +6,7 @@
 // Every vector here is in eye space (camera at the origin looking down -z), as in OpenGL.
 
 const MAX_LIGHTS: u32 = 512u;
+const MAX_SHADOW_LAYERS: u32 = 256u;  // shadow map layers a frame (a point light takes 6)
 // materials a uniform array holds (a scene with more reads them from a storage array)
 const MAX_MATERIALS: u32 = 256u;
 

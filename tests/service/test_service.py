@@ -394,6 +394,7 @@ def _faces(n: int) -> dict:
     ({"meshes": [_faces(50_001)]}, "max_triangles"),
     ({"meshes": [{"vertices": [[0, 0, 0]] * 100_001, "faces": [[0, 0, 0]]}]}, "max_vertices"),
     ({"lights": [{}] * 9}, "max_lights"),
+    ({"lights": [{"position": [0, 1, 0, 1], "shadow": {"size": 2048}}]}, "max_shadow_texels"),
     ({"meshes": [{"primitive": "cube"}] * 17}, "max_meshes"),
     ({"camera": {"eye": [0, 0, 2e6]}}, "max_abs_number"),
     ({"camera": {"eye": [0, 0, 10 ** 400]}}, "max_abs_number"),

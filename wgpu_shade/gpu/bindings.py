@@ -109,8 +109,11 @@ SHADOW_BINDINGS = (
     Binding(4, "shadow_maps", "depth", "texture_depth_2d_array", VERTEX_FRAGMENT,
             view="2d-array"),
     Binding(5, "shadow_sampler", "comparison", "sampler_comparison", VERTEX_FRAGMENT),
-    Binding(6, "shadow_lights", "read-only-storage", "array<ShadowLight>", VERTEX_FRAGMENT),
-    Binding(7, "shadow_layers", "read-only-storage", "array<mat4x4<f32>>", VERTEX_FRAGMENT),
+    # uniforms, not storage: lavapipe gathers a storage read lane by lane (~5 ms a frame here
+    # for these two rows of one light at 512², per light)
+    Binding(6, "shadow_lights", "uniform", "array<ShadowLight, MAX_LIGHTS>", VERTEX_FRAGMENT),
+    Binding(7, "shadow_layers", "uniform", "array<mat4x4<f32>, MAX_SHADOW_LAYERS>",
+            VERTEX_FRAGMENT),
 )
 FRAME_GROUPS = {(many, shadowed): Group("frame", 0, base.bindings
                                         + (SHADOW_BINDINGS if shadowed else ()))

@@ -5,8 +5,11 @@ from __future__ import annotations
 
 from ..plan import Plan
 from ..plan.shadows import layer_count
+from ..plan.structs import wgsl_constants
 from ..scene import Scene, SceneError
 from .frame import MAX_UNIFORM_MATERIALS
+
+MAX_SHADOW_LAYERS = wgsl_constants()["MAX_SHADOW_LAYERS"]  # wgsl/structs.wgsl
 
 PRECISION_FEATURE = {"f16": "shader-f16", "f64": "shader-f64"}
 MAX_SHADOW_BYTES = 512 * 2**20  # a frame's shadow maps (one depth32float array): 4 B a texel
@@ -51,7 +54,7 @@ def check_shadows(scene: Scene, limits) -> None:
         raise SceneError(f"lights.{i}.shadow.size: {size} exceeds this device's limit of "
                          f"{side} texels a side (allowed range 16..{side})")
     layers = sum(layer_count(light) for _, light in shadowed)
-    most = limits["max-texture-array-layers"]
+    most = min(limits["max-texture-array-layers"], MAX_SHADOW_LAYERS)
     if layers > most:
         raise SceneError(f"lights: {len(shadowed)} shadowed lights need {layers} shadow maps "
                          f"(a point light 6, others 1); this device holds up to {most}")

@@ -14,10 +14,12 @@ import wgpu
 from ..assets import MaterialPairs
 from ..plan import Plan
 from ..plan.shadows import ShadowMaps, pack_layers
-from ..plan.structs import struct_dtypes
+from ..plan.structs import struct_dtypes, wgsl_constants
 from ..scene import MAX_LIGHTS, transforms
 from . import bindings
 from .frame import MAX_UNIFORM_MATERIALS, Frame
+
+MAX_SHADOW_LAYERS = wgsl_constants()["MAX_SHADOW_LAYERS"]  # wgsl/structs.wgsl
 
 DRAW_STRIDE = 256  # dynamic uniform offsets must be multiples of 256
 MAX_DRAW_RECORDS = 1 << 17  # default budget: meshes a frame (400 bytes each: 50 MiB)
@@ -169,13 +171,12 @@ class Shadows:
                 "buffer": self.slots, "offset": 0, "size": 64})
             made = True
         rows, layers = maps.lights, pack_layers(maps)
-        for name, data in (("lights", rows), ("layers", layers)):
-            buf = getattr(self, name)
-            if buf is None or buf.size < data.nbytes:
-                setattr(self, name, self.device.create_buffer(
-                    size=max(data.nbytes, 2 * (buf.size if buf else 0), 64),
-                    usage=_U.STORAGE | _U.COPY_DST))
-                made = True
+        if self.lights is None:  # the uniform arrays, whole (shadow_map.wgsl)
+            self.lights = self.device.create_buffer(size=rows.itemsize * MAX_LIGHTS,
+                                                    usage=_U.UNIFORM | _U.COPY_DST)
+            self.layers = self.device.create_buffer(size=64 * MAX_SHADOW_LAYERS,
+                                                    usage=_U.UNIFORM | _U.COPY_DST)
+            made = True
         q = self.device.queue
         q.write_buffer(self.lights, 0, rows.tobytes())
         q.write_buffer(self.layers, 0, layers.tobytes())

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..assets import Prepared
-from ..scene import Light, transforms
+from ..scene import Light, Scene, transforms
 from .structs import zeros
 
 CUBE_ABOVE_DEG = 60.0  # a spot light whose cone's half-angle exceeds this takes the cube
@@ -94,6 +94,15 @@ def layer_count(light: Light) -> int:
         return 1
     half = light.spot_outer_angle if light.smooth_cone else light.spot_cutoff
     return 1 if light.is_spot and half <= CUBE_ABOVE_DEG else 6
+
+
+def texels(scene: Scene) -> int:
+    """The texels of the scene's shadow maps (one array: the largest size, every layer)."""
+    shadowed = [light for light in scene.lights if light.shadow is not None]
+    if not shadowed:
+        return 0
+    size = max(light.shadow.size for light in shadowed)
+    return size * size * sum(layer_count(light) for light in shadowed)
 
 
 def light_layers(light: Light, view: np.ndarray, centre: np.ndarray, radius: float

@@ -33,6 +33,7 @@ class ServiceConfig:
     max_upload_bytes: int = 16 << 20  # all uploaded files together
     max_abs_number: float = 1e9  # any number in the scene
     max_texels: int = 4096 * 4096  # texels of the images a render decodes (from their headers)
+    max_shadow_texels: int = 16 * 1024 * 1024  # lights' shadow maps (4 B each; a cube is 6)
     # caches, least recently used first out (bytes; and entries for the pipelines)
     texture_cache_bytes: int = 128 << 20  # decoded textures' 8-bit mip levels
     gpu_texture_cache_bytes: int = 128 << 20  # the same levels on the device

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..api import expand, scene_counts, triangle_count
+from ..api import expand, scene_counts, shadow_texels, triangle_count
 from ..encode import needs
 from ..scene import Scene, SceneError
 from ..scene.paths import scrub
@@ -288,6 +288,9 @@ def validate(data: dict, cfg: ServiceConfig, base_dir: str | None = None) -> Sce
     check_limit(cfg, "max_pixels", r.width * r.height, "render.width * render.height")
     check_limit(cfg, "max_lights", len(prepared.lights),
                 "len(lights) with the lights of the glTF files")
+    check_limit(cfg, "max_shadow_texels", shadow_texels(prepared),
+                "texels of the lights' shadow maps (the largest shadow.size squared, times 6 "
+                "a point light, 1 a spot or directional one)")
     check_limit(cfg, "max_meshes", len(prepared.meshes),
                 "len(meshes) with each mesh file's parts (one a material or glTF primitive)")
     tris = 0
