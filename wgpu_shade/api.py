@@ -45,6 +45,13 @@ def render_truth(scene: Scene | dict | str | Path, **kwargs):
     return truth(scene, **kwargs)
 
 
+def fitted_ambient(base, ka, target):
+    """The global ambient fitted to a physical image (truth.fit.fitted_ambient)."""
+    from .truth.fit import fitted_ambient as fit
+
+    return fit(base, ka, target)
+
+
 def render(scene: Scene | dict | str | Path, reference: bool = False) -> Image:
     """One-call convenience: render with a process-wide Renderer (or the float64 reference)."""
     global _default

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .api import render_reference, render_truth
+from .api import fitted_ambient, render_reference, render_truth
 from .image import Image, to_8bit
 from .scene import Scene
 
@@ -63,13 +63,6 @@ def _difference(a: np.ndarray, b: np.ndarray, path: Path) -> None:
     top = float(np.percentile(d, 99)) or 1.0
     g = np.clip(d / top, 0, 1)
     Image(to_8bit(np.dstack([g, g, g, np.ones_like(g)]), "linear")).save(path)
-
-
-def fitted_ambient(base: np.ndarray, ka: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The global ambient a (per channel) minimising ‖base + a·ka − target‖² (a ≥ 0)."""
-    num = (ka * (target - base)).reshape(-1, 3).sum(0)
-    den = (ka * ka).reshape(-1, 3).sum(0)
-    return np.maximum(np.divide(num, den, out=np.zeros(3), where=den > 0), 0.0)
 
 
 def _no_ambient(scene: Scene) -> Scene:

@@ -110,7 +110,8 @@ def test_a_specular_sphere_gets_the_normalised_lobe():
 def test_the_report_splits_the_distance(tmp_path):
     """On a convex object alone nothing inter-reflects: the indirect part is within the noise;
     the report's files are written and its parts add up to a whole that is not zero."""
-    from wgpu_shade.truth_report import fitted_ambient, report
+    from wgpu_shade.api import fitted_ambient
+    from wgpu_shade.truth_report import report
 
     scene = {**LAMBERT, "render": {**LAMBERT["render"], "width": 32, "height": 32},
              "light_model": {"ambient": [0.1, 0.1, 0.1, 1]},
@@ -158,3 +159,41 @@ def test_shadow_maps_agree_with_mitsuba_direct_outside_the_penumbra(renderer):
     # and it can fail: without the map the shadow's pixels are lit, far from the truth
     inside = shadow & keep
     assert np.sqrt(np.mean((truth.hdr[inside] - plain[inside]) ** 2)) > 10 * truth.noise_rmse
+
+
+def test_tune_against_the_physical_truth_turns_shadow_maps_on():
+    """`tune --truth physical`: the same plane and sphere without shadow maps; with the error
+    budget between the two, only shadows on can meet it (the cost model: no timing)."""
+    import wgpu_shade
+
+    scene = {**SHADOWED, "render": {"width": 48, "height": 48},
+             "lights": [{k: v for k, v in SHADOWED["lights"][0].items() if k != "shadow"}]}
+    r = wgpu_shade.tune(scene, max_rmse=18, truth="physical", truth_spp=16,
+                        knobs=["shadows", "ambient"], clock="model", log=lambda _m: None)
+    own = r.knobs[1].values[0]  # the scene's own ambient
+    by = {c.values["shadows"]: c for c in r.candidates if c.values["ambient"] == own}
+    assert by["off"].rmse_lsb > 18 >= by["on"].rmse_lsb, (by["off"].rmse_lsb, by["on"].rmse_lsb)
+    assert r.chosen.values["shadows"] == "on" and r.settings["lights.*.shadow"] == "on"
+    assert r.apply().lights[0].shadow is not None
+    assert "Mitsuba 3's path tracer" in r.text() and "Monte Carlo noise" in r.text()
+
+
+def test_tune_fits_the_ambient_to_the_path_traced_cornell_box(tmp_path, capsys):
+    """The fitted global ambient (closed form) brings the classic Cornell box closer to the
+    path-traced one than the scene's own; the CLI runs it and writes the tuned scene."""
+    scene = Scene.parse(ROOT / "examples" / "gallery" / "mesh_cornell.json").update(
+        {"render.width": 40, "render.height": 40})
+    path = tmp_path / "cornell.json"
+    path.write_text(scene.model_dump_json(exclude_unset=True))
+    out = tmp_path / "tuned.json"
+    code = main(["tune", str(path), "--truth", "physical", "--truth-spp", "8", "--knobs",
+                 "ambient", "--max-rmse", "1000", "--clock", "model", "-q", "-o", str(out),
+                 "--json", str(tmp_path / "run.json")])
+    assert code == 0, capsys.readouterr().err
+    run = __import__("json").loads((tmp_path / "run.json").read_text())
+    own, fitted = sorted(run["candidates"], key=lambda c: c["values"]["ambient"] != list(
+        scene.light_model.ambient))
+    assert fitted["values"]["ambient"][0] > scene.light_model.ambient[0]  # indirect light added
+    assert fitted["rmse_lsb"] < 0.85 * own["rmse_lsb"], (own["rmse_lsb"], fitted["rmse_lsb"])
+    assert "Mitsuba 3's path tracer at 8 samples" in run["truth"]
+    assert out.is_file()

@@ -35,6 +35,7 @@ class TruthImage:
     variant: str = ""
     integrator: str = "direct"
     spp: int = DEFAULT_SPP
+    seeds: tuple[np.ndarray, ...] = ()  # each seed's image (the noise is measured between them)
 
 
 def _variant(preferred: str) -> str:
@@ -73,4 +74,5 @@ def render_truth(scene: Scene | dict | str | Path, *, integrator: str = "direct"
         images = [np.array(mi.render(loaded, seed=s), np.float32)[..., :3] for s in seeds]
     mean = (images[0] + images[1]) / 2
     noise = float(np.sqrt(np.mean((images[0] - images[1]) ** 2)) / 2)  # of the mean
-    return TruthImage(mean, noise, notes, time.perf_counter() - t0, used, integrator, spp)
+    return TruthImage(mean, noise, notes, time.perf_counter() - t0, used, integrator, spp,
+                      tuple(images))

@@ -14,7 +14,7 @@ from ..api import NoAdapterError
 from ..scene import SceneError
 from . import knobs as knob_defs
 from .report import TuneError, TuneResult
-from .tuner import FRAMES, LIMITS, MAX_CANDIDATES, TUNE_SIZE, tune
+from .tuner import FRAMES, LIMITS, MAX_CANDIDATES, TRUTH_SPP, TRUTHS, TUNE_SIZE, tune
 
 
 def _names(text: str) -> list[str]:
@@ -77,6 +77,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"{knob_defs.TRUTH_SUBDIVISIONS})")
     p.add_argument("--truth-bins", type=_limit("truth_bins"), default=knob_defs.TRUTH_BINS,
                    help=f"spectral bins of the truth (default {knob_defs.TRUTH_BINS})")
+    p.add_argument("--truth", choices=list(TRUTHS), default="reference",
+                   help="what errors are measured against: the float64 reference of the same "
+                        "model (default), or physical: Mitsuba 3's path tracer, with shadow "
+                        "maps and a fitted ambient added as knobs (needs the truth extra)")
+    p.add_argument("--truth-spp", type=_limit("truth_spp"), default=TRUTH_SPP,
+                   help=f"samples a pixel of the physical truth (default {TRUTH_SPP})")
     p.add_argument("--clock", choices=["auto", "cpu", "wall", "model"], default="auto",
                    help="which frame time to compare (auto: CPU time on a CPU adapter such as "
                         "lavapipe, wall time on a GPU; model: plan.cost's estimate, no timing)")
@@ -91,7 +97,7 @@ def main(args: argparse.Namespace) -> int:
                       knobs=args.knobs, fix=args.fix, tune_size=args.tune_size,
                       frames=args.frames, max_candidates=args.max_candidates,
                       truth_subdivisions=args.truth_subdivisions, truth_bins=args.truth_bins,
-                      clock=args.clock, log=log)
+                      clock=args.clock, truth=args.truth, truth_spp=args.truth_spp, log=log)
     except TuneError as e:
         print(e.result.text())
         _extras(args, e.result)

@@ -73,8 +73,20 @@ def interpolation() -> Knob:
     return Knob("interpolation", "render.interpolation", ("screen", "perspective"))
 
 
+def shadows() -> Knob:
+    """tune --truth physical: every light's shadow map off or on (the first step toward
+    light transport; the truth has shadows)."""
+    return Knob("shadows", "lights.*.shadow", ("off", "on"))
+
+
+def ambient(own: tuple, fitted: tuple) -> Knob:
+    """tune --truth physical: the scene's global ambient, or the one fitted to the truth in
+    closed form (truth.fit: the ambient term as the stand-in for indirect light)."""
+    return Knob("ambient", "light_model.ambient", (own, fitted))
+
+
 KNOB_NAMES = ("shading", "msaa", "tessellation", "precision", "transparency", "spectral",
-              "interpolation")
+              "interpolation", "shadows", "ambient")
 
 
 def applicable(scene: Scene, transparent: bool, truth_subdivisions: int = TRUTH_SUBDIVISIONS,
@@ -122,6 +134,10 @@ def own_value(scene: Scene, knob: Knob) -> Any:
         return min(max(s, knob.values[0]), knob.values[-1])
     if knob.name == "transparency":
         return str(scene.transparency)
+    if knob.name == "shadows":
+        return "on" if scene.has_shadows else "off"
+    if knob.name == "ambient":
+        return knob.values[0]
     return {"shading": r.shading, "msaa": r.msaa, "precision": r.precision,
             "spectral": r.color, "interpolation": r.interpolation}[knob.name]
 
@@ -145,6 +161,11 @@ def set_path(data: dict, path: str, value: Any) -> dict:
     dotted-path writer (:func:`wgpu_shade.scene.edit.assign`).  ``meshes.*.subdivisions`` sets
     every sphere, torus and plane; ``render.color`` is left alone on an rgb scene (spectral bins
     mean nothing there), so one choice can be applied to every scene of a batch."""
+    if path == "lights.*.shadow":  # ("off" / "on": the map's defaults)
+        for light in data.get("lights", []):
+            if isinstance(light, dict):
+                light["shadow"] = True if value == "on" else None
+        return data
     if path == "meshes.*.subdivisions":
         for m in data.get("meshes", []):
             if m.get("primitive") in TESSELLATED:

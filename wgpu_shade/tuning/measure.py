@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..api import Renderer, estimated_frame_s, render_reference
+from ..api import Renderer, estimated_frame_s, fitted_ambient, render_reference, render_truth
 from ..image import to_8bit
 from ..memory import LruCache, array_bytes
 from ..scene import Scene, SceneError
@@ -143,7 +143,7 @@ class Measurer:
 
     def __init__(self, scene: Scene | dict | str, longest: int, frames: int,
                  renderer: Renderer | None, log: Callable[[str], None],
-                 clock: str = "auto") -> None:
+                 clock: str = "auto", physical_spp: int | None = None) -> None:
         self.data, _ = scene_data(scene)
         self.data = apply_to_dict(self.data, {})  # base_dir written in
         self.scene = Scene.parse(self.data)
@@ -157,6 +157,18 @@ class Measurer:
         self.cache: dict[tuple, Candidate] = {}
         self.truths: dict[tuple[int, int], np.ndarray] = {}
         self.reference_s = 0.0
+        # tune --truth physical: Mitsuba's path tracer at this many samples a pixel is the
+        # truth (None: the float64 reference); its linear images and noise by size
+        self.physical_spp = physical_spp
+        self.physical: dict[tuple[int, int], Any] = {}
+        self.noise_lsb: dict[tuple[int, int], float] = {}
+
+    @property
+    def truth_name(self) -> str:
+        if self.physical_spp is None:
+            return "the float64 reference at the most faithful settings"
+        return (f"Mitsuba 3's path tracer at {self.physical_spp} samples a pixel (global "
+                f"illumination: tune --truth physical)")
 
     def settings(self, values: dict[str, Any]) -> dict[str, Any]:
         return {k.path: values[k.name] for k in self.knobs if k.name in values}
@@ -167,21 +179,74 @@ class Measurer:
         return Scene.parse(data)
 
     def truth(self, size: tuple[int, int]) -> np.ndarray:
-        """The float64 reference at every applicable knob's most faithful value: one a scene
-        and size, kept by its content (TRUTHS) for every knob and every later tune of it."""
+        """The truth at every applicable knob's most faithful value, 8-bit RGBA: the float64
+        reference, or (physical) Mitsuba's path-traced image in the scene's output encoding;
+        one a scene and size, kept by its content (TRUTHS) for every knob and every later
+        tune of it."""
         if size not in self.truths:
             settings = {k.path: k.truth for k in self.all_knobs}
             scene = self.scene_at(settings, size)
             key = content_key(apply_to_dict(self.data, settings), size)
+            if self.physical_spp is not None:
+                key = f"{key}:path:{self.physical_spp}"
             img = TRUTHS.get(key)
-            if img is None:
+            if img is None and self.physical_spp is not None:
+                img = TRUTHS.put(key, self._render_truth(scene, size))
+            elif img is None:
                 t = time.perf_counter()
-                img = TRUTHS.put(key, render_reference(scene).color)
+                img = TRUTHS.put(key, self._render_truth(scene, size))
                 dt = time.perf_counter() - t
                 self.reference_s += dt
                 self.log(f"truth at {size[0]}x{size[1]}: float64 reference in {dt:.1f} s")
             self.truths[size] = img
         return self.truths[size]
+
+    def _render_truth(self, scene: Scene, size: tuple[int, int]) -> np.ndarray:
+        if self.physical_spp is None:
+            return render_reference(scene).color
+        t = self.physical_truth(size, scene)
+        a, b = (self._encoded(s) for s in t.seeds)  # the noise, as the errors are measured
+        self.noise_lsb[size] = float(np.sqrt(np.mean(
+            (a[..., :3].astype(np.float64) - b[..., :3]) ** 2)) / 2)
+        return self._encoded(t.hdr)
+
+    def physical_truth(self, size: tuple[int, int], scene: Scene | None = None):
+        """Mitsuba's path-traced TruthImage at ``size`` (rendered once a size)."""
+        if size not in self.physical:
+            settings = {k.path: k.truth for k in self.all_knobs}
+            t = render_truth(scene or self.scene_at(settings, size), integrator="path",
+                             spp=self.physical_spp)
+            self.reference_s += t.seconds
+            self.log(f"physical truth at {size[0]}x{size[1]}: path-traced in {t.seconds:.1f} s"
+                     + "".join(f"; converted {c.field}" for c in t.conversions))
+            self.physical[size] = t
+        return self.physical[size]
+
+    def _encoded(self, hdr: np.ndarray) -> np.ndarray:
+        """Linear radiance as the GPU's 8-bit image holds it (the scene's output encoding)."""
+        return to_8bit(np.concatenate([hdr, np.ones_like(hdr[..., :1])], -1), self.scene.output)
+
+    def fitted_ambient(self, settings: dict[str, Any]) -> tuple:
+        """The global ambient (RGBA) that brings the classic image at ``settings`` closest to
+        the physical truth at the tuning size, in closed form (truth.fit), on linear
+        radiance: the image without global ambient, plus a times each pixel's k_a."""
+        size = self.tune_size
+
+        def linear(changes: dict) -> np.ndarray:
+            data = apply_to_dict(self.data, {**settings, **changes})
+            data.setdefault("render", {}).update(width=size[0], height=size[1], hdr=True,
+                                                 output="linear")
+            return np.asarray(self.renderer.render(Scene.parse(data)).hdr)[..., :3]
+
+        base = linear({"light_model.ambient": [0, 0, 0, 1]})
+        data = apply_to_dict(self.data, settings)
+        data.update(lights=[], light_model={**data.get("light_model", {}),
+                                            "ambient": [1, 1, 1, 1]})
+        data.setdefault("render", {}).update(width=size[0], height=size[1], hdr=True,
+                                             output="linear")
+        ka = np.asarray(self.renderer.render(Scene.parse(data)).hdr)[..., :3]
+        a = fitted_ambient(base, ka, self.physical_truth(size).hdr)
+        return tuple(round(float(x), 4) for x in a) + (1.0,)
 
     def image(self, settings: dict[str, Any], size: tuple[int, int]) -> np.ndarray:
         return np.array(self.renderer.render(self.scene_at(settings, size)).color)

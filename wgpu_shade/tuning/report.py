@@ -28,6 +28,7 @@ class TuneResult:
     reference_s: float = 0.0
     run_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    truth: str = "the float64 reference at the most faithful settings"  # what errors are against
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -57,7 +58,7 @@ class TuneResult:
             "full_size_check": self.full_check,
             "candidates": len(self.candidates),
             "reference_s": round(self.reference_s, 2), "run_s": round(self.run_s, 2),
-            "notes": self.notes,
+            "truth": self.truth, "notes": self.notes,
         }
 
     def table(self) -> str:
@@ -80,9 +81,9 @@ class TuneResult:
         fw, fh = self.full_size
         lines = [f"budget: {self.budget.describe()}",
                  f"knobs varied: {', '.join(k.name for k in self.knobs)}",
-                 f"errors against the float64 reference at the most faithful settings, "
-                 f"measured at {w}x{h}; times at {fw}x{fh} (the median of each candidate's "
-                 f"timed frames; the search compares {self.clock} time)"]
+                 f"errors against {self.truth}, measured at {w}x{h}; times at {fw}x{fh} "
+                 f"(the median of each candidate's timed frames; the search compares "
+                 f"{self.clock} time)"]
         if self.chosen is not None:
             lines.append(f"chosen: {_choice(self.settings)} ({self.chosen.ms:.2f} ms, max "
                          f"{self.chosen.max_lsb}, RMSE {self.chosen.rmse_lsb:.2f}"

@@ -22,7 +22,9 @@ FRAMES = 5  # timed frames per candidate (after one warm-up); their median is it
 MAX_CANDIDATES = 60  # candidates measured at most; the search stops there and says so
 FULL_RECHECK = 8  # candidates faster than the choice judged again at the full size
 LIMITS = {"tune_size": (16, 16384), "frames": (1, 100), "max_candidates": (1, 10_000),
-          "truth_subdivisions": (1, 8), "truth_bins": (4, 405)}
+          "truth_subdivisions": (1, 8), "truth_bins": (4, 405), "truth_spp": (1, 4096)}
+TRUTHS = ("reference", "physical")  # the float64 reference, or Mitsuba's path tracer
+TRUTH_SPP = 64  # tune --truth physical: samples a pixel of the path-traced truth
 
 
 def check_arguments(budget: Budget, **limits: int) -> None:
@@ -48,6 +50,7 @@ def tune(scene: Scene | dict | str | Path, *, max_rmse: float | None = None,
          max_candidates: int = MAX_CANDIDATES,
          truth_subdivisions: int = knob_defs.TRUTH_SUBDIVISIONS,
          truth_bins: int = knob_defs.TRUTH_BINS, clock: str = "auto",
+         truth: str = "reference", truth_spp: int = TRUTH_SPP,
          renderer: Renderer | None = None,
          log: Callable[[str], None] | None = None) -> TuneResult:
     """The cheapest settings of ``scene`` within the error budget (``max_rmse`` / ``max_error``
@@ -59,25 +62,52 @@ def tune(scene: Scene | dict | str | Path, *, max_rmse: float | None = None,
     it is varied, and the truth tessellated finer, only when named) and ``fix`` say which
     vary.  Errors are measured with
     the longer side at ``tune_size`` and the choice is checked again at the full size (tuned
-    again there if it fails).  Raises TuneError (its ``result`` has every candidate) when
-    nothing meets the budget: it never returns a choice over it."""
+    again there if it fails).  ``truth = "physical"`` judges against Mitsuba 3's path tracer
+    (``truth_spp`` samples a pixel) instead, and adds the cheapest steps toward it as knobs:
+    shadow maps on every light (``shadows``) and the global ambient fitted to the truth
+    (``ambient``).  Raises TuneError (its ``result`` has every candidate) when nothing meets
+    the budget: it never returns a choice over it."""
     budget = Budget(max_rmse, max_error, max_flip, time_budget_ms)
     check_arguments(budget, tune_size=tune_size, frames=frames, max_candidates=max_candidates,
-                    truth_subdivisions=truth_subdivisions, truth_bins=truth_bins)
+                    truth_subdivisions=truth_subdivisions, truth_bins=truth_bins,
+                    truth_spp=truth_spp)
+    if truth not in TRUTHS:
+        raise ValueError(f"truth: one of {', '.join(TRUTHS)} (got {truth!r})")
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     t0 = time.perf_counter()
-    m = Measurer(scene, tune_size, frames, renderer, log, clock)
+    m = Measurer(scene, tune_size, frames, renderer, log, clock,
+                 truth_spp if truth == "physical" else None)
     m.all_knobs = knob_defs.applicable(m.scene, m.transparent(), truth_subdivisions, truth_bins)
     if "tessellation" not in (knobs or []):  # the scene's own geometry, in the truth too
         m.all_knobs = [k for k in m.all_knobs if k.name != "tessellation"]
+    if truth == "physical":
+        _physical_knobs(m)
     m.knobs = knob_defs.select(m.all_knobs, knobs, fix)
     result = _search(m, budget, max_candidates)
     if result.chosen is not None and m.tune_size != m.full:
         result = _check_full(m, budget, max_candidates, result)
+    result.truth = m.truth_name
+    for size, noise in m.noise_lsb.items():
+        result.notes.append(f"the truth's Monte Carlo noise at {size[0]}x{size[1]}: RMSE "
+                            f"{noise:.2f} LSB (half the RMSE between its two seeds' images); "
+                            f"a budget below it cannot be told from noise")
     result.reference_s, result.run_s = m.reference_s, time.perf_counter() - t0
     if result.chosen is None:
         raise TuneError(result.failure(), result)
     return result
+
+
+def _physical_knobs(m: Measurer) -> None:
+    """The steps toward the physical truth, as knobs: shadow maps (where the scene has
+    lights), then the global ambient fitted in closed form to the truth with every other knob
+    at its most faithful (shadows on)."""
+    if m.scene.lights:
+        m.all_knobs.append(knob_defs.shadows())
+    faithful = {k.path: k.truth for k in m.all_knobs}
+    fitted = m.fitted_ambient(faithful)
+    own = tuple(float(x) for x in m.scene.light_model.ambient)
+    m.log(f"ambient fitted to the truth: {fitted[:3]} (the scene's: {own[:3]})")
+    m.all_knobs.append(knob_defs.ambient(own, fitted))
 
 
 def _search(m: Measurer, budget: Budget, limit: int, prior: list | None = None) -> TuneResult:
