@@ -118,6 +118,7 @@ nav:
       - Differential soak: benchmarks/soak.md
       - "Hardening: after a 504, refusals, the fuzzer": benchmarks/hardening.md
       - "A frame's calls between modules (call_trace)": benchmarks/call_trace.md
+      - Shadow maps, per light: benchmarks/shadows.md
   - Reference:
       - Python API: reference/api.md
       - batch: reference/batch.md

@@ -60,7 +60,7 @@ def test_every_scene_has_a_caption_and_a_formula():
     _, groups = load()
     assert len(groups) >= 13
     for g in groups:
-        assert g.entries and g.title and len(g.caption) > 40, g.id
+        assert (g.entries or g.figures) and g.title and len(g.caption) > 40, g.id
         assert re.search(r"[=·²^]", g.caption), f"{g.id}: caption states no formula"
 
 
@@ -69,7 +69,10 @@ def test_index_html_is_offline(gallery):
     page = (out / "index.html").read_text()
     assert not re.search(r"(src|href)\s*=\s*\"(https?:)?//", page), "external resource"
     assert "<link" not in page and "@import" not in page and "url(" not in page
-    assert page.count("<img ") == len(results)
+    figures = [f for g in load()[1] for f in g.figures]  # the physical reference's, shipped
+    assert len(figures) == 3 and page.count("<img ") == len(results) + len(figures)
+    for f in figures:
+        assert f'src="{Path(f.file).name}"' in page and (out / Path(f.file).name).is_file()
     for r in results:
         assert f'src="{r.png.name}"' in page and r.png.is_file()
         assert "RMSE" in page and r.entry.label in page.replace("&#x27;", "'")
@@ -81,7 +84,7 @@ def test_images_load_in_chromium(gallery, tmp_path):
     dom = run_chromium(["--dump-dom", "--virtual-time-budget=5000", url], tmp_path / "p1")
     status = re.search(r'<pre id="status">([^<]*)</pre>', dom.stdout)
     assert status, f"no status in the DOM (rc {dom.returncode}): {dom.stderr[-2000:]}"
-    n = len(results)
+    n = len(results) + sum(len(g.figures) for g in load()[1])
     assert status.group(1) == f"loaded {n}/{n}"
 
     shot = tmp_path / "screenshot.png"
@@ -95,9 +98,11 @@ def test_images_load_in_chromium(gallery, tmp_path):
 
 
 def test_no_image_is_blank(gallery):
-    for r in gallery[1]:
-        rgb = np.asarray(Image.open(r.png).convert("RGB"), float)
-        assert rgb.std() > BLANK_STD, f"{r.entry.name}: blank (std {rgb.std():.2f})"
+    pngs = [(r.entry.name, r.png) for r in gallery[1]]
+    pngs += [(f.file, gallery[0] / Path(f.file).name) for g in load()[1] for f in g.figures]
+    for name, png in pngs:
+        rgb = np.asarray(Image.open(png).convert("RGB"), float)
+        assert rgb.std() > BLANK_STD, f"{name}: blank (std {rgb.std():.2f})"
 
 
 def test_matches_goldens(gallery, golden):

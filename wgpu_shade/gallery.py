@@ -50,11 +50,22 @@ class Entry:
 
 
 @dataclass(frozen=True)
+class Figure:
+    """A pre-rendered image of a group (the physical reference's figures: Mitsuba takes
+    minutes and the truth extra, so ``docs/gen/truth_figures.py --write`` renders them once and
+    they are shipped beside the scenes): its file, relative to the gallery folder, and label."""
+
+    file: str
+    label: str
+
+
+@dataclass(frozen=True)
 class Group:
     id: str
     title: str
     caption: str
     entries: tuple[Entry, ...]
+    figures: tuple[Figure, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -92,8 +103,9 @@ def load(directory: Path = GALLERY_DIR) -> tuple[str, list[Group]]:
     groups = []
     for g in manifest["groups"]:
         entries = tuple(Entry(g["id"], s.get("name", Path(s["file"]).stem), s["label"],
-                              _scene(directory, s)) for s in g["scenes"])
-        groups.append(Group(g["id"], g["title"], g["caption"], entries))
+                              _scene(directory, s)) for s in g.get("scenes", []))
+        figures = tuple(Figure(f["file"], f["label"]) for f in g.get("figures", []))
+        groups.append(Group(g["id"], g["title"], g["caption"], entries, figures))
     return manifest["title"], groups
 
 
@@ -163,6 +175,8 @@ def render_gallery(out_dir: Path, size: int | None = None, renderer: Renderer | 
         png = img.save(out_dir / f"{e.name}.png")
         results.append(Result(e, png, img.width, img.height, settings_of(scene), gpu_ms, ref_ms,
                               mx, rmse, over))
+    for f in (f for g in groups for f in g.figures):  # shipped as rendered: copied
+        (out_dir / Path(f.file).name).write_bytes((directory / f.file).read_bytes())
     (out_dir / "index.html").write_text(index_html(title, groups, results))
     return results
 
@@ -206,12 +220,22 @@ def _figure(r: Result) -> str:
             f"</figcaption></figure>")
 
 
+def _prerendered(f: Figure) -> str:
+    e = html.escape
+    name = Path(f.file).name
+    return (f'<figure id="{e(Path(name).stem)}"><img src="{e(name)}" alt="{e(f.label)}">'
+            f"<figcaption><b>{e(f.label)}</b>Mitsuba 3 (the physical reference), rendered by "
+            f"<code>docs/gen/truth_figures.py --write</code>, not by the gallery"
+            f"</figcaption></figure>")
+
+
 def index_html(title: str, groups: list[Group], results: list[Result]) -> str:
     """An offline page: each group's caption over a grid of its images."""
     by_name = {r.entry.name: r for r in results}
     parts = []
     for g in groups:
-        figs = "\n".join(_figure(by_name[en.name]) for en in g.entries if en.name in by_name)
+        figs = "\n".join([*(_figure(by_name[en.name]) for en in g.entries if en.name in by_name),
+                          *(_prerendered(f) for f in g.figures)])
         parts.append(f'<section id="{html.escape(g.id)}"><h2>{html.escape(g.title)}</h2>'
                      f'<p class="caption">{html.escape(g.caption)}</p>'
                      f'<div class="grid">\n{figs}\n</div></section>')

@@ -82,7 +82,7 @@ STAGING = {("Camera", f) for f in ("eye", "center", "up", "fovy", "near", "far")
 def frequent(ms: dict) -> set[tuple[str, str]]:
     """Fields that most gallery scenes set (the materials' colours, the global ambient, ...):
     a group's own idea is in the fields few other scenes set."""
-    scenes = [s for g in manifest()["groups"] for s in g["scenes"]]
+    scenes = [s for g in manifest()["groups"] for s in g.get("scenes", [])]
     counts: dict[tuple[str, str], int] = {}
     for s in scenes:
         for k in schema_doc.fields_used(scene_json(s), ms=ms):
@@ -93,7 +93,7 @@ def frequent(ms: dict) -> set[tuple[str, str]]:
 def group_markdown(group: dict, ms: dict, common: set) -> str:
     lines = [f"## {group['title']} {{#{group['id']}}}", "", group["caption"], ""]
     used: dict[tuple[str, str], None] = {}
-    for s in group["scenes"]:
+    for s in group.get("scenes", []):
         used.update(dict.fromkeys(schema_doc.fields_used(scene_json(s), ms=ms)))
     # the containers (Scene.lights, Scene.render, ...) say little: list the fields in them
     leaves = [k for k in used if k[0] != "Scene"]
@@ -105,12 +105,16 @@ def group_markdown(group: dict, ms: dict, common: set) -> str:
     if rest:
         lines += ["*Also set (as in most figures):* " + ", ".join(_link(*k) for k in rest), ""]
     figs = []
-    for s in group["scenes"]:
+    for s in group.get("scenes", []):
         n = name_of(s)
         figs.append(f'<figure markdown="span">\n![{s["label"]}](gallery/{n}.png)\n'
                     f'<figcaption>{s["label"]}</figcaption>\n</figure>')
+    for f in group.get("figures", []):  # pre-rendered (docs/gen/figures.py copies them)
+        name = Path(f["file"]).name
+        figs.append(f'<figure markdown="span">\n![{f["label"]}](figures/{name})\n'
+                    f'<figcaption>{f["label"]} (Mitsuba 3, pre-rendered)</figcaption>\n</figure>')
     lines += ['<div class="gallery" markdown>', *figs, "</div>", ""]
-    for s in group["scenes"]:
+    for s in group.get("scenes", []):
         text = json.dumps(scene_json(s), indent=1, ensure_ascii=False)
         lines += [f'??? example "{name_of(s)}: `examples/gallery/{s["file"]}`'
                   f'{" with " + json.dumps(s["render"]) if "render" in s else ""}"', "",
@@ -125,7 +129,7 @@ def lecture_markdown() -> str:
 
 
 def figure_names() -> list[str]:
-    return [name_of(s) for g in manifest()["groups"] for s in g["scenes"]]
+    return [name_of(s) for g in manifest()["groups"] for s in g.get("scenes", [])]
 
 
 def main(argv: list[str]) -> int:

@@ -7,7 +7,7 @@
 - ``truth_brdf_lobes.png``: the normalised Phong and Blinn lobes against GGX with Schlick's
   Fresnel and Smith's shadowing, as polar plots in the plane of incidence.
 
-    python docs/gen/truth_figures.py --write   # writes docs/figures/truth_*.png, prints numbers
+    python docs/gen/truth_figures.py --write   # writes examples/gallery/figures/truth_*.png
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
-FIGURES = ROOT / "docs" / "figures"
+FIGURES = ROOT / "examples" / "gallery" / "figures"  # shipped with the gallery; the docs copy them
 SIZE = 128
 LEFT, RIGHT, TOP = slice(int(SIZE * 0.1), int(SIZE * 0.28)), slice(int(SIZE * 0.72),
                                                                   int(SIZE * 0.9)), slice(3, 12)

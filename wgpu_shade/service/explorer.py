@@ -97,7 +97,7 @@ def figures_doc() -> dict[str, Any]:
     """The gallery's figures and the schema's defaults (what a field left out means)."""
     manifest = json.loads((GALLERY_DIR / "gallery.json").read_text())
     files_dir = (GALLERY_DIR / ".." / "meshes").resolve()
-    figs = [_figure(g, e, files_dir) for g in manifest["groups"] for e in g["scenes"]]
+    figs = [_figure(g, e, files_dir) for g in manifest["groups"] for e in g.get("scenes", [])]
     dump = lambda m: m.model_dump(mode="json")  # noqa: E731
     return {"title": manifest["title"], "figures": figs,
             "defaults": {"material": dump(Material()), "light": dump(Light()),
