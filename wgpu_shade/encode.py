@@ -58,6 +58,12 @@ class Format:
     picks: tuple[str, ...] = ()  # the name endings that choose it when no format is named
     needs: frozenset[str] = frozenset()  # what a render must also return: "hdr", "depth"
     served: bool = True  # offered by the service (and so the client)
+    bytes_per_pixel: float = 20.0  # the encoded file at most (uncompressed; a batch's budget)
+
+    def max_bytes(self, width: int, height: int) -> int:
+        """What a file of this format of a ``width`` x ``height`` image takes at most (the
+        batch driver's in-flight budget counts it before the item is rendered)."""
+        return int(width * height * self.bytes_per_pixel) + HEADER_BYTES
 
     @property
     def suffix(self) -> str:
@@ -67,6 +73,7 @@ class Format:
 # THE registry: name -> Format, in the order every listing shows (filled at the end of this
 # module).  Change it through register_format / unregister_format.
 FORMATS: dict[str, Format] = {}
+HEADER_BYTES = 1 << 16  # headers, metadata and a compressor's worst case over the raw pixels
 JPEG_QUALITY = 90
 
 
@@ -80,18 +87,21 @@ def _allowed() -> str:
 
 def register_format(name: str, suffixes: tuple[str, ...], media_type: str, doc: str,
                     encoder: Encoder, decoder: Decoder, *, picks: tuple[str, ...] | None = None,
-                    needs: frozenset[str] | set[str] = frozenset(), served: bool = True) -> Format:
+                    needs: frozenset[str] | set[str] = frozenset(), served: bool = True,
+                    bytes_per_pixel: float = 20.0) -> Format:
     """Adds an output format to :data:`FORMATS`: every front end offers it from then on (the
     service and the CLI's parser: those made afterwards).  ``picks``: the name endings that choose
     it when no format is named (default: its ``suffixes``; where two formats pick one, the first
-    registered wins, so ``.png`` stays png's)."""
+    registered wins, so ``.png`` stays png's); ``bytes_per_pixel``: what its file takes a pixel
+    at most."""
     if name in FORMATS:
         raise ValueError(f"format {name!r} is registered already")
     ends = (*suffixes, *(picks or ()))
     if not suffixes or not all(e.startswith(".") and e == e.lower() for e in ends):
         raise ValueError(f"format {name!r}: suffixes are lower-case and start with a dot")
     fmt = Format(name, tuple(suffixes), media_type, doc, encoder, decoder,
-                 tuple(suffixes if picks is None else picks), frozenset(needs), served)
+                 tuple(suffixes if picks is None else picks), frozenset(needs), served,
+                 bytes_per_pixel)
     FORMATS[name] = fmt
     return fmt
 
@@ -373,29 +383,32 @@ def _read_npy(content: bytes, field: str) -> dict[str, np.ndarray]:
 
 # the built-in formats, in the order every listing shows them
 _NPY = "application/x-npy"
-register_format("png", (".png",), "image/png", "8-bit RGBA", _png8, _read_pillow)
+register_format("png", (".png",), "image/png", "8-bit RGBA", _png8, _read_pillow,
+                bytes_per_pixel=4)
 register_format("png16", (".png",), "image/png", "16-bit RGBA from the float colour", _png16,
-                _read_png16, picks=(), needs={"hdr"})
+                _read_png16, picks=(), needs={"hdr"}, bytes_per_pixel=8)
 register_format("hdr", (".npy",), _NPY, "float32 RGBA .npy, linear, unclamped", _npy_of("hdr"),
-                partial(_read_npy, field="hdr"), needs={"hdr"})
+                partial(_read_npy, field="hdr"), needs={"hdr"}, bytes_per_pixel=16)
 register_format("depth", (".npy",), _NPY, "float32 .npy, window depth in [0, 1]",
                 _npy_of("depth"), partial(_read_npy, field="depth"), picks=(".depth.npy",),
-                needs={"depth"})
+                needs={"depth"}, bytes_per_pixel=4)
 # what a .npy name means for an image without the float colour (format_for); not served
 register_format("rgba8", (".npy",), _NPY, "uint8 RGBA .npy, the 8-bit colour",
                 lambda img, fmt, output, level: npy(img.color),
-                partial(_read_npy, field="rgba8"), picks=(), served=False)
+                partial(_read_npy, field="rgba8"), picks=(), served=False, bytes_per_pixel=4)
 register_format("eye_depth", (".npy",), _NPY, "float32 .npy, linear eye-space depth (distance "
                 "in front of the camera, scene units; inf where nothing was drawn)", _eye_depth,
                 partial(_read_npy, field="eye_depth"), picks=(".eye_depth.npy",),
-                needs={"depth"})
+                needs={"depth"}, bytes_per_pixel=4)
 register_format("exr", (".exr",), "image/x-exr", "OpenEXR, linear RGBA half floats, unclamped "
                 "(+ Z: eye-space depth, float, when depth was rendered)",
-                lambda img, fmt, output, level: exr(img, fmt), _read_exr, needs={"hdr"})
+                lambda img, fmt, output, level: exr(img, fmt), _read_exr, needs={"hdr"},
+                bytes_per_pixel=12)  # half RGBA, float Z
 register_format("exr32", (".exr",), "image/x-exr", "OpenEXR as exr, RGBA in 32-bit floats",
                 lambda img, fmt, output, level: exr(img, fmt), _read_exr, picks=(),
-                needs={"hdr"})
+                needs={"hdr"}, bytes_per_pixel=20)
 register_format("jpeg", (".jpg", ".jpeg"), "image/jpeg", "8-bit RGB JPEG (quality 90), alpha "
-                "composited over the background: previews", _preview, _read_pillow)
+                "composited over the background: previews", _preview, _read_pillow,
+                bytes_per_pixel=3)
 register_format("webp", (".webp",), "image/webp", "8-bit RGB WebP (lossless), alpha composited "
-                "over the background: previews", _preview, _read_pillow)
+                "over the background: previews", _preview, _read_pillow, bytes_per_pixel=4)

@@ -38,6 +38,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--in-flight", type=int, default=d.in_flight_per_worker, metavar="N",
                    help="ray: scenes queued on one actor (default "
                         f"{d.in_flight_per_worker})")
+    p.add_argument("--max-in-flight-mb", type=float, default=d.max_in_flight_bytes / 2**20,
+                   metavar="MB", help="what the scenes sent and not yet written may hold "
+                   "together: their inline meshes and their files at most (default "
+                   f"{d.max_in_flight_bytes // 2**20})")
     p.add_argument("--tune", metavar="BUDGET", help="first choose the cheapest settings within "
                    "BUDGET (max-rmse=R, max-error=LSB, max-flip=F, time-budget-ms=MS; "
                    "comma-separated) on the first scene, then render every scene with them "
@@ -54,7 +58,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     try:
         limits = Limits(item_timeout_s=args.timeout, max_attempts=args.max_attempts,
-                        in_flight_per_worker=args.in_flight)
+                        in_flight_per_worker=args.in_flight,
+                        max_in_flight_bytes=max(1, int(args.max_in_flight_mb * 2**20)))
         s = batch(args.inputs, args.output, sets=args.sets, format=args.format,
                   executor=args.executor, workers=args.workers, ray_address=args.ray_address,
                   gpus_per_worker=args.gpus_per_worker, limits=limits,
@@ -69,7 +74,8 @@ def main(args: argparse.Namespace) -> int:
     if not args.quiet:
         rate = s.rendered / s.seconds if s.seconds > 0 else 0.0
         print(f"wgpu-shade batch: {s.rendered} rendered, {s.skipped} already done, "
-              f"{s.failed} failed in {s.seconds:.1f} s ({rate:.2f} images/s); "
+              f"{s.failed} failed in {s.seconds:.1f} s ({rate:.2f} images/s; at most "
+              f"{s.max_in_flight} in flight, {s.max_in_flight_bytes / 2**20:.1f} MiB); "
               f"{s.manifest}; contact sheet {s.index}", file=sys.stderr)
         for row in s.rows:
             if row["status"] != "ok":

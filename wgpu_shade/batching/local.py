@@ -15,7 +15,7 @@ from typing import Any
 
 from ..api import NoAdapterError
 from .executor import Limits, Outcome, Retries
-from .work import Task, render_task
+from .work import Task, render_task, task_bytes
 
 DEFAULT_WORKERS = 1  # measured on 2 cores (docs/guides/batch.md): lavapipe already uses both
 MAX_WORKERS = 256
@@ -61,7 +61,7 @@ class LocalExecutor:
             raise ValueError(f"workers: {workers} (allowed range 0..{MAX_WORKERS})")
         self.workers, self.limits, self.adapter = workers, limits or Limits(), adapter
         self.in_flight = max(workers, 1)
-        self.max_seen_in_flight = 0
+        self.max_seen_in_flight = self.max_seen_in_flight_bytes = 0
         self._slots: list[_Slot] = []
         self._start_failures = 0
         self.replaced = 0  # workers that died and were replaced
@@ -76,10 +76,11 @@ class LocalExecutor:
             return
         ctx = multiprocessing.get_context("spawn")
         self._slots = [self._spawn(ctx) for _ in range(self.workers)]
-        queue = Retries(tasks, self.limits.max_attempts)
+        queue = Retries(tasks, self.limits.max_attempts, self.limits.max_in_flight_bytes)
         try:
             yield from self._loop(ctx, queue)
         finally:
+            self.max_seen_in_flight_bytes = queue.max_seen_bytes
             self._stop()
 
     def _inline(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
@@ -88,6 +89,7 @@ class LocalExecutor:
         renderer = Renderer(self.adapter)
         self.max_seen_in_flight = 1
         for task in tasks:
+            self.max_seen_in_flight_bytes = max(self.max_seen_in_flight_bytes, task_bytes(task))
             result = render_task(renderer, task)
             yield Outcome(task, result, 1)
             if result.internal:
@@ -109,7 +111,7 @@ class LocalExecutor:
             if s.conn.closed or not s.process.is_alive():  # died idle: no task lost
                 self._replace(ctx, i, queue)
                 s = self._slots[i]
-            if (task := queue.next()) is not None:
+            if (task := queue.admit()) is not None:
                 s.task = task
                 s.deadline = now + self.limits.hard_deadline_s() + (
                     0 if s.ready else self.limits.worker_start_s)

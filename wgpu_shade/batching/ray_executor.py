@@ -4,8 +4,9 @@
 retry, not an image; the driver sees a retry as a result from another process than the actor
 had when the task was sent (each result names its process), and counts it in the row's
 attempts.  A task Ray gives up on is sent again by the driver, up to ``Limits.max_attempts``.
-Results (the encoded files) come back to the driver, which writes them.  Ray (the ``ray``
-extra) is imported only when a batch uses it."""
+Results (the encoded files) come back to the driver, which writes them; what is sent and not yet
+written is bounded in bytes too (``Limits.max_in_flight_bytes``: the inputs and the files at
+most).  Ray (the ``ray`` extra) is imported only when a batch uses it."""
 
 from __future__ import annotations
 
@@ -76,7 +77,7 @@ class RayExecutor:
         self.address, self.adapter = address, adapter
         self.gpus, self.cpus = gpus_per_worker, cpus_per_worker
         self.in_flight = workers * self.limits.in_flight_per_worker
-        self.max_seen_in_flight = 0
+        self.max_seen_in_flight = self.max_seen_in_flight_bytes = 0
         self.actors: list[Any] = []
         self._pids: list[int] = []  # each actor's process, as its last result named it
         self.driver = worker_id()
@@ -107,10 +108,11 @@ class RayExecutor:
     def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
         ray = import_ray()
         self.start()
-        queue = Retries(tasks, self.limits.max_attempts)
+        queue = Retries(tasks, self.limits.max_attempts, self.limits.max_in_flight_bytes)
         try:
             yield from self._loop(ray, queue)
         finally:
+            self.max_seen_in_flight_bytes = queue.max_seen_bytes
             for a in self.actors:
                 ray.kill(a)
             self.actors = []
@@ -122,7 +124,7 @@ class RayExecutor:
         per = self.limits.in_flight_per_worker
         while True:
             for i, actor in enumerate(self.actors):
-                while load[i] < per and (task := queue.next()) is not None:
+                while load[i] < per and (task := queue.admit()) is not None:
                     deadline = time.monotonic() + self.limits.hard_deadline_s(load[i] + 1)
                     pending[actor.render.remote(task)] = (i, task, deadline, self._pids[i])
                     load[i] += 1

@@ -35,6 +35,7 @@ class Summary:
     failed: int = 0
     seconds: float = 0.0
     max_in_flight: int = 0
+    max_in_flight_bytes: int = 0  # the most the items in flight held at once (work.task_bytes)
     replaced: int = 0
     index: Path | None = None  # OUT_DIR/index.html, the contact sheet
 
@@ -232,5 +233,6 @@ class _Driver:
                               write_animations(self.out_dir, s.rows))
         s.seconds = time.perf_counter() - t0
         s.max_in_flight = executor.max_seen_in_flight
+        s.max_in_flight_bytes = getattr(executor, "max_seen_in_flight_bytes", 0)
         s.replaced = getattr(executor, "replaced", 0)
         return s

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from ..api import RenderTimeout, SceneError
-from ..encode import FormatError, encode
+from ..encode import FORMATS, FormatError, encode
 from ..scene import Scene
 
 if TYPE_CHECKING:
@@ -36,6 +36,18 @@ class Result:
     variant: str | None = None
     worker: str = field(default_factory=lambda: worker_id())
     internal: bool = False  # an unexpected exception: the worker makes a new Renderer
+
+
+_INLINE = ("vertices", "faces", "normals", "colors", "uvs", "polygons")
+
+
+def task_bytes(task: Task) -> int:
+    """What an item holds in flight at most: its inputs sent with the scene (inline mesh
+    arrays) and its encoded file coming back (encode.Format.max_bytes)."""
+    r = task.scene.render
+    inline = sum(getattr(m, k).nbytes for m in task.scene.meshes for k in _INLINE
+                 if getattr(m, k, None) is not None)
+    return inline + FORMATS[task.fmt].max_bytes(r.width, r.height)
 
 
 def worker_id() -> str:
