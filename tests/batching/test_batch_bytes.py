@@ -135,3 +135,47 @@ def test_ray_batch_of_large_files_keeps_the_drivers_peak_rss_bounded(tmp_path):
     written = [r["bytes"] for r in s.rows]
     assert all(16 * MiB <= b <= one for b in written), written  # the estimate holds
     assert grown < budget + one, f"the driver's peak RSS grew {grown / MiB:.0f} MiB"
+
+
+@pytest.mark.ray
+def test_a_lost_node_loses_no_image(tmp_path, renderer):
+    """A two-node cluster (ray.cluster_utils.Cluster: a head of 2 CPUs, a node of 1), one
+    actor on each (spread); the node is removed partway through 60 scenes.  Its actor comes
+    back on the head, its items are retried there, and every image arrives once, byte for
+    byte the local run's; the manifest has 60 ok rows and the exit code is 0."""
+    import ray
+    from ray.cluster_utils import Cluster
+
+    from wgpu_shade.batching.ray_executor import RayExecutor
+
+    from .test_batch import rows, run_in_thread, wait_for
+
+    base = tmp_path / "base.json"
+    base.write_text(json.dumps(scene(2, "phong", 0.5, size=96, lights=4)))
+    sets = ["materials.m.shininess=" + ",".join(str(2 + k) for k in range(60))]
+    local = wgpu_shade.batch(base, tmp_path / "local", sets=sets, executor=LocalExecutor(0))
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2})
+    node = cluster.add_node(num_cpus=1)
+    ray.init(address=cluster.address, include_dashboard=False, log_to_driver=False)
+    try:
+        ex = RayExecutor(2)
+        ex.start()
+        out = tmp_path / "ray"
+        t, box = run_in_thread(lambda: wgpu_shade.batch(base, out, sets=sets, executor=ex))
+        wait_for(lambda: len(rows(out)) >= 10, 240, "ten rows")
+        cluster.remove_node(node)  # the node and its actor's process, mid-batch
+        t.join(600)
+        assert not t.is_alive(), "the batch did not finish after the node was lost"
+    finally:
+        ray.shutdown()
+        cluster.shutdown()
+    s = box["result"]
+    assert s.exit_code == 0 and s.rendered == 60, [r["error"] for r in s.rows if r["error"]]
+    got = rows(out)
+    assert len(got) == 60 and all(r["status"] == "ok" for r in got.values())
+    assert {r["name"]: r["sha256"] for r in s.rows} == {r["name"]: r["sha256"]
+                                                        for r in local.rows}
+    # both actors drew, and the lost one came back as a new process (a third worker id);
+    # what it held when the node went was drawn again
+    assert len({r["worker"] for r in s.rows}) >= 3, {r["worker"] for r in s.rows}
+    assert any(r["attempts"] > 1 for r in s.rows)

@@ -94,7 +94,9 @@ class RayExecutor:
         ray = connect(self.address, None)
         cls = ray.remote(max_restarts=MAX_RESTARTS,
                          max_task_retries=self.limits.max_attempts - 1)(RenderActor)
-        self.actors = [cls.options(num_cpus=self.cpus, num_gpus=self.gpus).remote(self.adapter)
+        # spread over the nodes: a device a node first, and a lost node takes the fewest
+        self.actors = [cls.options(num_cpus=self.cpus, num_gpus=self.gpus,
+                                   scheduling_strategy="SPREAD").remote(self.adapter)
                        for _ in range(self.workers)]
         try:
             self._pids = ray.get([a.pid.remote() for a in self.actors],
