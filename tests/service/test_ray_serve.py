@@ -91,3 +91,31 @@ def test_same_limits_and_errors(served):
         assert r.status_code == 422 and r.json()["error"] == "invalid_scene"
         assert "render.shading" in r.json()["detail"]
         assert client.get("/nowhere").json()["error"] == "not_found"
+
+
+def _sample(text: str, name: str) -> float:
+    from prometheus_client.parser import text_string_to_metric_families
+
+    for fam in text_string_to_metric_families(text):
+        for s in fam.samples:
+            labels = ",".join(f'{k}="{v}"' for k, v in s.labels.items())
+            if name in (s.name, f"{s.name}{{{labels}}}"):
+                return s.value
+    raise AssertionError(f"{name} not in /metrics")
+
+
+def test_metrics_add_up_across_the_replicas(served):
+    """The endpoint a Prometheus server scrapes, /metrics on Serve's proxy: whichever replica
+    answers, it reads every replica's counts added up (immediately: each reply's counts reach
+    the hub before the reply does, so no export interval is waited for)."""
+    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(2) as pool:
+        base = _sample(client.get("/metrics").text, "wgpu_shade_renders_total")
+        scenes = [scene(4 + 8 * i, "phong", 0.5) for i in range(8)]
+        codes = [r.status_code for r in pool.map(lambda s: client.post("/render", json=s),
+                                                 scenes)]
+        reads = [client.get("/metrics").text for _ in range(6)]
+    assert codes == [200] * 8, codes
+    assert [_sample(t, "wgpu_shade_renders_total") for t in reads] == [base + 8] * 6
+    assert all(_sample(t, 'wgpu_shade_replicas{state="live"}') == 2 for t in reads)
+    counts = [_sample(t, "wgpu_shade_request_seconds_count") for t in reads]
+    assert len(set(counts)) == 1 and counts[0] >= 8  # histograms add up too

@@ -3,13 +3,17 @@ app's lifespan, behind the bearer-token check when the app has a token (``auth``
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import logging
 import os
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .auth import HOSTS_ENV, TOKEN_ENV
 from .config import ServiceConfig
+
+log = logging.getLogger("wgpu_shade.service")
 
 if TYPE_CHECKING:
     from fastapi import FastAPI
@@ -38,11 +42,23 @@ def _check_trimesh() -> None:
 _FROM_ENV = object()
 
 
+HEARTBEAT_S = 5.0  # Ray Serve: a replica's registry to the hub at least this often
+
+
+async def _heartbeat(metrics) -> None:
+    while True:
+        await asyncio.sleep(HEARTBEAT_S)
+        try:
+            await metrics.publish()
+        except Exception:  # noqa: BLE001 - the hub gone (the app shutting down): keep serving
+            log.warning("metrics hub unreachable", exc_info=True)
+
+
 def create_app(config: ServiceConfig | None = None,
                renderer_factory: Callable[[], Renderer] | None = None,
                token: str | None = _FROM_ENV,  # type: ignore[assignment]
                allowed_hosts: tuple[str, ...] | None = _FROM_ENV,  # type: ignore[assignment]
-               ) -> FastAPI:
+               metrics_hub: Any = None) -> FastAPI:
     """The service as an ASGI app; ``uvicorn --factory wgpu_shade.service:create_app`` makes one
     per worker process from the environment.  ``renderer_factory`` is called on the device
     thread (tests pass one that fails on purpose).  With a ``token`` (by default
@@ -51,7 +67,9 @@ def create_app(config: ServiceConfig | None = None,
     the token from it (:func:`.auth.required_token`).  Without a token the app refuses what a
     page of another site could send (:func:`.auth.refusal`), and, with ``allowed_hosts`` (by
     default ``WGPU_SHADE_ALLOWED_HOSTS``, comma-separated; serve sets the loopback names when
-    it binds to loopback), a Host header not among them (DNS rebinding)."""
+    it binds to loopback), a Host header not among them (DNS rebinding).  ``metrics_hub``
+    (Ray Serve: ray_serve.HubClient) adds every replica's metrics up: each reply's counts go to
+    it before the reply does, and a heartbeat keeps this replica's gauges live."""
     from fastapi import FastAPI
     from starlette.concurrency import run_in_threadpool
 
@@ -71,6 +89,7 @@ def create_app(config: ServiceConfig | None = None,
         names = os.environ.get(HOSTS_ENV, "")
         allowed_hosts = tuple(n.strip().lower() for n in names.split(",") if n.strip()) or None
     metrics = Metrics()
+    metrics.hub = metrics_hub
     worker = RenderWorker(renderer_factory or _default_factory(cfg), cfg.queue_size, metrics,
                           cfg.render_chunk_s)
     metrics.watch_caches(lambda: worker.renderer)
@@ -78,9 +97,12 @@ def create_app(config: ServiceConfig | None = None,
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
         worker.start()
+        beat = None if metrics_hub is None else asyncio.create_task(_heartbeat(metrics))
         try:
             yield
         finally:
+            if beat is not None:
+                beat.cancel()
             await run_in_threadpool(worker.stop)
             metrics.close()
 
@@ -91,6 +113,14 @@ def create_app(config: ServiceConfig | None = None,
     app.state.token = token
     add_routes(app)
     add_explorer(app)  # the page at /, /figures, /reference
+    if metrics_hub is not None:
+        @app.middleware("http")
+        async def publish(request, call_next):  # the reply's counts first, then the reply
+            response = await call_next(request)
+            if request.url.path != "/metrics":
+                await metrics.publish()
+            return response
+
     if token is not None:
         def refused(path: str) -> None:
             if path == "/render":

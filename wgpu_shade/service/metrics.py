@@ -70,6 +70,10 @@ class Metrics:
                                   "worker process's; 0: entries only).", ["cache"],
                                   registry=own, multiprocess_mode="livemax")
         self._renderer: Callable[[], Any] = lambda: None
+        # Ray Serve: where every replica's registry is added up (ray_serve.HubClient); None
+        # elsewhere.  Then /metrics is the hub's sum and each request's counts are pushed to
+        # it before its reply goes out.
+        self.hub: Any = None
 
     # -- the caches' sizes, refreshed on each request and scrape
     def watch_caches(self, renderer: Callable[[], Any]) -> None:
@@ -109,12 +113,67 @@ class Metrics:
         self.failures.labels(kind=kind).inc()
         self.refresh_caches()
 
-    def text(self) -> bytes:
-        """The Prometheus text format (0.0.4), of every worker process when shared."""
+    def own_text(self) -> bytes:
+        """This process's registry as Prometheus text (of every worker process when shared)."""
         self.refresh_caches()
         return generate_latest(self.registry)
+
+    def text(self) -> bytes:
+        """The Prometheus text format (0.0.4): this process's (every worker process's when
+        shared), or under Ray Serve every replica's, added up by the hub (a blocking call)."""
+        return self.own_text() if self.hub is None else self.hub.merged()
+
+    async def publish(self) -> None:
+        """Under Ray Serve: this replica's registry to the hub (awaited, so a scrape after a
+        reply counts it)."""
+        if self.hub is not None:
+            await self.hub.push(self.own_text())
 
     def close(self) -> None:
         """This worker is exiting: its live gauges no longer count."""
         if self.shared:
             mp.mark_process_dead(os.getpid())
+
+
+# -- Ray Serve: every replica's registry, added up (the hub: service/ray_serve.py) ---------------
+# gauges combined as the multiprocess mode combines them; counters, histograms and the rest summed
+_GAUGE_MODES = {f"{P}_device_ready": min, f"{P}_cache_budget_bytes": max}
+
+
+def merge_exposition(snapshots: list[tuple[bytes, bool]]) -> bytes:
+    """One Prometheus text (0.0.4) from several registries' texts: each ``(text, live)``.
+    Counters, histograms and summaries are summed over every snapshot (a replica that is gone
+    keeps what it counted); gauges over the live ones only, summed, but ``device_ready`` the
+    least and ``cache_budget_bytes`` the largest; ``*_created`` times the earliest."""
+    from prometheus_client.parser import text_string_to_metric_families
+
+    families: dict[str, tuple[str, str]] = {}  # name -> (type, help), in first-seen order
+    values: dict[tuple, list[float]] = {}  # (family, sample name, labels) -> values
+    for text, live in snapshots:
+        for fam in text_string_to_metric_families(text.decode()):
+            families.setdefault(fam.name, (fam.type, fam.documentation))
+            if fam.type == "gauge" and not live:
+                continue
+            for s in fam.samples:
+                key = (fam.name, s.name, tuple(sorted(s.labels.items())))
+                values.setdefault(key, []).append(s.value)
+    out = []
+    for name, (kind, doc) in families.items():
+        out.append(f"# HELP {name} {_escape(doc)}\n# TYPE {name} {kind}\n")
+        for (fam, sample, labels), vs in values.items():
+            if fam != name:
+                continue
+            combine = (min if sample.endswith("_created") else
+                       _GAUGE_MODES.get(name, sum) if kind == "gauge" else sum)
+            lab = ",".join(f'{k}="{_escape(v)}"' for k, v in labels)
+            out.append(f"{sample}{{{lab}}} {_number(combine(vs))}\n" if lab
+                       else f"{sample} {_number(combine(vs))}\n")
+    return "".join(out).encode()
+
+
+def _escape(text: str) -> str:
+    return text.replace("\\", r"\\").replace("\n", r"\n").replace('"', r"\"")
+
+
+def _number(v: float) -> str:
+    return repr(float(v)) if v != int(v) or abs(v) >= 1e16 else f"{int(v)}.0"

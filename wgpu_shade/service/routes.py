@@ -225,8 +225,10 @@ async def readyz(request: Request) -> JSONResponse:
 
 
 async def prometheus(request: Request) -> PlainTextResponse:
-    """Prometheus text format: renders, failures by kind, queue depth, latency."""
-    return PlainTextResponse(_state(request).metrics.text(), media_type=MEDIA_TYPE)
+    """Prometheus text format: renders, failures by kind, queue depth, latency (under Ray
+    Serve: every replica's, added up)."""
+    text = await run_in_threadpool(_state(request).metrics.text)
+    return PlainTextResponse(text, media_type=MEDIA_TYPE)
 
 
 async def api_error(request: Request, e: ApiError) -> JSONResponse:
