@@ -119,3 +119,39 @@ def test_metrics_add_up_across_the_replicas(served):
     assert all(_sample(t, 'wgpu_shade_replicas{state="live"}') == 2 for t in reads)
     counts = [_sample(t, "wgpu_shade_request_seconds_count") for t in reads]
     assert len(set(counts)) == 1 and counts[0] >= 8  # histograms add up too
+
+
+def _replica_pids() -> list[int]:
+    """The Serve replicas' processes (Ray names them ``ray::ServeReplica:...``)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if cmd.startswith(b"ray::ServeReplica:wgpu-shade"):
+                pids.append(int(d.name))
+    return pids
+
+
+def test_a_lost_replica_costs_a_clean_answer_and_the_other_serves_on(served):
+    """One replica's process SIGKILLed while requests are in flight: each of them gets an
+    answer (an image, or the proxy's 5xx) within its timeout, never a hang; the requests
+    after it are served (by the other replica, and by the one Serve starts again).  Runs last
+    in the module: the deployment is one replica short for a while."""
+    pids = _replica_pids()
+    assert len(pids) == 2, pids
+    slow = scene(4, "phong", 0.5)
+    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(6) as pool:
+        futures = [pool.submit(client.post, "/render", json=slow) for _ in range(6)]
+        time.sleep(0.3)
+        os.kill(pids[0], signal.SIGKILL)
+        replies = [f.result(timeout=150) for f in futures]  # an answer each, no hang
+        after = [client.post("/render", json=slow).status_code for _ in range(4)]
+    codes = [r.status_code for r in replies]
+    # (what the lost replica held: Ray Serve's proxy answers 500 for it, its own body; a
+    # request that had not reached it goes to the other)
+    assert all(c in (200, 500, 502, 503) for c in codes), codes
+    assert codes.count(200) >= 1, codes
+    assert after == [200] * 4, after
