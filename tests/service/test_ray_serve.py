@@ -91,3 +91,67 @@ def test_same_limits_and_errors(served):
         assert r.status_code == 422 and r.json()["error"] == "invalid_scene"
         assert "render.shading" in r.json()["detail"]
         assert client.get("/nowhere").json()["error"] == "not_found"
+
+
+def _sample(text: str, name: str) -> float:
+    from prometheus_client.parser import text_string_to_metric_families
+
+    for fam in text_string_to_metric_families(text):
+        for s in fam.samples:
+            labels = ",".join(f'{k}="{v}"' for k, v in s.labels.items())
+            if name in (s.name, f"{s.name}{{{labels}}}"):
+                return s.value
+    raise AssertionError(f"{name} not in /metrics")
+
+
+def test_metrics_add_up_across_the_replicas(served):
+    """The endpoint a Prometheus server scrapes, /metrics on Serve's proxy: whichever replica
+    answers, it reads every replica's counts added up (immediately: each reply's counts reach
+    the hub before the reply does, so no export interval is waited for)."""
+    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(2) as pool:
+        base = _sample(client.get("/metrics").text, "wgpu_shade_renders_total")
+        scenes = [scene(4 + 8 * i, "phong", 0.5) for i in range(8)]
+        codes = [r.status_code for r in pool.map(lambda s: client.post("/render", json=s),
+                                                 scenes)]
+        reads = [client.get("/metrics").text for _ in range(6)]
+    assert codes == [200] * 8, codes
+    assert [_sample(t, "wgpu_shade_renders_total") for t in reads] == [base + 8] * 6
+    assert all(_sample(t, 'wgpu_shade_replicas{state="live"}') == 2 for t in reads)
+    counts = [_sample(t, "wgpu_shade_request_seconds_count") for t in reads]
+    assert len(set(counts)) == 1 and counts[0] >= 8  # histograms add up too
+
+
+def _replica_pids() -> list[int]:
+    """The Serve replicas' processes (Ray names them ``ray::ServeReplica:...``)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if cmd.startswith(b"ray::ServeReplica:wgpu-shade"):
+                pids.append(int(d.name))
+    return pids
+
+
+def test_a_lost_replica_costs_a_clean_answer_and_the_other_serves_on(served):
+    """One replica's process SIGKILLed while requests are in flight: each of them gets an
+    answer (an image, or the proxy's 5xx) within its timeout, never a hang; the requests
+    after it are served (by the other replica, and by the one Serve starts again).  Runs last
+    in the module: the deployment is one replica short for a while."""
+    pids = _replica_pids()
+    assert len(pids) == 2, pids
+    slow = scene(4, "phong", 0.5)
+    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(6) as pool:
+        futures = [pool.submit(client.post, "/render", json=slow) for _ in range(6)]
+        time.sleep(0.3)
+        os.kill(pids[0], signal.SIGKILL)
+        replies = [f.result(timeout=150) for f in futures]  # an answer each, no hang
+        after = [client.post("/render", json=slow).status_code for _ in range(4)]
+    codes = [r.status_code for r in replies]
+    # (what the lost replica held: Ray Serve's proxy answers 500 for it, its own body; a
+    # request that had not reached it goes to the other)
+    assert all(c in (200, 500, 502, 503) for c in codes), codes
+    assert codes.count(200) >= 1, codes
+    assert after == [200] * 4, after
