@@ -285,7 +285,8 @@ def test_figures_lists_the_gallery_and_serves_only_its_files(server):
     with server.client() as c:
         doc = c.get("/figures").json()
         gallery = json.loads((GALLERY_DIR / "gallery.json").read_text())
-        assert len(doc["figures"]) == sum(len(g["scenes"]) for g in gallery["groups"])
+        # (the explorer's figures are scenes: the pre-rendered Mitsuba figures are not)
+        assert len(doc["figures"]) == sum(len(g.get("scenes", [])) for g in gallery["groups"])
         for f in doc["figures"]:
             Scene.parse({k: v for k, v in f["scene"].items()})  # plain names parse
             for name in f["files"]:
