@@ -113,6 +113,7 @@ nav:
       - Many meshes: benchmarks/meshes.md
       - The tuner: benchmarks/tune.md
       - Batch throughput: benchmarks/batch.md
+      - "Batch on Ray: 1 to 4 actors": benchmarks/batch_actors.md
       - Spectral colour: benchmarks/spectral.md
       - Service throughput: benchmarks/service.md
       - Differential soak: benchmarks/soak.md

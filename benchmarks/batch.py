@@ -150,7 +150,10 @@ def main() -> None:
     if any(c.startswith("ray") for c in cases):
         from wgpu_shade.batching.ray_executor import connect
 
-        connect(None, os.cpu_count())  # the cluster, once, outside the timings
+        # the cluster, once, outside the timings; as many logical CPUs as the most actors
+        # asked for (each asks one), so 3 or 4 actors run on 2 cores: oversubscribed, measured
+        most = max(int(c.split()[1].partition("x")[0]) for c in cases if c.startswith("ray"))
+        connect(None, max(os.cpu_count() or 1, most))
     res: dict[str, list[dict]] = {c: [] for c in cases}
     try:
         one("loop", base, tmp / "warm", renderer)  # this process's pipelines compiled
