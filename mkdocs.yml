@@ -120,6 +120,7 @@ nav:
       - "Hardening: after a 504, refusals, the fuzzer": benchmarks/hardening.md
       - "A frame's calls between modules (call_trace)": benchmarks/call_trace.md
       - Shadow maps, per light: benchmarks/shadows.md
+      - "A Renderer's memory: the 600-scene soak": benchmarks/memory_soak.md
   - Reference:
       - Python API: reference/api.md
       - batch: reference/batch.md

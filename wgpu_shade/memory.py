@@ -7,6 +7,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import functools
+import itertools
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
@@ -15,32 +16,101 @@ from typing import Any
 import numpy as np
 
 MiB = 1 << 20
+# a Renderer's device caches together, by default (Renderer(memory_bytes=), the service's and a
+# batch's): with the process's own ~150 MiB (Python, numpy, wgpu-native, lavapipe) a worker's
+# RSS steadies under 512 MiB (benchmarks/memory_soak.py, docs/benchmarks/memory_soak.md)
+RENDERER_MEMORY_BYTES = 240 * MiB
+
+
+class MemoryBudget:
+    """One byte budget over several LruCaches (a Renderer's device caches): one least-recently-
+    used order across them.  When their entries weigh more than ``max_bytes`` together, the
+    entry used longest ago goes, whichever cache holds it; but not an entry used since
+    :meth:`begin_frame` (what the frame in progress draws with) until :meth:`end_frame`."""
+
+    def __init__(self, name: str, max_bytes: int | None) -> None:
+        self.name, self.max_bytes = name, max_bytes
+        self.caches: list[LruCache] = []
+        self._clock = itertools.count(1)
+        self._lock = threading.RLock()
+        self._floor = None  # entries used at or after this tick are the frame's: kept
+        self.evictions = 0
+
+    def track(self, *caches: LruCache) -> None:
+        for c in caches:
+            c.budget = self
+            self.caches.append(c)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(c.nbytes for c in self.caches)
+
+    def tick(self) -> int:
+        return next(self._clock)
+
+    def begin_frame(self) -> None:
+        self._floor = self.tick()
+
+    def end_frame(self) -> None:
+        self._floor = None
+        self.enforce()
+
+    def set_limit(self, max_bytes: int | None) -> None:
+        self.max_bytes = max_bytes
+        self.enforce()
+
+    def enforce(self) -> None:
+        """Evict, oldest use first across the caches, until the budget holds (or only the
+        frame's entries are left)."""
+        if self.max_bytes is None:
+            return
+        with self._lock:
+            while self.nbytes > self.max_bytes:
+                oldest = [(t, c) for c in self.caches
+                          if (t := c.oldest_tick()) is not None
+                          and (self._floor is None or t < self._floor)]
+                if not oldest:
+                    return
+                _, cache = min(oldest, key=lambda tc: tc[0])
+                cache.evict_oldest()
+                self.evictions += 1
+
+    def describe(self) -> dict[str, int | None]:
+        return {"bytes": self.nbytes, "entries": sum(len(c) for c in self.caches),
+                "max_bytes": self.max_bytes, "max_entries": None, "evictions": self.evictions}
 
 
 class LruCache:
     """``max_bytes`` (None: no byte budget) and ``max_entries`` (None: no entry budget) bound
     it; ``sizeof(value)`` is an entry's size in bytes.  ``on_evict(key, value)`` is told of each
     entry that leaves (evicted, replaced by another value or cleared), after the cache let go of
-    it: what was built from a value goes with it.  Thread-safe."""
+    it: what was built from a value goes with it.  A :class:`MemoryBudget` that tracks it bounds
+    it together with other caches.  Thread-safe."""
 
     def __init__(self, name: str, max_bytes: int | None, max_entries: int | None,
                  sizeof: Callable[[Any], int] = lambda v: 0,
                  on_evict: Callable[[Hashable, Any], None] | None = None) -> None:
         self.name, self.sizeof, self.on_evict = name, sizeof, on_evict
         self.max_bytes, self.max_entries = max_bytes, max_entries
-        self._items: OrderedDict = OrderedDict()  # key -> (value, bytes), least recent first
+        # key -> (value, bytes, tick of its last use), least recent first
+        self._items: OrderedDict = OrderedDict()
         self._lock = threading.Lock()
         self.nbytes = 0
         self.evictions = 0
+        self.budget: MemoryBudget | None = None
 
     def __len__(self) -> int:
         return len(self._items)
+
+    def _tick(self) -> int:
+        return 0 if self.budget is None else self.budget.tick()
 
     def get(self, key: Hashable, default: Any = None) -> Any:
         with self._lock:
             hit = self._items.get(key)
             if hit is None:
                 return default
+            self._items[key] = (hit[0], hit[1], self._tick())
             self._items.move_to_end(key)
             return hit[0]
 
@@ -54,15 +124,32 @@ class LruCache:
             if old is not None:
                 self.nbytes -= old[1]
             if self.max_bytes is None or size <= self.max_bytes:  # (else never kept)
-                self._items[key] = (value, size)
+                self._items[key] = (value, size, self._tick())
                 self.nbytes += size
                 gone += self._evict()
         self._gone(gone)
+        if self.budget is not None:
+            self.budget.enforce()
         return value
+
+    def oldest_tick(self) -> int | None:
+        """The last use of the entry used longest ago (None: empty)."""
+        with self._lock:
+            return next((t for _, _, t in self._items.values()), None)
+
+    def evict_oldest(self) -> None:
+        """Evict the entry used longest ago (the budget's call)."""
+        with self._lock:
+            if not self._items:
+                return
+            key, (value, size, _) = self._items.popitem(last=False)
+            self.nbytes -= size
+            self.evictions += 1
+        self._gone([(key, value)])
 
     def values(self) -> list:
         with self._lock:
-            return [v for v, _ in self._items.values()]
+            return [v for v, _, _ in self._items.values()]
 
     def pop(self, key: Hashable) -> Any:
         """Remove ``key``'s entry (on_evict is not told: the caller knows); its value or None."""
@@ -75,7 +162,7 @@ class LruCache:
 
     def clear(self) -> None:
         with self._lock:
-            gone = [(k, v) for k, (v, _) in self._items.items()]
+            gone = [(k, v) for k, (v, _, _) in self._items.items()]
             self._items.clear()
             self.nbytes = 0
         self._gone(gone)
@@ -93,7 +180,7 @@ class LruCache:
     def _evict(self) -> list[tuple[Hashable, Any]]:
         gone = []
         while self._items and self._over():
-            key, (value, size) = self._items.popitem(last=False)
+            key, (value, size, _) = self._items.popitem(last=False)
             self.nbytes -= size
             self.evictions += 1
             gone.append((key, value))

@@ -35,6 +35,10 @@ def test_long_lived_renderer_draws_what_a_fresh_one_draws(profile):
     assert tally.frames >= 0.8 * SAMPLE["renderer"] * D.STEPS_PER_SEGMENT
     assert len(tally.modes) >= 4  # the sample spans modes, not one
     assert tally.reference_checked >= 2, tally
+    memory = draw.__self__.memory  # (the tiny budget evicted, every frame, across caches)
+    if profile == "tiny_memory":
+        assert memory.evictions >= tally.frames, (memory.evictions, tally.frames)
+        assert memory.nbytes <= 3 * (1 << 20)  # what the last frame drew with, no more
 
 
 def _untextured(seg: int) -> list[str]:

@@ -42,6 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    metavar="MB", help="what the scenes sent and not yet written may hold "
                    "together: their inline meshes and their files at most (default "
                    f"{d.max_in_flight_bytes // 2**20})")
+    p.add_argument("--memory-mb", type=float, default=d.memory_bytes / 2**20, metavar="MB",
+                   help="each worker's Renderer: its device caches together (pipelines at "
+                   f"2.5 MiB each; default {d.memory_bytes // 2**20})")
     p.add_argument("--tune", metavar="BUDGET", help="first choose the cheapest settings within "
                    "BUDGET (max-rmse=R, max-error=LSB, max-flip=F, time-budget-ms=MS; "
                    "comma-separated) on the first scene, then render every scene with them "
@@ -59,7 +62,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         limits = Limits(item_timeout_s=args.timeout, max_attempts=args.max_attempts,
                         in_flight_per_worker=args.in_flight,
-                        max_in_flight_bytes=max(1, int(args.max_in_flight_mb * 2**20)))
+                        max_in_flight_bytes=max(1, int(args.max_in_flight_mb * 2**20)),
+                        memory_bytes=max(1, int(args.memory_mb * 2**20)))
         s = batch(args.inputs, args.output, sets=args.sets, format=args.format,
                   executor=args.executor, workers=args.workers, ray_address=args.ray_address,
                   gpus_per_worker=args.gpus_per_worker, limits=limits,

@@ -7,6 +7,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Protocol
 
+from ..memory import RENDERER_MEMORY_BYTES
 from .work import Result, Task, task_bytes
 
 
@@ -19,7 +20,8 @@ class Limits:
     at most workers x this many; ``max_in_flight_bytes``: what the items sent and not yet
     written may hold together (work.task_bytes: their inputs and their files at most), however
     many workers there are (one item goes whatever its size); ``worker_start_s``: a worker's
-    (or actor's) time to make its device."""
+    (or actor's) time to make its device; ``memory_bytes``: each worker's Renderer's device
+    caches together."""
 
     item_timeout_s: float | None = 300.0
     kill_grace_s: float = 30.0
@@ -27,6 +29,7 @@ class Limits:
     in_flight_per_worker: int = 2
     max_in_flight_bytes: int = 1 << 30
     worker_start_s: float = 120.0
+    memory_bytes: int | None = RENDERER_MEMORY_BYTES  # each worker's Renderer's
 
     def __post_init__(self) -> None:
         if self.max_attempts < 1:

@@ -22,12 +22,12 @@ MAX_WORKERS = 256
 MAX_START_FAILURES = 3  # workers in a row that die before their device is ready
 
 
-def _serve(conn: Connection, adapter: str) -> None:
+def _serve(conn: Connection, adapter: str, memory_bytes: int | None = None) -> None:
     """A worker's life: make the device, then render what comes until None (or EOF)."""
     from ..api import Renderer
 
     try:
-        renderer = Renderer(adapter)
+        renderer = Renderer(adapter, memory_bytes=memory_bytes)
     except Exception as e:
         conn.send(("fatal", f"{type(e).__name__}: {e}"))
         return
@@ -42,7 +42,7 @@ def _serve(conn: Connection, adapter: str) -> None:
         result = render_task(renderer, task)
         conn.send(("result", result))
         if result.internal:
-            renderer = Renderer(adapter)
+            renderer = Renderer(adapter, memory_bytes=memory_bytes)
 
 
 @dataclass
@@ -86,18 +86,19 @@ class LocalExecutor:
     def _inline(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
         from ..api import Renderer
 
-        renderer = Renderer(self.adapter)
+        renderer = Renderer(self.adapter, memory_bytes=self.limits.memory_bytes)
         self.max_seen_in_flight = 1
         for task in tasks:
             self.max_seen_in_flight_bytes = max(self.max_seen_in_flight_bytes, task_bytes(task))
             result = render_task(renderer, task)
             yield Outcome(task, result, 1)
             if result.internal:
-                renderer = Renderer(self.adapter)
+                renderer = Renderer(self.adapter, memory_bytes=self.limits.memory_bytes)
 
     def _spawn(self, ctx: Any) -> _Slot:
         mine, theirs = ctx.Pipe()
-        p = ctx.Process(target=_serve, args=(theirs, self.adapter), daemon=True,
+        p = ctx.Process(target=_serve, args=(theirs, self.adapter, self.limits.memory_bytes),
+                        daemon=True,
                         name="wgpu-shade-batch-worker")
         p.start()
         theirs.close()

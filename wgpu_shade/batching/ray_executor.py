@@ -27,11 +27,11 @@ MAX_RESTARTS = 16  # of one actor, by Ray
 class RenderActor:
     """One device in the cluster (made a Ray actor class by :func:`_actor_class`)."""
 
-    def __init__(self, adapter: str = "auto"):
+    def __init__(self, adapter: str = "auto", memory_bytes: int | None = None):
         from ..api import Renderer
 
-        self.adapter = adapter
-        self.renderer = Renderer(adapter)
+        self.adapter, self.memory_bytes = adapter, memory_bytes
+        self.renderer = Renderer(adapter, memory_bytes=memory_bytes)
 
     def pid(self) -> int:
         return os.getpid()
@@ -41,7 +41,7 @@ class RenderActor:
         if result.internal:
             from ..api import Renderer
 
-            self.renderer = Renderer(self.adapter)
+            self.renderer = Renderer(self.adapter, memory_bytes=self.memory_bytes)
         return result
 
 
@@ -96,7 +96,8 @@ class RayExecutor:
                          max_task_retries=self.limits.max_attempts - 1)(RenderActor)
         # spread over the nodes: a device a node first, and a lost node takes the fewest
         self.actors = [cls.options(num_cpus=self.cpus, num_gpus=self.gpus,
-                                   scheduling_strategy="SPREAD").remote(self.adapter)
+                                   scheduling_strategy="SPREAD").remote(
+                                       self.adapter, self.limits.memory_bytes)
                        for _ in range(self.workers)]
         try:
             self._pids = ray.get([a.pid.remote() for a in self.actors],

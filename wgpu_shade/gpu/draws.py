@@ -21,7 +21,12 @@ from .pipelines import (
 from .shaders import ShaderPart
 from .uniforms import Uniforms
 
-MAX_SPECIALIZED_MODULES = 8  # value-specialised modules kept (render.specialize = values)
+MAX_SPECIALIZED_MODULES = 64  # value-specialised modules kept (render.specialize = values)
+# what a compiled pipeline weighs in a Renderer's memory budget: lavapipe's (Mesa 22.3) compiled
+# code, measured as the RSS grown over 30 pipelines at a time (benchmarks/memory_soak.py
+# --kinds): 2.3 MiB each under Phong, Gouraud or value-specialised, 2.75 MiB spectral
+PIPELINE_BYTES = 5 * (1 << 19)  # 2.5 MiB
+SPECIALIZED_MODULE_BYTES = 100_000  # its WGSL and naga's module (its pipelines weigh apart)
 
 
 class Draws:
@@ -62,7 +67,7 @@ class Draws:
                 precision, textured, self.shader_parts, interpolation, src, many_materials,
                 shadowed))
             if values:
-                self.specialized.put(key, module)
+                self.specialized.put(key, module, SPECIALIZED_MODULE_BYTES)
             else:
                 self.modules[key] = module
         return module
@@ -79,7 +84,7 @@ class Draws:
             module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values,
                                       fv.many_materials, fv.shadowed)
             pipe = self.pipelines.put(key, mesh_descriptor(fv, mv, pv, module, layout,
-                                                           instanced), filled)
+                                                           instanced), filled, PIPELINE_BYTES)
         return pipe
 
     def shadow_pipeline(self) -> Pipeline:
@@ -91,7 +96,7 @@ class Draws:
                     code=shaders.shadow_source())
             layout, filled = self.layouts.pipeline((bindings.SHADOW_PASS, bindings.DRAW))
             pipe = self.pipelines.put("shadow", shadow_descriptor(self.shadow_module, layout),
-                                      filled)
+                                      filled, PIPELINE_BYTES)
         return pipe
 
     def composite_pipeline(self, cv: CompositeVariant) -> Pipeline:
@@ -100,7 +105,7 @@ class Draws:
         if pipe is None:
             layout, filled = self.layouts.pipeline((cv.group,))
             pipe = self.pipelines.put(cv, composite_descriptor(cv, self.composite_module,
-                                                               layout), filled)
+                                                               layout), filled, PIPELINE_BYTES)
         return pipe
 
     def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,

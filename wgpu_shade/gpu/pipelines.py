@@ -115,14 +115,16 @@ class PipelineCache:
         hit = self._by_inputs.get(inputs)
         return None if hit is None else hit[1]
 
-    def put(self, inputs: Hashable, desc: dict, filled: tuple[int, ...]) -> Pipeline:
+    def put(self, inputs: Hashable, desc: dict, filled: tuple[int, ...],
+            nbytes: int = 0) -> Pipeline:
         """The pipeline of descriptor ``desc`` (compiled unless an equal descriptor was),
-        kept for ``inputs``."""
+        kept for ``inputs``; ``nbytes``: what it weighs in a memory budget (the driver's
+        compiled code: memory_costs.PIPELINE_BYTES)."""
         key = descriptor_key(desc)
         pipe = self._by_descriptor.get(key)
         if pipe is None:
             pipe = Pipeline(self.device.create_render_pipeline(**desc), filled)
-            self._by_descriptor.put(key, pipe)
+            self._by_descriptor.put(key, pipe, nbytes)
             for uid in gpu_objects(key):
                 self._built_from.setdefault(uid, set()).add(key)
             self.compiled += 1

@@ -34,7 +34,7 @@ from ..assets import Prepared
 from ..assets import cache as asset_caches
 from ..assets.images import TRIM_AFTER_TEXELS
 from ..image import Image
-from ..memory import MiB, trim_heap
+from ..memory import RENDERER_MEMORY_BYTES, MemoryBudget, MiB, trim_heap
 from ..plan import Plan
 from ..scene import Scene
 from . import bindings, device, limits, readback
@@ -69,7 +69,8 @@ class Renderer:
                  max_texels: int | None = None,
                  max_draw_records: int = MAX_DRAW_RECORDS, instancing: bool = True,
                  max_specialized_modules: int = MAX_SPECIALIZED_MODULES,
-                 max_memo_entries: int = MAX_PLANS):
+                 max_memo_entries: int = MAX_PLANS,
+                 memory_bytes: int | None = RENDERER_MEMORY_BYTES):
         """``max_cached_meshes`` / ``mesh_cache_bytes``: meshes kept on the device and the
         bytes of their buffers; ``max_cached_textures`` / ``texture_cache_bytes``: textures on
         the device and the bytes of their mip levels; ``max_pipelines``: compiled pipelines
@@ -81,7 +82,11 @@ class Renderer:
         binding size holds).  ``instancing``: meshes in a row sharing their buffers are one
         instanced draw (False: one draw a mesh; the same image).  ``max_specialized_modules``:
         value-specialised shader modules kept (render.specialize = values; their pipelines go
-        with them); ``max_memo_entries``: parsed scenes and plans kept (gpu.memo)."""
+        with them); ``max_memo_entries``: parsed scenes and plans kept (gpu.memo).
+        ``memory_bytes``: one budget over all of the device caches above (meshes, textures,
+        targets, pipelines and specialised modules, each pipeline weighed by what lavapipe's
+        compiled code takes: draws.PIPELINE_BYTES), one least-recently-used order across
+        them; the per-cache limits still bound each within it (None: no overall budget)."""
         self.max_texels = max_texels
         self._lock = threading.Lock()  # one frame at a time: a frame's GPU state is shared
         self._stopping = threading.local()  # Renderer.stopping: this thread's Stop
@@ -108,6 +113,10 @@ class Renderer:
                                                     for name, cls in PASSES.items()}
         self.submitter = Submitter(self.draws)
         self.memo = SceneMemo(max_memo_entries, max_plans=max_memo_entries)
+        self.memory = MemoryBudget("renderer_memory", memory_bytes)
+        self._trimmed_at = 0  # the budget's evictions when the heap was last trimmed
+        self.memory.track(self.meshes.cache, self.textures.cache, self.targets.cache,
+                          self.pipelines.cache, self.draws.specialized)
 
     @contextlib.contextmanager
     def stopping(self, timeout_s: float | None = None, cancel: threading.Event | None = None,
@@ -137,8 +146,10 @@ class Renderer:
     def cache_stats(self) -> dict[str, dict[str, int | None]]:
         """{cache: {"bytes", "entries", "max_bytes", "max_entries", "evictions"}}: this
         Renderer's device caches and the process's asset caches."""
-        own = (self.meshes.cache, self.textures.cache, self.pipelines.cache, self.targets.cache)
-        return {**asset_caches.stats(), **{c.name: asset_caches.describe(c) for c in own}}
+        own = (self.meshes.cache, self.textures.cache, self.pipelines.cache, self.targets.cache,
+               self.draws.specialized)
+        return {**asset_caches.stats(), **{c.name: asset_caches.describe(c) for c in own},
+                self.memory.name: self.memory.describe()}
 
     # -- a frame ----------------------------------------------------------------------------
     def render(self, scene: Scene | dict | str | Path, *, timeout_s: float | None = None,
@@ -156,9 +167,15 @@ class Renderer:
             stop = replace(stop, started=time.perf_counter())
         device.check_not_forked()  # before the lock: fork may have copied it held
         with self._lock:
-            img, texels = self._render(scene, stop)
-        if texels >= TRIM_AFTER_TEXELS:  # its textures are gone: give back the heap they
-            trim_heap()                  # leave (see memory.trim_heap)
+            self.memory.begin_frame()
+            try:
+                img, texels = self._render(scene, stop)
+            finally:
+                self.memory.end_frame()
+        evicted = self.memory.evictions != self._trimmed_at
+        if evicted or texels >= TRIM_AFTER_TEXELS:  # what went (this frame's textures, the
+            self._trimmed_at = self.memory.evictions  # budget's evictions of the frames
+            trim_heap()  # before: wgpu frees at the next submit) leaves heap: give it back
         return img
 
     def _render(self, scene: Scene | dict | str | Path, stop: Stop) -> tuple[Image, int]:

@@ -8,6 +8,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from ..memory import RENDERER_MEMORY_BYTES
+
 ENV_PREFIX = "WGPU_SHADE_"
 # prometheus_client's: where worker processes share their metrics (set by serve --workers N)
 MULTIPROC_ENV = "PROMETHEUS_MULTIPROC_DIR"
@@ -40,6 +42,9 @@ class ServiceConfig:
     mesh_cache_bytes: int = 128 << 20  # meshes' vertex and index buffers on the device
     file_cache_bytes: int = 128 << 20  # loaded glTF files, and mesh files split by material
     max_pipelines: int = 256  # compiled render pipelines
+    # the Renderer's device caches together (meshes, textures, targets, pipelines at 2.5 MiB
+    # each: lavapipe's compiled code), one least-recently-used order: a worker stays < 512 MiB
+    memory_bytes: int = RENDERER_MEMORY_BYTES
     target_cache_bytes: int = 512 << 20  # render targets (8 sizes at most) and their readback
     # POST /reference (the explorer's error button): the float64 reference is numpy on the CPU,
     # ~100x slower than the device, so it gets its own, stricter budget (one at a time)
@@ -70,7 +75,7 @@ class ServiceConfig:
         """The Renderer's arguments for these limits."""
         return {"max_texels": self.max_texels, "texture_cache_bytes": self.gpu_texture_cache_bytes,
                 "mesh_cache_bytes": self.mesh_cache_bytes, "max_pipelines": self.max_pipelines,
-                "target_cache_bytes": self.target_cache_bytes}
+                "target_cache_bytes": self.target_cache_bytes, "memory_bytes": self.memory_bytes}
 
     def asset_caches(self) -> dict[str, tuple[int | None, int | None]]:
         """The budgets of the process's asset caches (api.configure_caches)."""

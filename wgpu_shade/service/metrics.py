@@ -69,6 +69,10 @@ class Metrics:
         self.cache_budget = Gauge(f"{P}_cache_budget_bytes", "Byte budget of each cache (a "
                                   "worker process's; 0: entries only).", ["cache"],
                                   registry=own, multiprocess_mode="livemax")
+        self.cache_evictions = Gauge(f"{P}_cache_evictions", "Entries each cache evicted so "
+                                     "far (renderer_memory: the Renderer's memory budget's, "
+                                     "across its caches; summed over worker processes).",
+                                     ["cache"], registry=own, multiprocess_mode="livesum")
         self._renderer: Callable[[], Any] = lambda: None
         # Ray Serve: where every replica's registry is added up (ray_serve.HubClient); None
         # elsewhere.  Then /metrics is the hub's sum and each request's counts are pushed to
@@ -88,6 +92,7 @@ class Metrics:
             self.cache_bytes.labels(cache=name).set(s["bytes"])
             self.cache_entries.labels(cache=name).set(s["entries"])
             self.cache_budget.labels(cache=name).set(s["max_bytes"] or 0)
+            self.cache_evictions.labels(cache=name).set(s["evictions"])
 
     # -- the worker's state, as it changes
     def set_queue_depth(self, n: int) -> None:

@@ -34,7 +34,10 @@ SMALL = {"max_cached_meshes": 2, "mesh_cache_bytes": 64 << 10, "max_cached_textu
          "max_specialized_modules": 1, "max_memo_entries": 1}
 PROFILES: dict[str, dict] = {"small": SMALL,
                              "outliving": {"max_specialized_modules": 1, "max_memo_entries": 1,
-                                           "max_cached_meshes": 1}}
+                                           "max_cached_meshes": 1},
+                             # the one memory budget forced tiny: every frame evicts across all
+                             # the device caches (a pipeline alone is over it), in its LRU order
+                             "tiny_memory": {"memory_bytes": 1 << 20}}
 
 # Reference check: (LSB, share): at most ``share`` of the pixels both renderers see the same
 # surface on (depth within 1e-4; centres within 1/256 px of an edge of the visible triangle left
