@@ -44,7 +44,7 @@ MARKED = {
              "test_memory.py", "test_trust.py", "test_clip_conformance.py",
              "test_opengl_parity.py", "test_startup.py", "test_bounds.py", "test_spectral.py",
              "test_baked.py", "test_against_reference.py", "test_stability.py",
-             "test_precision.py"),
+             "test_precision.py", "test_shadows.py", "test_truth.py", "test_batch_bytes.py"),
 }
 
 
