@@ -55,10 +55,6 @@ class MemoryBudget:
         self._floor = None
         self.enforce()
 
-    def set_limit(self, max_bytes: int | None) -> None:
-        self.max_bytes = max_bytes
-        self.enforce()
-
     def enforce(self) -> None:
         """Evict, oldest use first across the caches, until the budget holds (or only the
         frame's entries are left)."""

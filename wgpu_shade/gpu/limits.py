@@ -4,7 +4,7 @@ does not depend on the device), and the colour target format it renders the scen
 from __future__ import annotations
 
 from ..plan import Plan
-from ..plan.shadows import layer_count
+from ..plan.shadows import layer_count, map_size, texels
 from ..plan.structs import wgsl_constants
 from ..scene import Scene, SceneError
 from .frame import MAX_UNIFORM_MATERIALS
@@ -47,7 +47,7 @@ def check_shadows(scene: Scene, limits) -> None:
     """Shadow maps: their size within the device's texture side, their layers within its
     array layers, their bytes within MAX_SHADOW_BYTES."""
     shadowed = [(i, light) for i, light in enumerate(scene.lights) if light.shadow is not None]
-    size = max(light.shadow.size for _, light in shadowed)
+    size = map_size(scene)
     side = limits["max-texture-dimension-2d"]
     if size > side:
         i = next(i for i, light in shadowed if light.shadow.size == size)
@@ -58,7 +58,7 @@ def check_shadows(scene: Scene, limits) -> None:
     if layers > most:
         raise SceneError(f"lights: {len(shadowed)} shadowed lights need {layers} shadow maps "
                          f"(a point light 6, others 1); this device holds up to {most}")
-    nbytes = 4 * size * size * layers
+    nbytes = 4 * texels(scene)
     if nbytes > MAX_SHADOW_BYTES:
         raise SceneError(f"lights: shadow maps of {layers} layers at {size}² take "
                          f"{nbytes / 2**20:.0f} MiB, over the budget of "

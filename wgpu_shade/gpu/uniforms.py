@@ -147,10 +147,6 @@ class Shadows:
         self.sampler = device.create_sampler(compare="less-equal", mag_filter="linear",
                                              min_filter="linear")
 
-    @property
-    def nbytes(self) -> int:
-        return 0 if self.key is None else 4 * self.key[0] ** 2 * self.key[1]
-
     def fit(self, maps: ShadowMaps) -> bool:
         """Make room for ``maps`` and write its rows and matrices; True when the texture or the
         buffers were made anew (the groups naming them must be too)."""

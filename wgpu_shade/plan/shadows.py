@@ -88,21 +88,28 @@ def _depth_range(at: np.ndarray, centre: np.ndarray, radius: float) -> tuple[flo
     return max(d - radius, far * 1e-4), far
 
 
+def _cone_half(light: Light) -> float:
+    """A spot light's cone half-angle in degrees (the smooth cone's outer one)."""
+    return light.spot_outer_angle if light.smooth_cone else light.spot_cutoff
+
+
 def layer_count(light: Light) -> int:
     """The maps a shadowed light needs: 1 (directional, or a spot whose cone fits), or 6."""
     if light.directional:
         return 1
-    half = light.spot_outer_angle if light.smooth_cone else light.spot_cutoff
-    return 1 if light.is_spot and half <= CUBE_ABOVE_DEG else 6
+    return 1 if light.is_spot and _cone_half(light) <= CUBE_ABOVE_DEG else 6
+
+
+def map_size(scene: Scene) -> int:
+    """The side of every shadow map of the scene: the largest a light asks for (0: none)."""
+    return max((light.shadow.size for light in scene.lights if light.shadow is not None),
+               default=0)
 
 
 def texels(scene: Scene) -> int:
     """The texels of the scene's shadow maps (one array: the largest size, every layer)."""
-    shadowed = [light for light in scene.lights if light.shadow is not None]
-    if not shadowed:
-        return 0
-    size = max(light.shadow.size for light in shadowed)
-    return size * size * sum(layer_count(light) for light in shadowed)
+    layers = sum(layer_count(light) for light in scene.lights if light.shadow is not None)
+    return map_size(scene) ** 2 * layers
 
 
 def light_layers(light: Light, view: np.ndarray, centre: np.ndarray, radius: float
@@ -116,9 +123,8 @@ def light_layers(light: Light, view: np.ndarray, centre: np.ndarray, radius: flo
         p = transforms.ortho(-radius, radius, -radius, radius, 0.5 * radius, 3.5 * radius)
         return [p @ v], 2 * radius
     near, far = _depth_range(where, centre, radius)
-    half = light.spot_outer_angle if light.smooth_cone else light.spot_cutoff
     if layer_count(light) == 1:
-        fov = 2 * half + FOV_MARGIN_DEG
+        fov = 2 * _cone_half(light) + FOV_MARGIN_DEG
         v = transforms.look_at(where, where + sd, _up_for(sd))
         return [transforms.perspective(fov, 1.0, near, far) @ v], \
             2 * math.tan(math.radians(fov) / 2)
@@ -134,7 +140,7 @@ def shadow_maps(prepared: Prepared, view: np.ndarray) -> ShadowMaps | None:
     if not scene.has_shadows:
         return None
     centre, radius = scene_sphere(prepared)
-    size = max(light.shadow.size for light in scene.lights if light.shadow is not None)
+    size = map_size(scene)
     rows = zeros("ShadowLight", len(scene.lights))
     eye_to_world = np.linalg.inv(view)
     layers: list[np.ndarray] = []

@@ -230,22 +230,15 @@ class Measurer:
         """The global ambient (RGBA) that brings the classic image at ``settings`` closest to
         the physical truth at the tuning size, in closed form (truth.fit), on linear
         radiance: the image without global ambient, plus a times each pixel's k_a."""
-        size = self.tune_size
+        scene = self.scene_at(settings, self.tune_size).update(
+            {"render.hdr": True, "render.output": "linear"})
 
         def linear(changes: dict) -> np.ndarray:
-            data = apply_to_dict(self.data, {**settings, **changes})
-            data.setdefault("render", {}).update(width=size[0], height=size[1], hdr=True,
-                                                 output="linear")
-            return np.asarray(self.renderer.render(Scene.parse(data)).hdr)[..., :3]
+            return np.asarray(self.renderer.render(scene.update(changes)).hdr)[..., :3]
 
         base = linear({"light_model.ambient": [0, 0, 0, 1]})
-        data = apply_to_dict(self.data, settings)
-        data.update(lights=[], light_model={**data.get("light_model", {}),
-                                            "ambient": [1, 1, 1, 1]})
-        data.setdefault("render", {}).update(width=size[0], height=size[1], hdr=True,
-                                             output="linear")
-        ka = np.asarray(self.renderer.render(Scene.parse(data)).hdr)[..., :3]
-        a = fitted_ambient(base, ka, self.physical_truth(size).hdr)
+        ka = linear({"lights": [], "light_model.ambient": [1, 1, 1, 1]})
+        a = fitted_ambient(base, ka, self.physical_truth(self.tune_size).hdr)
         return tuple(round(float(x), 4) for x in a) + (1.0,)
 
     def image(self, settings: dict[str, Any], size: tuple[int, int]) -> np.ndarray:

@@ -14,14 +14,14 @@ def shadow_pass(draws: Draws, enc, frame: Frame) -> None:
     if maps is None:
         return
     pipe = draws.shadow_pipeline()
-    casters = [i for i in dict.fromkeys(frame.opaque) if i not in set(frame.blended)]
+    casters = frame.opaque[:len(frame.opaque) - len(frame.blended)]  # (as opaque_pass)
     runs = instance_runs(frame, casters, None, draws.instancing)
     for layer in range(len(maps.layers)):
         pass_ = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
             "view": shadows.layer_views[layer], "depth_clear_value": 1.0,
             "depth_load_op": "clear", "depth_store_op": "store"})
         pass_.set_pipeline(pipe.gpu)
-        pass_.set_bind_group(0, shadows.pass_group, [layer * 256])
+        pass_.set_bind_group(0, shadows.pass_group, draws.uniforms.offset(layer))
         pass_.set_bind_group(1, draws.uniforms.draw_group, draws.uniforms.offset(0))
         for i, n in runs:
             gm = frame.meshes[i]
