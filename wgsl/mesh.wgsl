@@ -9,48 +9,74 @@ override TWO_SIDE: bool = false;  // back faces lit with -N and the back materia
 // Draw records (group 1, wgpu_shade/gpu/bindings.py): `draw` is the draw call's (its first
 // mesh's, uniform), `draws[i]` mesh i's.  An instanced draw (INSTANCED: meshes sharing their
 // buffers drawn as instances of one call; the instance index counts from the call's first
-// instance, the first mesh's index) takes each vertex's transforms and each instance's material
-// rows from draws[instance] (a thousand cubes of a thousand colours are one call); a draw of
-// one mesh reads them from `draw`, as uniforms (storage reads in the vertex stage cost
-// lavapipe ~7 % of a one-mesh frame).  The fragment stages get the instance as the flat
-// varying draw_id (wgpu_shade/gpu/shaders.py sets `instance`: also the exact pass's order
-// word, oit_exact.wgsl).
+// instance, the first mesh's index) has its vertex stage fetch each instance's record as
+// instance-rate vertex attributes (InstanceIn: the same buffer as `draws`, wgpu_shade/gpu/
+// pipelines.py), so a thousand cubes of a thousand colours are one call; a draw of one mesh
+// reads `draw`, as uniforms.  (lavapipe gathers a storage read lane by lane: reading the
+// transforms from draws[i] at each vertex cost a thousand cubes ~9 of their ~21 ms; fetched
+// attributes are the same bits.)  The fragment stages get the instance as the flat varying
+// draw_id and read its record words from draws[i] (wgpu_shade/gpu/shaders.py calls
+// load_fragment_record: `instance` is also the exact pass's order word, oit_exact.wgsl).
 override INSTANCED: bool = false;
+
+struct InstanceIn {
+    @location(8) modelview_0: vec4<f32>,
+    @location(9) modelview_1: vec4<f32>,
+    @location(10) modelview_2: vec4<f32>,
+    @location(11) modelview_3: vec4<f32>,
+    @location(12) normal_0: vec4<f32>,
+    @location(13) normal_1: vec4<f32>,
+    @location(14) normal_2: vec4<f32>,  // (its fourth column is (0, 0, 0, 1), as in Draw)
+    @location(15) words: vec4<u32>,  // material_front, material_back, index, first_triangle
+}
 
 var<private> modelview: mat4x4<f32>;
 var<private> normal_matrix: mat4x4<f32>;
 var<private> instance: u32;
+var<private> words: vec4<u32>;  // the record's: material_front, material_back, index, first_triangle
 
-fn load_instance(i: u32) {
-    instance = i;
-    if (INSTANCED) {
-        modelview = draws[i].modelview;
-        normal_matrix = draws[i].normal_matrix;
-    } else {
-        modelview = draw.modelview;
-        normal_matrix = draw.normal_matrix;
-    }
+fn draw_words() -> vec4<u32> {
+    return vec4<u32>(draw.material_front, draw.material_back, draw.index, draw.first_triangle);
 }
 
-fn first_triangle() -> u32 {
+// the vertex stage of a draw of one mesh
+fn load_draw(i: u32) {
+    instance = i;
+    modelview = draw.modelview;
+    normal_matrix = draw.normal_matrix;
+    words = draw_words();
+}
+
+// the vertex stage of an instanced draw
+fn load_record(i: u32, r: InstanceIn) {
+    instance = i;
+    modelview = mat4x4<f32>(r.modelview_0, r.modelview_1, r.modelview_2, r.modelview_3);
+    normal_matrix = mat4x4<f32>(r.normal_0, r.normal_1, r.normal_2,
+                                vec4<f32>(0.0, 0.0, 0.0, 1.0));
+    words = r.words;
+}
+
+// the fragment stages
+fn load_fragment_record(i: u32) {
+    instance = i;
     if (INSTANCED) {
-        return draws[instance].first_triangle;
+        words = vec4<u32>(draws[i].material_front, draws[i].material_back, draws[i].index,
+                          draws[i].first_triangle);
+    } else {
+        words = draw_words();
     }
-    return draw.first_triangle;
 }
 
 fn front_row() -> u32 {
-    if (INSTANCED) {
-        return draws[instance].material_front;
-    }
-    return draw.material_front;
+    return words.x;
 }
 
 fn back_row() -> u32 {
-    if (INSTANCED) {
-        return draws[instance].material_back;
-    }
-    return draw.material_back;
+    return words.y;
+}
+
+fn first_triangle() -> u32 {
+    return words.w;
 }
 
 fn to_eye(p: vec3<f32>) -> vec3<f32> {
@@ -79,21 +105,18 @@ fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
 }
 
 fn vertex_flat(v: FlatIn) -> FlatOut {
-    load_instance(v.instance);
     let eye = to_eye(v.position);
     let c = light_both(to_eye(v.shade_point), normal_to_eye(v.normal), v.color);
     return flat_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
 }
 
 fn vertex_gouraud(v: VertexIn) -> SmoothOut {
-    load_instance(v.instance);
     let eye = to_eye(v.position);
     let c = light_both(eye, normal_to_eye(v.normal), v.color);
     return smooth_out(frame.projection * vec4<f32>(eye, 1.0), c, -eye.z, v);
 }
 
 fn vertex_phong(v: VertexIn) -> PhongOut {
-    load_instance(v.instance);
     let eye = to_eye(v.position);
     return phong_out(frame.projection * vec4<f32>(eye, 1.0), eye, normal_to_eye(v.normal), v);
 }

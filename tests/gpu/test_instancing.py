@@ -119,6 +119,18 @@ def test_instanced_textured_and_f64(renderer):
         assert inst.info["draw_calls"] < one.info["draw_calls"]
 
 
+def test_the_records_follow_a_mesh_of_more_buffers(renderer):
+    """An instanced draw fetches the records from the vertex buffer slot after its mesh's own
+    (pipelines.record_layout): a textured mesh between two runs binds its texture coordinates
+    there, and the run after it must bind the records again."""
+    scene = _scene(primitive="cube")
+    scene["materials"]["textured"] = {"diffuse_texture": CHECKER}
+    scene["meshes"][N // 2]["material"] = "textured"  # the middle cube: one buffer more
+    inst, one = _both(renderer, scene)
+    _check(inst, one)
+    assert inst.info["draw_calls"] == 3
+
+
 def test_the_draw_records_are_a_named_budget(renderer):
     """A frame holds up to ``max_draw_records`` records (meshes): one more is an error naming
     the budget and the allowed range; the buffers never grow past the budget; the budget

@@ -84,3 +84,31 @@ def test_past_the_device_is_a_scene_error():
     r.limits = {**r.limits, "max-storage-buffer-binding-size": 64 * 96}  # (64 materials)
     with pytest.raises(SceneError, match=r"materials: 325 distinct materials.*up to 64"):
         r.render(cubes())
+
+
+@pytest.mark.parametrize("render", [{}, {"shading": "gouraud"}, {"shading": "flat"},
+                                    {"interpolation": "screen"}, {"transparency": "exact"}],
+                         ids=["phong", "gouraud", "flat", "screen", "exact"])
+def test_fetched_and_read_front_materials_draw_alike(renderer, render):
+    """An instanced draw of many materials fetches each instance's front material as vertex
+    attributes (shaders.MATERIAL_IN) where the device has them (lavapipe: 32); without them it
+    reads the storage array; one draw a mesh reads ``draw``'s row.  The same bits each way."""
+    scene = cubes()
+    scene["render"].update(render)
+    if "transparency" in render:
+        for m in scene["meshes"]:
+            m["material"]["alpha"] = 0.6
+    reading = Renderer(adapter=ADAPTER)
+    reading.draws.material_in = False
+    assert renderer.draws.material_in, "lavapipe has the vertex attributes MaterialIn needs"
+    fetched, read = renderer.render(scene), reading.render(scene)
+    try:
+        renderer.instancing = False
+        one_each = renderer.render(scene)
+    finally:
+        renderer.instancing = True
+    assert fetched.info["draw_calls"] < one_each.info["draw_calls"]
+    assert len(np.unique(fetched.color.reshape(-1, 4), axis=0)) > 300
+    for other in (read, one_each):
+        assert np.array_equal(fetched.color, other.color), \
+            f"{int((fetched.color != other.color).any(-1).sum())} pixels differ"

@@ -26,24 +26,34 @@ from .textures import Texture
 @dataclass(frozen=True)
 class MaterialPairs:
     """Each mesh's (material, back_material) references as ``kinds[mesh]``, an index into the
-    scene's distinct pairs (by identity: the scene holds the objects, so ids stay), and
-    ``firsts[kind]``, the first mesh naming that pair: what depends on a mesh's materials
-    alone is computed once a kind."""
+    scene's distinct pairs (by identity: the scene holds the objects, so ids stay), with
+    ``firsts[kind]``, the first mesh naming that pair, and the pair resolved: ``fronts[kind]``
+    and ``backs[kind]`` (Scene.material_of; the back is the front when none is named).  What
+    depends on a mesh's materials alone is computed once a kind."""
 
     kinds: np.ndarray  # (meshes,) intp
     firsts: list[int]
+    fronts: list[Material]
+    backs: list[Material]
 
     @classmethod
     def of(cls, scene: Scene) -> MaterialPairs:
         seen: dict = {}  # (id, id) -> kind, numbered in order of first appearance
         firsts: list[int] = []
+        fronts: list[Material] = []
+        backs: list[Material] = []
         kinds = []
+        material_of = scene.material_of
         for i, (a, b) in enumerate(map(attrgetter("material", "back_material"), scene.meshes)):
-            k = seen.setdefault((id(a), id(b)), len(firsts))
-            if k == len(firsts):
+            k = seen.get((id(a), id(b)))
+            if k is None:
+                k = seen[(id(a), id(b))] = len(firsts)
                 firsts.append(i)
+                front = material_of(a)
+                fronts.append(front)
+                backs.append(front if b is None else material_of(b))
             kinds.append(k)
-        return cls(np.array(kinds, np.intp), firsts)
+        return cls(np.array(kinds, np.intp), firsts, fronts, backs)
 
     def each(self, values: list) -> list:
         """Per-kind ``values`` as a per-mesh list."""
@@ -100,14 +110,14 @@ GEOMETRY = register(LruCache("geometry", 256 * MiB, 256))
 def load(scene: Scene, scope: Scope) -> Prepared:
     """What the expanded ``scene`` refers to, loaded, within the texel budget ``scope``."""
     pairs = MaterialPairs.of(scene)
-    firsts = [(scene.meshes[i], i) for i in pairs.firsts]
-    mapped = pairs.each([textures.mesh_material(scene, m, f"meshes.{i}") for m, i in firsts])
+    kinds = list(zip(pairs.fronts, pairs.backs, pairs.firsts, strict=True))
+    mapped = pairs.each([textures.pair_material(f, b, f"meshes.{i}") for f, b, i in kinds])
     built = _geometry(scene, mapped)
     if scene.render.spectral_bins:
         for i, t in enumerate(mapped):
             spectra.check_rgb_only(scene.render, f"meshes.{i}", t is not None)
     texs = _textures(scene, mapped)
-    opacity = np.array([_opacity(scene, m, mapped[i], texs[i]) for m, i in firsts],
+    opacity = np.array([_opacity(f, b, mapped[i], texs[i]) for f, b, i in kinds],
                        np.float64).reshape(-1)[pairs.kinds]
     dist = [spectra.distribution_table(scene, i) for i in range(len(scene.lights))]
     return Prepared(scene, pairs, mapped, built, texs, opacity, dist, _spectra(scene),
@@ -193,11 +203,14 @@ def _textures(scene: Scene, mapped: list) -> list[Texture | None]:
     return out
 
 
-def _opacity(scene: Scene, mesh: Mesh, mapped: Material | None, tex: Texture | None) -> float:
-    """Opacity for the opaque / transparent split: the materials' (Scene.material_opacity,
-    which counts mask and opaque materials as 1) times, for a blended mapped material, its
-    texture's lowest alpha."""
-    alpha = scene.material_opacity(mesh)
+def _opacity(front: Material, back: Material, mapped: Material | None,
+             tex: Texture | None) -> float:
+    """Opacity for the opaque / transparent split: the lower of the front and back materials'
+    (as Scene.material_opacity: a mask material counts as 1, what its cutoff keeps is opaque)
+    times, for a blended mapped material, its texture's lowest alpha."""
+    alpha = 1.0 if front.alpha_mode == "mask" else front.opacity
+    if back is not front:
+        alpha = min(alpha, 1.0 if back.alpha_mode == "mask" else back.opacity)
     if tex is not None and mapped.alpha_mode == "blend" and alpha > 0:
         alpha = min(alpha, alpha * tex.min_alpha)
     return alpha

@@ -22,6 +22,8 @@ That is the RGB restriction; the spectral benchmark measures what it costs.
 from __future__ import annotations
 
 import functools
+from itertools import chain
+from operator import attrgetter
 
 import numpy as np
 
@@ -113,11 +115,18 @@ def _reduce_light(scene: Scene, i: int) -> Light:
 
 
 def has_spectra(scene: Scene) -> bool:
-    mats = [*scene.materials.values(),
-            *(m for mesh in scene.meshes for m in (mesh.material, mesh.back_material)
-              if isinstance(m, Material))]
-    return any(light.spectrum is not None for light in scene.lights) or any(
-        getattr(m, f"{t}_spectrum") is not None for m in mats for t in MATERIAL_TERMS)
+    """Some light or material (named or inline) gives a spectrum."""
+    if any(light.spectrum is not None for light in scene.lights):
+        return True
+    none, spectra = (None,) * len(MATERIAL_TERMS), _MATERIAL_SPECTRA
+    refs = chain(scene.materials.values(),
+                 chain.from_iterable(map(_MESH_REFS, scene.meshes)))
+    # (a reference is a name, an inline Material or None: isinstance of str is the quick test)
+    return any(spectra(m) != none for m in refs if m is not None and not isinstance(m, str))
+
+
+_MATERIAL_SPECTRA = attrgetter(*(f"{t}_spectrum" for t in MATERIAL_TERMS))
+_MESH_REFS = attrgetter("material", "back_material")
 
 
 def check_rgb_only(render: RenderSettings, where: str, textured: bool) -> None:

@@ -35,7 +35,7 @@ import numpy as np
 from ..colorimetry import srgb_decode
 from ..image import srgb_encode
 from ..memory import LruCache, MiB
-from ..scene import Material, Mesh, Scene, SceneError
+from ..scene import Material, Mesh, SceneError
 from ..scene.paths import resolve, scrub, shown
 from .cache import register
 from .gltf import embedded_image
@@ -283,12 +283,10 @@ def material_path(mesh: Mesh, index: int) -> str:
     return f"meshes.{index}.material"
 
 
-def mesh_material(scene: Scene, mesh: Mesh, where: str) -> Material | None:
-    """The material whose texture a mesh samples (front; a back material must agree), or
-    None when the mesh uses no texture shaders."""
-    front = scene.material_of(mesh.material)
-    back = scene.material_of(mesh.back_material or mesh.material)
-    if not (uses_map(front) or uses_map(back)):
+def pair_material(front: Material, back: Material, where: str) -> Material | None:
+    """The material whose texture a mesh with these front and back materials samples (the
+    front; a back material must agree), or None when the mesh uses no texture shaders."""
+    if not (uses_map(front) or (back is not front and uses_map(back))):
         return None
     if (front.diffuse_texture, front.alpha_texture) != (back.diffuse_texture, back.alpha_texture):
         raise SceneError(f"{where}.back_material: its texture must be the front material's "

@@ -120,6 +120,8 @@ def request_device(adapter, want: tuple[str, ...] = ()):
         "max-texture-dimension-2d": adapter.limits["max-texture-dimension-2d"],
         "max-buffer-size": adapter.limits["max-buffer-size"],
         "max-storage-buffer-binding-size": adapter.limits["max-storage-buffer-binding-size"],
+        # instanced draws of many materials fetch them (pipelines.has_material_in)
+        "max-vertex-attributes": adapter.limits["max-vertex-attributes"],
     }
     global _made_device
     check_not_forked()

@@ -14,6 +14,7 @@ from .pipelines import (
     Pipeline,
     PipelineCache,
     composite_descriptor,
+    has_material_in,
     mesh_descriptor,
     mesh_groups,
     shadow_descriptor,
@@ -40,6 +41,8 @@ class Draws:
         self.device, self.limits, self.layouts, self.uniforms = device, limits, layouts, uniforms
         self.features = set(device.features)
         self.shader_parts, self.instancing = shader_parts, instancing
+        # many materials: instanced draws fetch their front material (shaders.MATERIAL_IN)
+        self.material_in = has_material_in(device.limits)
         self.pipelines = PipelineCache(device, max_pipelines)
         self.modules: dict = {}
         # render.specialize = values: key -> plan.baked.Values, and their modules
@@ -58,14 +61,15 @@ class Draws:
         "": read from the uniforms), its materials in a storage array if ``many_materials``,
         the shadow maps' lookup if ``shadowed``, and the shader parts of every pass the device
         can run."""
-        key = (precision, textured, interpolation, values, many_materials, shadowed)
+        material_in = many_materials and self.material_in
+        key = (precision, textured, interpolation, values, many_materials, shadowed, material_in)
         # specialised modules: only the few last ones are kept (their pipelines are cached)
         module = (self.specialized if values else self.modules).get(key)
         if module is None:
             src = self.values.get(values).wgsl() if values else None
             module = self.device.create_shader_module(code=shaders.mesh_source(
                 precision, textured, self.shader_parts, interpolation, src, many_materials,
-                shadowed))
+                shadowed, material_in))
             if values:
                 self.specialized.put(key, module, SPECIALIZED_MODULE_BYTES)
             else:
@@ -77,14 +81,15 @@ class Draws:
         """The pipeline drawing ``gm`` in a pass asking ``pv``, as instances of several meshes
         if ``instanced``."""
         fv, mv = frame.variant, gm.variant
-        key = (fv, mv, pv, instanced)
+        key = (fv, mv, pv, instanced, self.material_in)
         pipe = self.pipelines.get(key)
         if pipe is None:
             layout, filled = self.layouts.pipeline(mesh_groups(fv, mv, pv))
             module = self.mesh_module(fv.precision, mv.textured, fv.interpolation, fv.values,
                                       fv.many_materials, fv.shadowed)
             pipe = self.pipelines.put(key, mesh_descriptor(fv, mv, pv, module, layout,
-                                                           instanced), filled, PIPELINE_BYTES)
+                                                           instanced, self.material_in),
+                                      filled, PIPELINE_BYTES)
         return pipe
 
     def shadow_pipeline(self) -> Pipeline:
@@ -121,7 +126,8 @@ class Draws:
         pass_.set_bind_group(0, uniforms.frame_group)
         pipes: dict = {}  # by mesh variant: one cache lookup per kind of mesh
         # what is bound: a state the pass already has is not set again; a new pipeline binds all
-        pipe = texture = buffers = variant = None
+        pipe = texture = buffers = variant = records_slot = None
+        fronts = frame.variant.many_materials and self.material_in
         calls = 0
         for i, n in instance_runs(frame, which, ranges, self.instancing):
             gm = frame.meshes[i]
@@ -141,6 +147,13 @@ class Draws:
                 pass_.set_bind_group(bindings.TEXTURE.index, texture)
             if buffers is not gm.buffers:
                 buffers = self._bind_buffers(pass_, gm, buffers)
+                if records_slot is not None and records_slot < len(buffers):
+                    records_slot = None  # (a mesh's own buffer is bound there now)
+            if n > 1 and records_slot != len(buffers):  # InstanceIn (pipelines.record_layout)
+                records_slot = len(buffers)
+                pass_.set_vertex_buffer(records_slot, uniforms.records)
+                if fronts:  # and MaterialIn (pipelines.front_material_layout)
+                    pass_.set_vertex_buffer(records_slot + 1, uniforms.fronts)
             first, count = (0, gm.count) if ranges is None else (3 * k for k in ranges[i])
             if gm.index is not None:
                 pass_.draw_indexed(count, n, first, 0, i)

@@ -11,10 +11,12 @@ from typing import NamedTuple
 
 from ..memory import LruCache
 from ..plan.shadows import DEPTH_SLOPE_BIAS
+from ..plan.structs import struct_dtypes
 from . import bindings
 from .blends import BLENDS
 from .frame import FrameVariant, MeshVariant
 from .keys import descriptor_key, gpu_objects, gpu_uid
+from .shaders import INSTANCED_SUFFIX, MATERIAL_ATTRIBUTES, MATERIAL_LOCATION
 
 # depth tests turned around for reversed-Z, so ``less`` still means "nearer passes"
 _REVERSED_TEST = {"less": "greater", "less-equal": "greater-equal", "greater": "less",
@@ -39,8 +41,52 @@ class Pipeline(NamedTuple):
     filled: tuple[int, ...]  # bind group indices the layout filled with the empty group
 
 
-def vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> list[dict]:
-    """The vertex buffers of a mesh (meshes.py uploads them in this order)."""
+def record_layout() -> dict:
+    """An instanced draw's last vertex buffer: the draw records (Uniforms.records, the storage
+    array ``draws``), one a instance, as mesh.wgsl's InstanceIn."""
+    fields = _DRAW.fields
+    mv, nm = fields["modelview"][1], fields["normal_matrix"][1]
+    words = fields["material_front"][1]
+    assert [fields[k][1] - words for k in ("material_back", "index", "first_triangle")] == [
+        4, 8, 12], "InstanceIn.words reads these four u32 in a row"
+    attrs = ([("float32x4", mv + 16 * k) for k in range(4)]
+             + [("float32x4", nm + 16 * k) for k in range(3)] + [("uint32x4", words)])
+    return {"array_stride": _DRAW.itemsize, "step_mode": "instance",
+            "attributes": [{"format": f, "offset": o, "shader_location": INSTANCE_LOCATION + k}
+                           for k, (f, o) in enumerate(attrs)]}
+
+
+def front_material_layout() -> dict:
+    """With many materials, an instanced draw's vertex buffer after the records: each mesh's
+    front material (Uniforms.fronts), one a instance, as shaders.MATERIAL_IN."""
+    fields = _MATERIAL.fields
+    scalars = fields["shininess"][1]
+    assert [fields[k][1] - scalars for k in ("alpha", "spectrum_row", "alpha_cutoff")] == [
+        4, 8, 12], "MaterialIn.scalars reads these four words in a row"
+    attrs = ([("float32x4", fields[k][1]) for k in ("ambient", "diffuse", "specular",
+                                                       "emission")]
+             + [("uint32x4", scalars), ("uint32", fields["alpha_mode"][1])])
+    assert len(attrs) == MATERIAL_ATTRIBUTES
+    return {"array_stride": _MATERIAL.itemsize, "step_mode": "instance",
+            "attributes": [{"format": f, "offset": o, "shader_location": MATERIAL_LOCATION + k}
+                           for k, (f, o) in enumerate(attrs)]}
+
+
+def has_material_in(limits) -> bool:
+    """Whether a device's vertex attributes reach MaterialIn's locations."""
+    return limits["max-vertex-attributes"] >= MATERIAL_LOCATION + MATERIAL_ATTRIBUTES
+
+
+INSTANCE_LOCATION = 8  # InstanceIn's first location (after a mesh's own, 0 to 4)
+_DRAW = struct_dtypes()["Draw"]
+_MATERIAL = struct_dtypes()["Material"]
+
+
+def vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False,
+                   instanced: bool = False, material_in: bool = False) -> list[dict]:
+    """The vertex buffers of a mesh (meshes.py uploads them in this order), then, for an
+    instanced draw, the draw records (record_layout) and, with ``material_in``, the front
+    materials (front_material_layout)."""
     def at(loc: int, fmt: str = "float32x3", stride: int = 12, step: str = "vertex"):
         return {"array_stride": stride, "step_mode": step,
                 "attributes": [{"format": fmt, "offset": 0, "shader_location": loc}]}
@@ -53,14 +99,19 @@ def vertex_layouts(flat: bool, vertex_colors: bool, textured: bool = False) -> l
         layouts.append(at(3))
     if textured:  # texture coordinates (untextured shaders have no such input)
         layouts.append(at(4, "float32x2", 8))
+    if instanced:
+        layouts.append(record_layout())
+        if material_in:
+            layouts.append(front_material_layout())
     return layouts
 
 
 def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
-                    layout, instanced: bool = False) -> dict:
+                    layout, instanced: bool = False, material_in: bool = False) -> dict:
     """The render pipeline descriptor of a mesh draw: everything it holds comes from the three
-    variants (and the module and layout they pick) and whether it draws instances of several
-    meshes (mesh.wgsl INSTANCED)."""
+    variants (and the module and layout they pick), whether it draws instances of several
+    meshes (mesh.wgsl INSTANCED) and, with many materials, whether those fetch their front
+    material (``material_in``: the module's vertex entries were made so)."""
     targets = pv.targets if pv.targets is not None else ((fv.fmt, "replace"),)
     test, write = pv.depth if pv.depth is not None else (fv.depth_test, fv.depth_write)
     if fv.reversed_z:
@@ -72,9 +123,12 @@ def mesh_descriptor(fv: FrameVariant, mv: MeshVariant, pv: PassVariant, module,
         consts["INSTANCED"] = 1.0
     return {
         "layout": layout,
-        "vertex": {"module": module, "entry_point": f"vs_{fv.shading}", "constants": consts,
+        "vertex": {"module": module,
+                   "entry_point": f"vs_{fv.shading}{INSTANCED_SUFFIX if instanced else ''}",
+                   "constants": consts,
                    "buffers": vertex_layouts(fv.shading == "flat", mv.vertex_colors,
-                                             mv.textured)},
+                                             mv.textured, instanced,
+                                             instanced and fv.many_materials and material_in)},
         "primitive": {"topology": "triangle-list", "front_face": fv.front_face,
                       "cull_mode": mv.cull},
         "depth_stencil": {"format": "depth32float", "depth_write_enabled": write,

@@ -29,6 +29,7 @@ INTERPOLATIONS = ("perspective", "screen")  # render.interpolation
 # NoPerspective outputs, kept by any clipper.  (lavapipe's own linear interpolation loses most
 # of a triangle its clipper cut at a side of the frame.)
 SCREEN_SUFFIX = "_screen"
+INSTANCED_SUFFIX = "_instanced"  # the vertex entry of an instanced draw
 _STRUCT = re.compile(r"struct (\w+Out) \{\n(.*?)\n\}", re.S)
 _FIELD = re.compile(r"^\s*(@[^:]*?)\s*(\w+): ([\w<>]+),", re.M)
 
@@ -55,16 +56,27 @@ def _screen_forms(prelude: str) -> str:
     return "\n".join(out)
 
 
-def vertex_entries(interpolation: str) -> str:
-    """The entry points vs_<shading> around mesh.wgsl's vertex_<shading>."""
+def vertex_entries(interpolation: str, many_materials: bool = False,
+                   material_in: bool = False) -> str:
+    """The vertex entry points: per shading, ``vs_<shading>`` for a draw of one mesh and
+    ``vs_<shading>_instanced`` for instances of several (mesh.wgsl's load_draw, load_record),
+    each around ``vertex_<shading>``, its output in screen-space form for
+    render.interpolation = screen.  With ``many_materials`` each sets the vertex stage's front
+    material (see FRONT_MATERIAL_VARYINGS), an instanced one from the instance attributes
+    MaterialIn when ``material_in``."""
+    read = "\n    vertex_material = material_at(front_row());" if many_materials else ""
+    fetched = "\n    vertex_material = material_in(m);" if material_in else read
+    loads = (("", "", f"load_draw(v.instance);{read}"),
+             (INSTANCED_SUFFIX, ", r: InstanceIn" + (", m: MaterialIn" if fetched != read else ""),
+              f"load_record(v.instance, r);{fetched}"))
     out = []
     for shading, (vin, vout, _) in SHADINGS.items():
-        if interpolation == "screen":
-            out.append(f"@vertex\nfn vs_{shading}(v: {vin}) -> {vout}{SCREEN_SUFFIX} {{\n"
-                       f"    return to_screen_{vout}(vertex_{shading}(v));\n}}\n")
-        else:
-            out.append(f"@vertex\nfn vs_{shading}(v: {vin}) -> {vout} {{\n"
-                       f"    return vertex_{shading}(v);\n}}\n")
+        screen = interpolation == "screen"
+        result = f"{vout}{SCREEN_SUFFIX}" if screen else vout
+        value = f"to_screen_{vout}(vertex_{shading}(v))" if screen else f"vertex_{shading}(v)"
+        for suffix, args, load in loads:
+            out.append(f"@vertex\nfn vs_{shading}{suffix}(v: {vin}{args}) -> {result} {{\n"
+                       f"    {load}\n    return {value};\n}}\n")
     return "".join(out)
 
 
@@ -91,7 +103,7 @@ class FragmentOutput:
         return (f"@fragment\nfn {self.entry(shading)}({arg}, "
                 f"@builtin(front_facing) is_front: bool{self.builtins}){result} {{\n"
                 + (f"    let f = from_screen_{struct}(f_screen);\n" if screen else "")
-                + "    instance = f.draw_id;\n"  # the fragment's instance (mesh.wgsl)
+                + "    load_fragment_record(f.draw_id);\n"  # (mesh.wgsl)
                 f"    {body}\n}}\n")
 
 
@@ -118,7 +130,10 @@ class ShaderPart:
 # array, or, for a scene whose materials are a storage array, handed on from the vertex stage as
 # flat varyings (lavapipe gathers a storage read lane by lane: a thousand cubes of a thousand
 # materials spent ~25 of their ~56 ms in that read; a flat varying is the provoking vertex's
-# bits, so the pixels are the same).  Back faces of two-sided meshes still read the array.
+# bits, so the pixels are the same).  Back faces of two-sided meshes still read the array.  The
+# vertex stage's front material, ``vertex_material``, is read from the array once a vertex, or
+# for an instanced draw fetched with the instance (MaterialIn: Uniforms.fronts, each mesh's
+# front material row; pipelines.front_material_layout) where the device has the attributes.
 FRONT_MATERIAL = ("fn phong_front(f: PhongOut) -> Material {\n"
                   "    return material_at(front_row());\n}\n")
 _MATERIAL_VARYINGS = (("material_ambient", "vec4<f32>", "m.ambient"),
@@ -128,6 +143,26 @@ _MATERIAL_VARYINGS = (("material_ambient", "vec4<f32>", "m.ambient"),
                       ("material_scalars", "vec4<f32>",
                        "vec4<f32>(m.shininess, m.alpha, m.alpha_cutoff, 0.0)"),
                       ("material_words", "vec2<u32>", "vec2<u32>(m.spectrum_row, m.alpha_mode)"))
+MATERIAL_IN = """
+var<private> vertex_material: Material;
+
+struct MaterialIn {
+    @location(16) ambient: vec4<f32>,
+    @location(17) diffuse: vec4<f32>,
+    @location(18) specular: vec4<f32>,
+    @location(19) emission: vec4<f32>,
+    @location(20) scalars: vec4<u32>,  // shininess, alpha, spectrum_row, alpha_cutoff: the bits
+    @location(21) alpha_mode: u32,
+}
+
+fn material_in(m: MaterialIn) -> Material {
+    return Material(m.ambient, m.diffuse, m.specular, m.emission, bitcast<f32>(m.scalars.x),
+                    bitcast<f32>(m.scalars.y), m.scalars.z, bitcast<f32>(m.scalars.w),
+                    m.alpha_mode, 0u, 0u, 0u);
+}
+"""
+MATERIAL_LOCATION = 16  # MaterialIn's first location (after InstanceIn's, mesh.wgsl)
+MATERIAL_ATTRIBUTES = 6  # its fields: a device needs locations up to 21
 FRONT_MATERIAL_VARYINGS = (
     "fn phong_front(f: PhongOut) -> Material {\n"
     "    return Material(f.material_ambient, f.material_diffuse, f.material_specular,\n"
@@ -146,7 +181,7 @@ def _material_varyings(prelude: str) -> str:
     out = prelude[:body.end(1)] + fields + prelude[body.end(1):]
     values = ", ".join(v for _, _, v in _MATERIAL_VARYINGS)
     ret = re.search(r"(fn phong_out\(.*?\n)(\s*)return PhongOut\((.*?)\);", out, re.S)
-    return (out[:ret.start(2)] + f"{ret.group(2)}let m = material_at(front_row());"
+    return (out[:ret.start(2)] + f"{ret.group(2)}let m = vertex_material;"
             f"{ret.group(2)}return PhongOut({ret.group(3)}, {values});" + out[ret.end():])
 
 
@@ -159,7 +194,7 @@ def stage_interfaces(textured: bool, interpolation: str = "perspective",
         raise ValueError(f"interpolation: {interpolation!r} (allowed: {INTERPOLATIONS})")
     src = wgsl_source(TEXTURE_PRELUDE[textured])
     if many_materials:
-        src = _material_varyings(src) + "\n" + FRONT_MATERIAL_VARYINGS
+        src = _material_varyings(src) + "\n" + FRONT_MATERIAL_VARYINGS + MATERIAL_IN
     else:
         src = src + "\n" + FRONT_MATERIAL
     return src + "\n" + _screen_forms(src) if interpolation == "screen" else src
@@ -170,12 +205,15 @@ SHADOW_PRELUDE = {False: "shadow_none", True: "shadow_map"}  # lights[i].shadow
 
 def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
                 interpolation: str = "perspective", values: str | None = None,
-                many_materials: bool = False, shadowed: bool = False) -> str:
+                many_materials: bool = False, shadowed: bool = False,
+                material_in: bool = False) -> str:
     """The mesh module: lighting arithmetic in ``precision``, the texture bindings when
     ``textured``, varyings interpolated by ``interpolation`` (perspective | screen), the opaque
     pass and every pass part given; ``values``: a value-specialised module's replacement for
     wgsl/values.wgsl (plan.baked), None for the uniforms; ``many_materials``: the materials in a
-    storage array; ``shadowed``: the shadow maps' bindings and lookup (bindings.frame_group)."""
+    storage array; ``shadowed``: the shadow maps' bindings and lookup (bindings.frame_group);
+    ``material_in``: with many materials, instanced draws fetch their front material as
+    instance attributes (vertex_entries)."""
     parts = list(parts)
     enables = (["f16"] if precision == "f16" else []) + [e for p in parts for e in p.enables]
     frame = bindings.frame_group(many_materials, shadowed)
@@ -186,7 +224,7 @@ def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
            + "\n" + bindings.declarations(groups)
            + (wgsl_source("values") if values is None else values) + "\n"
            + wgsl_source("lighting", "fog", "mesh") + "\n"
-           + vertex_entries(interpolation)
+           + vertex_entries(interpolation, many_materials, many_materials and material_in)
            + "".join(OPAQUE.wgsl(s, interpolation) for s in SHADINGS)
            + "".join(p.wgsl(interpolation) for p in parts))
     return "".join(f"enable {e};\n" for e in enables) + src

@@ -52,7 +52,7 @@ class Uniforms:
         self.materials = device.create_buffer(
             size=dt["Material"].itemsize * MAX_UNIFORM_MATERIALS, usage=usage)
         # more materials than the uniform array holds: a storage array (bindings.FRAME_MANY)
-        self.many = self.tables = self.draws = self.records = None
+        self.many = self.tables = self.draws = self.records = self.fronts = None
         self.draw_capacity = 0
         self.frame_group = self.draw_group = None
         self._groups: dict[tuple[bool, bool], object] = {}  # (many, shadowed) -> group 0
@@ -96,7 +96,8 @@ class Uniforms:
             self.draws = self.device.create_buffer(
                 size=self.draw_capacity * DRAW_STRIDE, usage=_U.UNIFORM | _U.COPY_DST)
             self.records = self.device.create_buffer(
-                size=self.draw_capacity * draw_record_bytes(), usage=_U.STORAGE | _U.COPY_DST)
+                size=self.draw_capacity * draw_record_bytes(),
+                usage=_U.STORAGE | _U.VERTEX | _U.COPY_DST)  # (VERTEX: pipelines.record_layout)
             self.draw_group = self.layouts.bind_group(bindings.DRAW, draw={
                 "buffer": self.draws, "offset": 0, "size": draw_record_bytes()},
                 draws=self.records)
@@ -128,6 +129,13 @@ class Uniforms:
         slots = np.zeros((n, DRAW_STRIDE), np.uint8)  # mesh i: `draw` at offset(i)
         slots[:, : records.dtype.itemsize] = records.view(np.uint8).reshape(n, -1)
         q.write_buffer(self.draws, 0, slots)
+        if len(plan.materials) > MAX_UNIFORM_MATERIALS:  # each mesh's front material row
+            rows = plan.materials[front]
+            if self.fronts is None or self.fronts.size < rows.nbytes:
+                self.fronts = self.device.create_buffer(
+                    size=max(rows.nbytes, 2 * (self.fronts.size if self.fronts else 0)),
+                    usage=_U.VERTEX | _U.COPY_DST)  # (pipelines.front_material_layout)
+            q.write_buffer(self.fronts, 0, rows.view(np.uint8))
 
     @staticmethod
     def offset(i: int) -> list[int]:
