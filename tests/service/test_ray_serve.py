@@ -122,7 +122,8 @@ def test_metrics_add_up_across_the_replicas(served):
 
 
 def _replica_pids() -> list[int]:
-    """The Serve replicas' processes (Ray names them ``ray::ServeReplica:...``)."""
+    """The render replicas' processes (Ray names them ``ray::ServeReplica:<app>:<deployment>``;
+    the router is another deployment)."""
     pids = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
@@ -130,16 +131,17 @@ def _replica_pids() -> list[int]:
                 cmd = (d / "cmdline").read_bytes()
             except OSError:
                 continue
-            if cmd.startswith(b"ray::ServeReplica:wgpu-shade"):
+            if cmd.startswith(b"ray::ServeReplica:wgpu-shade:render"):
                 pids.append(int(d.name))
     return pids
 
 
-def test_a_lost_replica_costs_a_clean_answer_and_the_other_serves_on(served):
-    """One replica's process SIGKILLed while requests are in flight: each of them gets an
-    answer (an image, or the proxy's 5xx) within its timeout, never a hang; the requests
-    after it are served (by the other replica, and by the one Serve starts again).  Runs last
-    in the module: the deployment is one replica short for a while."""
+def test_a_lost_replica_costs_a_retry_and_the_other_serves_on(served):
+    """One replica's process SIGKILLed while requests are in flight: each of them gets its image
+    (the router sends what the lost replica held to the other one) or, lost twice, a JSON 503,
+    never the proxy's 500 and never a hang; the requests after it are served (by the other
+    replica, and by the one Serve starts again).  Runs last in the module: the deployment is
+    one replica short for a while."""
     pids = _replica_pids()
     assert len(pids) == 2, pids
     slow = scene(4, "phong", 0.5)
@@ -150,8 +152,9 @@ def test_a_lost_replica_costs_a_clean_answer_and_the_other_serves_on(served):
         replies = [f.result(timeout=150) for f in futures]  # an answer each, no hang
         after = [client.post("/render", json=slow).status_code for _ in range(4)]
     codes = [r.status_code for r in replies]
-    # (what the lost replica held: Ray Serve's proxy answers 500 for it, its own body; a
-    # request that had not reached it goes to the other)
-    assert all(c in (200, 500, 502, 503) for c in codes), codes
+    assert all(c in (200, 503) for c in codes), codes
+    for r in replies:
+        if r.status_code == 503:
+            assert r.json()["error"] == "unavailable" and "Retry-After" in r.headers
     assert codes.count(200) >= 1, codes
     assert after == [200] * 4, after

@@ -164,7 +164,10 @@ def merge_exposition(snapshots: list[tuple[bytes, bool]]) -> bytes:
                 values.setdefault(key, []).append(s.value)
     out = []
     for name, (kind, doc) in families.items():
-        out.append(f"# HELP {name} {_escape(doc)}\n# TYPE {name} {kind}\n")
+        # (a counter's header names its sample, ``_total``, as prometheus_client writes it:
+        # the parser drops the suffix, and Prometheus ties a TYPE line to the exact name)
+        head = f"{name}_total" if kind == "counter" else name
+        out.append(f"# HELP {head} {_escape(doc)}\n# TYPE {head} {kind}\n")
         for (fam, sample, labels), vs in values.items():
             if fam != name:
                 continue
