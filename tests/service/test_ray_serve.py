@@ -121,6 +121,14 @@ def test_metrics_add_up_across_the_replicas(served):
     assert len(set(counts)) == 1 and counts[0] >= 8  # histograms add up too
 
 
+def in_flight_scene(size: int) -> dict:
+    """A render that takes a while (64 lights, 10,240 triangles): ~50 ms at 96², ~100 ms at
+    256² here, so requests sent at once are still held when a replica goes."""
+    s = scene(4, "phong", 0.5, size=size, lights=64)
+    s["meshes"][0]["subdivisions"] = 6
+    return s
+
+
 def _replica_pids() -> list[int]:
     """The render replicas' processes (Ray names them ``ray::ServeReplica:<app>:<deployment>``;
     the router is another deployment)."""
@@ -144,10 +152,10 @@ def test_a_lost_replica_costs_a_retry_and_the_other_serves_on(served):
     one replica short for a while."""
     pids = _replica_pids()
     assert len(pids) == 2, pids
-    slow = scene(4, "phong", 0.5)
-    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(6) as pool:
-        futures = [pool.submit(client.post, "/render", json=slow) for _ in range(6)]
-        time.sleep(0.3)
+    slow = in_flight_scene(96)
+    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(10) as pool:
+        futures = [pool.submit(client.post, "/render", json=slow) for _ in range(10)]
+        time.sleep(0.1)  # (each takes ~50 ms: most are still held)
         os.kill(pids[0], signal.SIGKILL)
         replies = [f.result(timeout=150) for f in futures]  # an answer each, no hang
         after = [client.post("/render", json=slow).status_code for _ in range(4)]
@@ -155,6 +163,9 @@ def test_a_lost_replica_costs_a_retry_and_the_other_serves_on(served):
     assert all(c in (200, 503) for c in codes), codes
     for r in replies:
         if r.status_code == 503:
-            assert r.json()["error"] == "unavailable" and "Retry-After" in r.headers
+            # lost twice, or the other replica's queue full with the retries
+            assert r.json()["error"] in ("unavailable", "overloaded"), r.json()
+            assert "retry-after" in r.headers
     assert codes.count(200) >= 1, codes
+    assert any("x-retries" in r.headers for r in replies), "no request was held by the replica"
     assert after == [200] * 4, after

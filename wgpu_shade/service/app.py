@@ -54,6 +54,19 @@ async def _heartbeat(metrics) -> None:
             log.warning("metrics hub unreachable", exc_info=True)
 
 
+def _publish_before_replies(app: FastAPI, metrics) -> None:
+    """Each reply's counts go to the hub first, then the reply (a hub lost: it goes anyway)."""
+    @app.middleware("http")
+    async def publish(request, call_next):
+        response = await call_next(request)
+        if request.url.path != "/metrics":
+            try:
+                await metrics.publish()
+            except Exception:  # noqa: BLE001 - the hub lost: the reply still goes out
+                log.warning("metrics hub unreachable", exc_info=True)
+        return response
+
+
 def create_app(config: ServiceConfig | None = None,
                renderer_factory: Callable[[], Renderer] | None = None,
                token: str | None = _FROM_ENV,  # type: ignore[assignment]
@@ -114,12 +127,7 @@ def create_app(config: ServiceConfig | None = None,
     add_routes(app)
     add_explorer(app)  # the page at /, /figures, /reference
     if metrics_hub is not None:
-        @app.middleware("http")
-        async def publish(request, call_next):  # the reply's counts first, then the reply
-            response = await call_next(request)
-            if request.url.path != "/metrics":
-                await metrics.publish()
-            return response
+        _publish_before_replies(app, metrics)
 
     if token is not None:
         def refused(path: str) -> None:

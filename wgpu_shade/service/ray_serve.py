@@ -124,9 +124,14 @@ class HubClient:
 
 
 def _start_hub(ray: Any) -> Any:
-    """The deployment's metrics hub, owned by this (the driver's) process."""
+    """The deployment's metrics hub, owned by this (the driver's) process and kept on its node
+    (a lost worker node does not take the sums with it)."""
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    here = NodeAffinitySchedulingStrategy(ray.get_runtime_context().get_node_id(), soft=True)
     return ray.remote(MetricsHub).options(name=HUB_NAME, namespace=HUB_NAMESPACE,
-                                          get_if_exists=True, num_cpus=0).remote()
+                                          get_if_exists=True, num_cpus=0,
+                                          scheduling_strategy=here).remote()
 
 
 def _import_ray() -> tuple[Any, Any]:
@@ -204,6 +209,8 @@ async def forward(call: Any, method: str, target: str, headers: list[tuple[str, 
         for k, v in reply_headers:
             if k.lower() not in _HOP_HEADERS:
                 response.headers.append(k, v)
+        if attempt:
+            response.headers["x-retries"] = str(attempt)  # (its replica was lost this often)
         return response
     e = ApiError(503, "unavailable", f"the replica rendering this request was lost "
                  f"{retries + 1} times (a process or node gone); send it again",
@@ -211,10 +218,15 @@ async def forward(call: Any, method: str, target: str, headers: list[tuple[str, 
     return JSONResponse(e.body(), e.status, e.headers)
 
 
+ROUTER_RESOURCE_SHARE = 0.001  # of --router-resource: any number of routers fit on its node
+
+
 def application(config: ServiceConfig, replicas: int, token: str | None,
-                gpus_per_replica: float = 0.0, cpus_per_replica: float = 1.0) -> Any:
+                gpus_per_replica: float = 0.0, cpus_per_replica: float = 1.0,
+                router_resource: str | None = None) -> Any:
     """The bound Serve application: the router in front of ``replicas`` copies of the
-    service app."""
+    service app; ``router_resource``: a custom resource the router asks for (so it runs on
+    the nodes that have it, the head, say)."""
     _, serve = _import_ray()
     if not 1 <= replicas <= MAX_REPLICAS:
         raise ValueError(f"--replicas: {replicas} (allowed range 1..{MAX_REPLICAS})")
@@ -226,20 +238,23 @@ def application(config: ServiceConfig, replicas: int, token: str | None,
     # the router holds a request while a replica renders it: room for every replica's share
     router = serve.deployment(
         name="router", max_ongoing_requests=replicas * (config.queue_size + ONGOING_OVER_QUEUE),
-        ray_actor_options={"num_cpus": 0})(Router)
+        ray_actor_options={"num_cpus": 0, **({"resources": {
+            router_resource: ROUTER_RESOURCE_SHARE}} if router_resource else {})})(Router)
     return router.bind(render.bind(config, token), config)
 
 
 def serve_ray(host: str, port: int, replicas: int, config: ServiceConfig,
               token: str | None, address: str | None = None,
-              gpus_per_replica: float = 0.0) -> None:
+              gpus_per_replica: float = 0.0, router_resource: str | None = None) -> None:
     """Starts Serve on ``address`` (None: a local cluster), runs until SIGINT/SIGTERM, then
     shuts the deployment down."""
     ray, serve = _import_ray()
-    app = application(config, replicas, token, gpus_per_replica)
+    app = application(config, replicas, token, gpus_per_replica,
+                      router_resource=router_resource)
     own_cluster = address is None and not ray.is_initialized()
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        own = {"resources": {router_resource: 1}} if router_resource and address is None else {}
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, **own)
     hub = _start_hub(ray)
     ray.get(hub.merged.remote())  # up before the replicas look for it
     serve.start(http_options={"host": host, "port": port})

@@ -48,6 +48,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      "local cluster on this machine)")
     ray.add_argument("--gpus-per-replica", type=float, default=0.0,
                      help="--ray: GPUs each replica asks Ray for")
+    ray.add_argument("--router-resource", metavar="NAME",
+                     help="--ray: the router asks Ray for a little of this custom resource "
+                     "(start the head node with it: the router then stays there)")
     for f in fields(ServiceConfig):
         p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), metavar="N",
                        help=f"default {f.default} (env {ENV_PREFIX}{f.name.upper()})")
@@ -131,7 +134,7 @@ def main(args: argparse.Namespace) -> int:
         required = required_token(args.host, token, args.no_auth)
         _announce(args.host, token, required)
         serve_ray(args.host, args.port, args.replicas, config, required, args.ray_address,
-                  args.gpus_per_replica)
+                  args.gpus_per_replica, args.router_resource)
         return 0
     serve(args.host, args.port, args.workers, config, args.log_level, args.access_log,
           token=token, no_auth=args.no_auth)
