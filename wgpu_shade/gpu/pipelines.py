@@ -41,9 +41,10 @@ class Pipeline(NamedTuple):
     filled: tuple[int, ...]  # bind group indices the layout filled with the empty group
 
 
-def record_layout() -> dict:
+def record_layout(modelview_only: bool = False) -> dict:
     """An instanced draw's last vertex buffer: the draw records (Uniforms.records, the storage
-    array ``draws``), one a instance, as mesh.wgsl's InstanceIn."""
+    array ``draws``), one a instance, as mesh.wgsl's InstanceIn (``modelview_only``: the
+    first four fields, shadow_depth.wgsl's)."""
     fields = _DRAW.fields
     mv, nm = fields["modelview"][1], fields["normal_matrix"][1]
     words = fields["material_front"][1]
@@ -51,6 +52,8 @@ def record_layout() -> dict:
         4, 8, 12], "InstanceIn.words reads these four u32 in a row"
     attrs = ([("float32x4", mv + 16 * k) for k in range(4)]
              + [("float32x4", nm + 16 * k) for k in range(3)] + [("uint32x4", words)])
+    if modelview_only:
+        attrs = attrs[:4]
     return {"array_stride": _DRAW.itemsize, "step_mode": "instance",
             "attributes": [{"format": f, "offset": o, "shader_location": INSTANCE_LOCATION + k}
                            for k, (f, o) in enumerate(attrs)]}
@@ -225,12 +228,13 @@ class CompositeVariant:
 
 
 def shadow_descriptor(module, layout) -> dict:
-    """The shadow pass's pipeline: positions only (every mesh's first vertex buffer), both
-    faces, depth only, with a slope-scaled depth bias (plan.shadows.DEPTH_SLOPE_BIAS)."""
+    """The shadow pass's pipeline: positions only (every mesh's first vertex buffer) and the
+    records' modelview (record_layout), both faces, depth only, with a slope-scaled depth bias
+    (plan.shadows.DEPTH_SLOPE_BIAS)."""
     return {
         "layout": layout,
         "vertex": {"module": module, "entry_point": "vs_shadow",
-                   "buffers": [vertex_layouts(False, False)[0]]},
+                   "buffers": [vertex_layouts(False, False)[0], record_layout(True)]},
         "primitive": {"topology": "triangle-list", "cull_mode": "none"},
         "depth_stencil": {"format": "depth32float", "depth_write_enabled": True,
                           "depth_compare": "less", "depth_bias_slope_scale": DEPTH_SLOPE_BIAS},

@@ -23,6 +23,7 @@ def shadow_pass(draws: Draws, enc, frame: Frame) -> None:
         pass_.set_pipeline(pipe.gpu)
         pass_.set_bind_group(0, shadows.pass_group, draws.uniforms.offset(layer))
         pass_.set_bind_group(1, draws.uniforms.draw_group, draws.uniforms.offset(0))
+        pass_.set_vertex_buffer(1, draws.uniforms.records)  # the modelviews (vs_shadow)
         for i, n in runs:
             gm = frame.meshes[i]
             pass_.set_vertex_buffer(0, gm.buffers[0])
