@@ -1,9 +1,10 @@
 """Where ``render.specialize: values`` gains on the per-fragment frame: the uniform reads or
 the folding of the 0s and 1s its constants allow.  floor_minimal's ``scene("back")`` in one
-process, blocks alternating (a collection before each, as benchmarks/core.py): floor_minimal itself, the default (values read from uniforms),
-``specialize: values``, and ``values`` with every baked colour, attenuation and material value
-moved off 0 and 1 by an ulp or so (``1 - 1e-7``, ``1e-30``: nothing for the compiler to fold,
-the same loads saved).  If the last is as fast as ``values``, the saving is the loads.
+process, blocks alternating (a collection before each, as benchmarks/core.py): floor_minimal
+itself, the default (values read from uniforms), ``specialize: values``, and ``values`` with
+every baked colour, attenuation and material value moved off 0 and 1 by an ulp or so
+(``1 - 1e-7``, ``1e-30``: nothing for the compiler to fold, the same loads saved).  If the
+last is as fast as ``values``, the saving is the loads.
 
     PYTHONPATH=. python benchmarks/values_bisect.py [--blocks 10] [--frames 5]"""
 

@@ -41,6 +41,28 @@ def test_long_lived_renderer_draws_what_a_fresh_one_draws(profile):
         assert memory.nbytes <= 3 * (1 << 20)  # what the last frame drew with, no more
 
 
+@pytest.mark.parametrize("runs", ["copies", "many"])
+def test_instanced_runs_long_lived_draw_what_a_fresh_one_draws(runs):
+    """Scenes with a run of copies of one primitive (one instanced draw: records and, past the
+    uniform array's 256 materials, front materials fetched as instance attributes), then edits
+    of them, through a long-lived Renderer whose every cache evicts (tiny_memory)."""
+    import random
+
+    tally = D.Tally()
+    draw = D.kept("tiny_memory")
+    for seg in range(2):
+        rng = random.Random(f"{SEED}:{runs}:{seg}")
+        text = json.dumps(scenes.random_scene(rng, runs))
+        steps, scene = [D.Step(text)], wgpu_shade.Scene.parse(text)
+        assert len(scene.meshes) >= (130 if runs == "many" else 2)
+        for _ in range(D.STEPS_PER_SEGMENT - 1):
+            steps.append(D.next_step(rng, scene))
+            scene = D.applied(steps[-1], scene)
+        diff = D.play(steps, draw, tally, reference_every=0, where=f"{runs}:{seg}")
+        assert diff is None, (diff.what, [s.describe()[:400] for s in diff.steps])
+    assert tally.frames >= D.STEPS_PER_SEGMENT
+
+
 def _untextured(seg: int) -> list[str]:
     """A segment's scenes as JSON, for front ends that take JSON (no scene-relative files:
     the texture of a textured material is left out)."""

@@ -108,6 +108,33 @@ def mesh(rng: random.Random, materials: list[str]) -> dict:
     return out
 
 
+def copies(rng: random.Random, materials: list[str], n: int, many: bool = False) -> list[dict]:
+    """``n`` copies of one primitive in a row (drawn as one instanced draw, each instance with
+    its own transform and materials); ``many``: small cubes, each with an inline front and back
+    material of its own, so the scene has more materials than a uniform array holds (the
+    storage array, each instance fetching its front material)."""
+    prim = "cube" if many else rng.choice(list(PRIMITIVES))
+    lo, hi = PRIMITIVES[prim]
+    sub = rng.randint(lo, hi)
+    side = max(1, int(np.ceil(np.sqrt(n))))
+    out = []
+    for k in range(n):
+        x, y = (k % side) / side * 3 - 1.5, (k // side) / side * 3 - 1.5
+        m: dict = {"primitive": prim, "subdivisions": sub, "size": 2.4 / side,
+                   "radius": 1.2 / side, "tube_radius": 0.4 / side,
+                   "transform": {"translate": [round(x, 3), round(y, 3), 0.0],
+                                 "rotate": [round(rng.uniform(0, 90), 1), 1, 1, 0]}}
+        if many or rng.random() < 0.5:
+            m["material"] = {"ambient": colour(rng), "diffuse": colour(rng),
+                             "specular": colour(rng), "shininess": 16}
+            if many:
+                m["back_material"] = {"diffuse": colour(rng), "shininess": 4}
+        else:
+            m["material"] = rng.choice(materials)
+        out.append(m)
+    return out
+
+
 def render_settings(rng: random.Random) -> dict:
     mode = rng.choice(TRANSPARENCY_MODES)
     transparency = f"peel:{rng.choice([1, 2, 4, 8])}" if mode == "peel" else mode
@@ -133,8 +160,10 @@ def render_settings(rng: random.Random) -> dict:
     return out
 
 
-def random_scene(rng: random.Random) -> dict:
-    """A random valid scene (a dict), with its ``base_dir`` where the texture lies."""
+def random_scene(rng: random.Random, runs: str | None = None) -> dict:
+    """A random valid scene (a dict), with its ``base_dir`` where the texture lies; ``runs``
+    ("copies" or "many") makes it have a run of copies (:func:`copies`), as it has now and
+    then."""
     r = render_settings(rng)
     spectral = r["color"] != "rgb"
     near = rng.choice([0.01, 0.1, 0.5, 1.0])
@@ -151,6 +180,10 @@ def random_scene(rng: random.Random) -> dict:
     mats = {n: material(rng, rng.random() < 0.4, textured and k == 0, spectral)
             for k, n in enumerate(names)}
     meshes = [mesh(rng, names) for _ in range(rng.randint(1, 3))]
+    if runs is not None or rng.random() < 0.3:  # instanced runs; past the uniform array's
+        many = runs == "many" or (runs is None and rng.random() < 0.2)  # materials now and then
+        meshes[rng.randrange(len(meshes) + 1):0] = copies(rng, names, 130 if many
+                                                           else rng.randint(2, 6), many)
     if rng.random() < 0.5:  # geometry across a clip plane, fixed to the camera
         plane = rng.choice(CLIP_PLANES)
         tri = {k: v for k, v in clip_triangle(rng, plane, near, far).items() if v is not None}
