@@ -96,7 +96,7 @@ struct Sides {
 }
 
 fn light_both(p: vec3<f32>, n: vec3<f32>, color: vec4<f32>) -> Sides {
-    let front = light_parts(p, n, material_at(front_row()), color);
+    let front = light_parts(p, n, vertex_front(), color);  // (shaders.py: read or fetched)
     var back = front;
     if (TWO_SIDE) {
         back = light_parts(p, -n, material_at(back_row()), color);

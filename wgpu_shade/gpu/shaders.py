@@ -135,6 +135,8 @@ class ShaderPart:
 # for an instanced draw fetched with the instance (MaterialIn: Uniforms.fronts, each mesh's
 # front material row; pipelines.front_material_layout) where the device has the attributes.
 FRONT_MATERIAL = ("fn phong_front(f: PhongOut) -> Material {\n"
+                  "    return material_at(front_row());\n}\n\n"
+                  "fn vertex_front() -> Material {\n"
                   "    return material_at(front_row());\n}\n")
 _MATERIAL_VARYINGS = (("material_ambient", "vec4<f32>", "m.ambient"),
                       ("material_diffuse", "vec4<f32>", "m.diffuse"),
@@ -145,6 +147,10 @@ _MATERIAL_VARYINGS = (("material_ambient", "vec4<f32>", "m.ambient"),
                       ("material_words", "vec2<u32>", "vec2<u32>(m.spectrum_row, m.alpha_mode)"))
 MATERIAL_IN = """
 var<private> vertex_material: Material;
+
+fn vertex_front() -> Material {
+    return vertex_material;
+}
 
 struct MaterialIn {
     @location(16) ambient: vec4<f32>,
