@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -122,11 +123,55 @@ def test_metrics_add_up_across_the_replicas(served):
 
 
 def in_flight_scene(size: int) -> dict:
-    """A render that takes a while (64 lights, 10,240 triangles): ~50 ms at 96², ~100 ms at
-    256² here, so requests sent at once are still held when a replica goes."""
+    """A render that takes a while (64 lights, 10,240 triangles: ~50 ms at 96² here)."""
     s = scene(4, "phong", 0.5, size=size, lights=64)
     s["meshes"][0]["subdivisions"] = 6
     return s
+
+
+def through_a_loss(url: str, body: dict, lose, clients: int = 8) -> list[httpx.Response]:
+    """``clients`` threads post ``body`` back to back (every replica busy, whatever the
+    machine's speed) while ``lose()`` takes a replica away once 2 × ``clients`` replies came
+    back; they stop 2 × ``clients`` replies after it.  Every reply, each within its timeout
+    (a hang fails the test), then 4 more posted one at a time."""
+    replies: list[httpx.Response] = []
+    lost_at: list[int] = []
+    done = threading.Event()
+
+    def post_until_done() -> None:
+        with httpx.Client(base_url=url, timeout=120) as c:
+            while not done.is_set():
+                replies.append(c.post("/render", json=body))
+
+    with ThreadPoolExecutor(clients) as pool:
+        futures = [pool.submit(post_until_done) for _ in range(clients)]
+        deadline = time.monotonic() + 300
+        while not lost_at or len(replies) < lost_at[0] + 2 * clients:
+            assert time.monotonic() < deadline and not any(f.done() for f in futures), \
+                [f.exception() for f in futures if f.done()]
+            if not lost_at and len(replies) >= 2 * clients:
+                lose()
+                lost_at.append(len(replies))
+            time.sleep(0.01)
+        done.set()
+        for f in futures:
+            f.result(timeout=150)
+    with httpx.Client(base_url=url, timeout=120) as c:
+        return replies + [c.post("/render", json=body) for _ in range(4)]
+
+
+def check_a_loss(replies: list[httpx.Response]) -> None:
+    """Each answer an image, or a JSON 503 (lost twice, or the other replica's queue full
+    with the retries), never a 500; some sent again (``x-retries``: the loss held requests);
+    the last 4, one at a time after it, images."""
+    codes = [r.status_code for r in replies]
+    assert all(c in (200, 503) for c in codes), codes
+    for r in replies:
+        if r.status_code == 503:
+            assert r.json()["error"] in ("unavailable", "overloaded"), r.json()
+            assert "retry-after" in r.headers
+    assert any("x-retries" in r.headers for r in replies), "no request was held by the loss"
+    assert codes[-4:] == [200] * 4, codes[-4:]
 
 
 def _replica_pids() -> list[int]:
@@ -145,27 +190,12 @@ def _replica_pids() -> list[int]:
 
 
 def test_a_lost_replica_costs_a_retry_and_the_other_serves_on(served):
-    """One replica's process SIGKILLed while requests are in flight: each of them gets its image
-    (the router sends what the lost replica held to the other one) or, lost twice, a JSON 503,
-    never the proxy's 500 and never a hang; the requests after it are served (by the other
-    replica, and by the one Serve starts again).  Runs last in the module: the deployment is
-    one replica short for a while."""
+    """One replica's process SIGKILLed under a steady load: each request gets its image (the
+    router sends what the lost replica held to the other one) or a JSON 503, never the
+    proxy's 500 and never a hang; the requests after it are served (by the other replica, and
+    by the one Serve starts again).  Runs last in the module: the deployment is one replica
+    short for a while."""
     pids = _replica_pids()
     assert len(pids) == 2, pids
-    slow = in_flight_scene(96)
-    with httpx.Client(base_url=served, timeout=120) as client, ThreadPoolExecutor(10) as pool:
-        futures = [pool.submit(client.post, "/render", json=slow) for _ in range(10)]
-        time.sleep(0.1)  # (each takes ~50 ms: most are still held)
-        os.kill(pids[0], signal.SIGKILL)
-        replies = [f.result(timeout=150) for f in futures]  # an answer each, no hang
-        after = [client.post("/render", json=slow).status_code for _ in range(4)]
-    codes = [r.status_code for r in replies]
-    assert all(c in (200, 503) for c in codes), codes
-    for r in replies:
-        if r.status_code == 503:
-            # lost twice, or the other replica's queue full with the retries
-            assert r.json()["error"] in ("unavailable", "overloaded"), r.json()
-            assert "retry-after" in r.headers
-    assert codes.count(200) >= 1, codes
-    assert any("x-retries" in r.headers for r in replies), "no request was held by the replica"
-    assert after == [200] * 4, after
+    check_a_loss(through_a_loss(served, in_flight_scene(96),
+                                lambda: os.kill(pids[0], signal.SIGKILL)))

@@ -1,18 +1,17 @@
 """``serve --ray`` losing a whole node: a two-node cluster (ray.cluster_utils.Cluster, a head of
-1 CPU holding the router and one render replica, a node of 1 CPU holding the other), renders
-in flight when the node is removed.  Each gets its image (the router sends what the lost
-replica held to the head's) or a JSON 503, never a 500 or a hang; the head's replica serves
-on."""
+1 CPU holding the router and one render replica, a node of 1 CPU holding the other), the node
+removed under a steady load (test_ray_serve.through_a_loss).  Each request gets its image (the
+router sends what the lost replica held to the head's) or a JSON 503, never a 500 or a hang;
+the head's replica serves on."""
 
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
 
-from .test_ray_serve import free_port, in_flight_scene
+from .test_ray_serve import check_a_loss, free_port, in_flight_scene, through_a_loss
 
 pytestmark = [pytest.mark.ray, pytest.mark.service, pytest.mark.slow]
 ROUTER = "wgpu_shade_router"  # the head's custom resource: the router stays there
@@ -53,24 +52,9 @@ def test_a_lost_node_costs_its_requests_a_retry():
         head = ray.get_runtime_context().get_node_id()
         assert _nodes_of(ray_state, "router") == [head]
         assert sorted(_nodes_of(ray_state, "render")) == sorted([head, node.node_id])
-        slow = in_flight_scene(256)
-        with httpx.Client(base_url=url, timeout=120) as client, ThreadPoolExecutor(8) as pool:
-            futures = [pool.submit(client.post, "/render", json=slow) for _ in range(8)]
-            time.sleep(0.15)  # (each takes ~100 ms: most are still held)
-            cluster.remove_node(node)  # the node, its raylet and its replica's process
-            replies = [f.result(timeout=150) for f in futures]  # an answer each, no hang
-            after = [client.post("/render", json=slow).status_code for _ in range(4)]
+        replies = through_a_loss(url, in_flight_scene(128), lambda: cluster.remove_node(node))
     finally:
         serve.shutdown()
         ray.shutdown()
         cluster.shutdown()
-    codes = [r.status_code for r in replies]
-    assert all(c in (200, 503) for c in codes), codes
-    for r in replies:
-        if r.status_code == 503:
-            # lost twice, or the other replica's queue full with the retries
-            assert r.json()["error"] in ("unavailable", "overloaded"), r.json()
-            assert "retry-after" in r.headers
-    assert codes.count(200) >= 1, codes
-    assert any("x-retries" in r.headers for r in replies), "no request was held by the node"
-    assert after == [200] * 4, after
+    check_a_loss(replies)
