@@ -33,7 +33,7 @@ struct InstanceIn {
 var<private> modelview: mat4x4<f32>;
 var<private> normal_matrix: mat4x4<f32>;
 var<private> instance: u32;
-var<private> words: vec4<u32>;  // the record's: material_front, material_back, index, first_triangle
+var<private> words: vec4<u32>;  // the record's last four: as InstanceIn.words
 
 fn draw_words() -> vec4<u32> {
     return vec4<u32>(draw.material_front, draw.material_back, draw.index, draw.first_triangle);
