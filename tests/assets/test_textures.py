@@ -241,3 +241,15 @@ def test_high_contrast_texture_against_reference(renderer):
              "meshes": [{"primitive": "cube", "material": "t"}]}
     c = compare(renderer, scene)
     assert c.max_lsb <= 9 and (c.diff > 2).sum() < 0.03 * c.compared, str(c)
+
+
+def test_a_back_material_of_another_texture_names_the_mesh():
+    """One texture a mesh: a back material whose texture is not the front's is an error at
+    that mesh (each material pair is checked once, whatever the meshes sharing it)."""
+    from wgpu_shade.assets import prepare
+
+    scene = {"materials": {"a": {"diffuse_texture": "x.png"}, "b": {}},
+             "meshes": [{"primitive": "cube", "material": "b"},
+                        {"primitive": "cube", "material": "a", "back_material": "b"}]}
+    with pytest.raises(SceneError, match=r"meshes\.1\.back_material: its texture must be"):
+        prepare(scene)

@@ -111,7 +111,7 @@ def load(scene: Scene, scope: Scope) -> Prepared:
     """What the expanded ``scene`` refers to, loaded, within the texel budget ``scope``."""
     pairs = MaterialPairs.of(scene)
     kinds = list(zip(pairs.fronts, pairs.backs, pairs.firsts, strict=True))
-    mapped = pairs.each([textures.pair_material(f, b, f"meshes.{i}") for f, b, i in kinds])
+    mapped = pairs.each([textures.pair_material(f, b, i) for f, b, i in kinds])
     built = _geometry(scene, mapped)
     if scene.render.spectral_bins:
         for i, t in enumerate(mapped):
@@ -136,12 +136,16 @@ def _geometry(scene: Scene, mapped: list) -> list[Geometry]:
         if m.primitive is None:
             out.append(_built(m, i, scene, (_mesh_key(m, scene), uv, flat, gl)))
             continue
-        params = (m.primitive, m.subdivisions, m.radius, m.tube_radius, m.size, m.normal_mode)
+        params = _PRIMITIVE_PARAMS(m)
         g = seen.get((params, uv))
         if g is None:
             g = seen[(params, uv)] = _built(m, i, scene, (repr(params), uv, flat, gl))
         out.append(g)
     return out
+
+
+_PRIMITIVE_PARAMS = attrgetter("primitive", "subdivisions", "radius", "tube_radius", "size",
+                               "normal_mode")  # what a primitive's arrays are made of
 
 
 def _built(mesh: Mesh, i: int, scene: Scene, key: tuple) -> Geometry:

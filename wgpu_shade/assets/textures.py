@@ -283,13 +283,13 @@ def material_path(mesh: Mesh, index: int) -> str:
     return f"meshes.{index}.material"
 
 
-def pair_material(front: Material, back: Material, where: str) -> Material | None:
-    """The material whose texture a mesh with these front and back materials samples (the
-    front; a back material must agree), or None when the mesh uses no texture shaders."""
+def pair_material(front: Material, back: Material, mesh: int) -> Material | None:
+    """The material whose texture mesh ``mesh``, with these front and back materials, samples
+    (the front; a back material must agree), or None when it uses no texture shaders."""
     if not (uses_map(front) or (back is not front and uses_map(back))):
         return None
     if (front.diffuse_texture, front.alpha_texture) != (back.diffuse_texture, back.alpha_texture):
-        raise SceneError(f"{where}.back_material: its texture must be the front material's "
+        raise SceneError(f"meshes.{mesh}.back_material: its texture must be the front material's "
                          f"(one texture a mesh; got {back.diffuse_texture!r} and "
                          f"{front.diffuse_texture!r})")
     return front
