@@ -210,11 +210,11 @@ def _textures(scene: Scene, mapped: list) -> list[Texture | None]:
 def _opacity(front: Material, back: Material, mapped: Material | None,
              tex: Texture | None) -> float:
     """Opacity for the opaque / transparent split: the lower of the front and back materials'
-    (as Scene.material_opacity: a mask material counts as 1, what its cutoff keeps is opaque)
-    times, for a blended mapped material, its texture's lowest alpha."""
-    alpha = 1.0 if front.alpha_mode == "mask" else front.opacity
+    (Material.split_opacity, as Scene.material_opacity) times, for a blended mapped material,
+    its texture's lowest alpha."""
+    alpha = front.split_opacity
     if back is not front:
-        alpha = min(alpha, 1.0 if back.alpha_mode == "mask" else back.opacity)
+        alpha = min(alpha, back.split_opacity)
     if tex is not None and mapped.alpha_mode == "blend" and alpha > 0:
         alpha = min(alpha, alpha * tex.min_alpha)
     return alpha

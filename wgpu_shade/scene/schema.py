@@ -395,6 +395,12 @@ class Material(_Model):
             return -math.expm1(-st) if self.alpha_model == "exponential" else min(st, 1.0)
         return self.diffuse[3] if self.alpha is None else self.alpha
 
+    @property
+    def split_opacity(self) -> float:
+        """The opacity that decides opaque or transparent: :attr:`opacity`, but 1 for mask
+        (what its cutoff keeps is opaque)."""
+        return 1.0 if self.alpha_mode == "mask" else self.opacity
+
 
 # Light.attenuation, the distance laws of positional lights, in the order of the WGSL constants
 # ATT_<FORM> (plan/structs.py makes them and the all-forms mask from ATTENUATION_FORMS; the
@@ -1053,9 +1059,9 @@ class Scene(_Model):
     def material_opacity(self, mesh: Mesh) -> float:
         """The lower opacity of the mesh's front and back materials (vertex colours and
         textures aside); a mask material counts as 1: what its cutoff keeps is opaque."""
-        return min(1.0 if m.alpha_mode == "mask" else m.opacity
-                   for m in (self.material_of(mesh.material),
-                             self.material_of(mesh.back_material or mesh.material)))
+        return min(m.split_opacity for m in (self.material_of(mesh.material),
+                                             self.material_of(mesh.back_material
+                                                              or mesh.material)))
 
     # -- construction ---------------------------------------------------------------------
     def set(self, path: str, value: Any) -> Scene:
