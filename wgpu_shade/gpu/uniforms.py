@@ -67,13 +67,18 @@ class Uniforms:
         grown = False
         for name, nbytes in (("many", many_bytes), ("tables", table_bytes)):
             buf = getattr(self, name)
-            if nbytes and (buf is None or buf.size < nbytes):
-                size = max(nbytes, 2 * (buf.size if buf else 0), 16)
-                setattr(self, name, self.device.create_buffer(
-                    size=size, usage=_U.STORAGE | _U.COPY_DST))
-                grown = True
+            if nbytes:
+                setattr(self, name, self._grown(buf, nbytes, _U.STORAGE | _U.COPY_DST))
+                grown = grown or getattr(self, name) is not buf
         if grown:
             self._groups = {}
+
+    def _grown(self, buf, nbytes: int, usage):
+        """``buf``, or when it holds less than ``nbytes`` a new buffer of ``usage``, doubling."""
+        if buf is not None and buf.size >= nbytes:
+            return buf
+        size = max(nbytes, 2 * (buf.size if buf else 0), 16)
+        return self.device.create_buffer(size=size, usage=usage)
 
     def _group0(self, many: bool, shadowed: bool):
         """Group 0 for a plan of ``many`` materials, with shadow maps or not (made when first
@@ -105,8 +110,8 @@ class Uniforms:
     def write(self, plan: Plan, frame: Frame) -> None:
         q = self.device.queue
         same_plan = plan is self.written  # (a Plan is immutable: the same one, the same bytes)
+        many = len(plan.materials) > MAX_UNIFORM_MATERIALS
         if not same_plan:
-            many = len(plan.materials) > MAX_UNIFORM_MATERIALS
             self._storage(plan.materials.nbytes if many else 0, plan.tables.nbytes)
             if plan.shadows is not None and self.shadows.fit(plan.shadows):
                 self._groups = {k: g for k, g in self._groups.items() if not k[1]}
@@ -129,12 +134,9 @@ class Uniforms:
         slots = np.zeros((n, DRAW_STRIDE), np.uint8)  # mesh i: `draw` at offset(i)
         slots[:, : records.dtype.itemsize] = records.view(np.uint8).reshape(n, -1)
         q.write_buffer(self.draws, 0, slots)
-        if len(plan.materials) > MAX_UNIFORM_MATERIALS:  # each mesh's front material row
+        if many:  # each mesh's front material row (pipelines.front_material_layout)
             rows = plan.materials[front]
-            if self.fronts is None or self.fronts.size < rows.nbytes:
-                self.fronts = self.device.create_buffer(
-                    size=max(rows.nbytes, 2 * (self.fronts.size if self.fronts else 0)),
-                    usage=_U.VERTEX | _U.COPY_DST)  # (pipelines.front_material_layout)
+            self.fronts = self._grown(self.fronts, rows.nbytes, _U.VERTEX | _U.COPY_DST)
             q.write_buffer(self.fronts, 0, rows.view(np.uint8))
 
     @staticmethod
