@@ -10,8 +10,8 @@ override TWO_SIDE: bool = false;  // back faces lit with -N and the back materia
 // mesh's, uniform), `draws[i]` mesh i's.  An instanced draw (INSTANCED: meshes sharing their
 // buffers drawn as instances of one call; the instance index counts from the call's first
 // instance, the first mesh's index) has its vertex stage fetch each instance's record as
-// instance-rate vertex attributes (InstanceIn: the same buffer as `draws`, wgpu_shade/gpu/
-// pipelines.py), so a thousand cubes of a thousand colours are one call; a draw of one mesh
+// instance-rate vertex attributes (ModelviewIn, InstanceIn: the same buffer as `draws`,
+// wgpu_shade/gpu/pipelines.py), so a thousand cubes of a thousand colours are one call; a draw of one mesh
 // reads `draw`, as uniforms.  (lavapipe gathers a storage read lane by lane: reading the
 // transforms from draws[i] at each vertex cost a thousand cubes ~9 of their ~21 ms; fetched
 // attributes are the same bits.)  The fragment stages get the instance as the flat varying
@@ -19,11 +19,8 @@ override TWO_SIDE: bool = false;  // back faces lit with -N and the back materia
 // load_fragment_record: `instance` is also the exact pass's order word, oit_exact.wgsl).
 override INSTANCED: bool = false;
 
+// the rest of an instanced draw's record, after instance.wgsl's ModelviewIn
 struct InstanceIn {
-    @location(8) modelview_0: vec4<f32>,
-    @location(9) modelview_1: vec4<f32>,
-    @location(10) modelview_2: vec4<f32>,
-    @location(11) modelview_3: vec4<f32>,
     @location(12) normal_0: vec4<f32>,
     @location(13) normal_1: vec4<f32>,
     @location(14) normal_2: vec4<f32>,  // (its fourth column is (0, 0, 0, 1), as in Draw)
@@ -48,9 +45,9 @@ fn load_draw(i: u32) {
 }
 
 // the vertex stage of an instanced draw
-fn load_record(i: u32, r: InstanceIn) {
+fn load_record(i: u32, t: ModelviewIn, r: InstanceIn) {
     instance = i;
-    modelview = mat4x4<f32>(r.modelview_0, r.modelview_1, r.modelview_2, r.modelview_3);
+    modelview = modelview_in(t);
     normal_matrix = mat4x4<f32>(r.normal_0, r.normal_1, r.normal_2,
                                 vec4<f32>(0.0, 0.0, 0.0, 1.0));
     words = r.words;

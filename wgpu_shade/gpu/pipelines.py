@@ -43,8 +43,8 @@ class Pipeline(NamedTuple):
 
 def record_layout(modelview_only: bool = False) -> dict:
     """An instanced draw's last vertex buffer: the draw records (Uniforms.records, the storage
-    array ``draws``), one a instance, as mesh.wgsl's InstanceIn (``modelview_only``: the
-    first four fields, shadow_depth.wgsl's)."""
+    array ``draws``), one a instance, as instance.wgsl's ModelviewIn and mesh.wgsl's
+    InstanceIn (``modelview_only``: the first alone, the shadow pass's)."""
     fields = _DRAW.fields
     mv, nm = fields["modelview"][1], fields["normal_matrix"][1]
     words = fields["material_front"][1]

@@ -67,8 +67,9 @@ def vertex_entries(interpolation: str, many_materials: bool = False,
     read = "\n    vertex_material = material_at(front_row());" if many_materials else ""
     fetched = "\n    vertex_material = material_in(m);" if material_in else read
     loads = (("", "", f"load_draw(v.instance);{read}"),
-             (INSTANCED_SUFFIX, ", r: InstanceIn" + (", m: MaterialIn" if fetched != read else ""),
-              f"load_record(v.instance, r);{fetched}"))
+             (INSTANCED_SUFFIX,
+              ", t: ModelviewIn, r: InstanceIn" + (", m: MaterialIn" if material_in else ""),
+              f"load_record(v.instance, t, r);{fetched}"))
     out = []
     for shading, (vin, vout, _) in SHADINGS.items():
         screen = interpolation == "screen"
@@ -226,7 +227,7 @@ def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
     groups = (frame, bindings.DRAW) + ((bindings.TEXTURE,) if textured else ())
     src = (wgsl_source(f"precision_{precision}") + "\n"
            + stage_interfaces(textured, interpolation, many_materials) + "\n"
-           + wgsl_source("structs", SHADOW_PRELUDE[shadowed])
+           + wgsl_source("structs", "instance", SHADOW_PRELUDE[shadowed])
            + "\n" + bindings.declarations(groups)
            + (wgsl_source("values") if values is None else values) + "\n"
            + wgsl_source("lighting", "fog", "mesh") + "\n"
@@ -238,7 +239,7 @@ def mesh_source(precision: str, textured: bool, parts: Iterable[ShaderPart],
 
 def shadow_source() -> str:
     """The shadow pass's module (depth only)."""
-    return (wgsl_source("structs", "shadow_depth") + "\n"
+    return (wgsl_source("structs", "instance", "shadow_depth") + "\n"
             + bindings.declarations((bindings.SHADOW_PASS, bindings.DRAW)))
 
 
