@@ -139,10 +139,11 @@ def test_ray_batch_of_large_files_keeps_the_drivers_peak_rss_bounded(tmp_path):
 
 @pytest.mark.ray
 def test_a_lost_node_loses_no_image(tmp_path, renderer):
-    """A two-node cluster (ray.cluster_utils.Cluster: a head of 2 CPUs, a node of 1), one
-    actor on each (spread); the node is removed partway through 60 scenes.  Its actor comes
-    back on the head, its items are retried there, and every image arrives once, byte for
-    byte the local run's; the manifest has 60 ok rows and the exit code is 0."""
+    """A two-node cluster (ray.cluster_utils.Cluster: a head and a node of 1 CPU each), one
+    actor on each, and a spare node of 1 CPU added once they are up; the node is removed
+    partway through 60 scenes, once both actors have drawn.  Its actor comes back on the
+    spare, its items are retried there, and every image arrives once, byte for byte the
+    local run's; the manifest has 60 ok rows and the exit code is 0."""
     import ray
     from ray.cluster_utils import Cluster
 
@@ -154,15 +155,20 @@ def test_a_lost_node_loses_no_image(tmp_path, renderer):
     base.write_text(json.dumps(scene(2, "phong", 0.5, size=96, lights=4)))
     sets = ["materials.m.shininess=" + ",".join(str(2 + k) for k in range(60))]
     local = wgpu_shade.batch(base, tmp_path / "local", sets=sets, executor=LocalExecutor(0))
-    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2})
+    # a CPU a node: the two actors cannot both land on the head (SPREAD alone is best effort)
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
     node = cluster.add_node(num_cpus=1)
     ray.init(address=cluster.address, include_dashboard=False, log_to_driver=False)
     try:
         ex = RayExecutor(2)
         ex.start()
+        cluster.add_node(num_cpus=1)  # where the lost node's actor comes back
         out = tmp_path / "ray"
         t, box = run_in_thread(lambda: wgpu_shade.batch(base, out, sets=sets, executor=ex))
-        wait_for(lambda: len(rows(out)) >= 10, 240, "ten rows")
+        # (both actors have drawn: the lost one's process is then one of the workers seen)
+        wait_for(lambda: len(rows(out)) >= 10
+                 and len({r["worker"] for r in rows(out).values()}) >= 2, 240,
+                 "ten rows, from both actors")
         cluster.remove_node(node)  # the node and its actor's process, mid-batch
         t.join(600)
         assert not t.is_alive(), "the batch did not finish after the node was lost"
