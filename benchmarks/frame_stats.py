@@ -51,7 +51,7 @@ class Probe:
 
 def ours(renderer, probe: Probe, scene: dict) -> dict[str, int]:
     """Renderer.render with the probe around its opaque draws (wrapped for this call only)."""
-    draw, copy_out = renderer.draw_meshes, gpu_renderer.readback.copy_out
+    draw, copy_out = renderer.draws.draw_meshes, gpu_renderer.readback.copy_out
 
     def probed(pass_, *a, **k):
         with probe.around(pass_):
@@ -61,11 +61,11 @@ def ours(renderer, probe: Probe, scene: dict) -> dict[str, int]:
         probe.resolve(enc)
         copy_out(enc, frame)
 
-    renderer.draw_meshes, gpu_renderer.readback.copy_out = probed, resolved
+    renderer.draws.draw_meshes, gpu_renderer.readback.copy_out = probed, resolved
     try:
         renderer.render(scene)
     finally:
-        del renderer.draw_meshes
+        del renderer.draws.draw_meshes
         gpu_renderer.readback.copy_out = copy_out
     return probe.read()
 

@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+import wgpu_shade.gpu.shaders as shaders  # noqa: E402
 import wgpu_shade.plan.structs as structs  # noqa: E402
 from benchmarks.common import load_average  # noqa: E402
 from benchmarks.core import interleaved  # noqa: E402
@@ -106,6 +107,7 @@ def renderer_for(v: Variant, scene: dict) -> tuple[Renderer, np.ndarray]:
     real = structs.wgsl_dir
     d = shader_copy(v.patches)
     structs.wgsl_dir = lambda: d
+    shaders.wgsl_source.cache_clear()  # the sources are read once a process: read the copy's
     try:
         r = Renderer()
         r.features = r.features - v.without
@@ -113,6 +115,7 @@ def renderer_for(v: Variant, scene: dict) -> tuple[Renderer, np.ndarray]:
         r.render(scene)
     finally:
         structs.wgsl_dir = real
+        shaders.wgsl_source.cache_clear()
     return r, img.color
 
 

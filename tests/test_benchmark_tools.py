@@ -1,0 +1,45 @@
+"""The benchmarks' measuring tools measure what they say.  Two broke silently: the transparency
+bisect's shader variants all compiled the shipped shaders once the renderer read its sources
+once a process (every variant then timed the same frame, 0 LSB apart), and frame_stats called a
+Renderer method that had moved.  Each is run here on a small frame, on lavapipe."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import wgpu_shade.gpu.renderer as gpu_renderer
+from benchmarks import floor_minimal, frame_stats
+from benchmarks import transparency_bisect as bisect
+from tests.oit_scenes import layers
+
+
+def _variant(name: str) -> bisect.Variant:
+    return next(v for v in bisect.VARIANTS["exact"] if v.name.startswith(name))
+
+
+def test_a_bisect_variant_renders_its_own_shaders_and_the_next_the_shipped_ones():
+    scene = layers(4, 0.5, 48, "exact")
+    _, shipped = bisect.renderer_for(bisect.Variant("as it is"), scene)
+    _, trivial = bisect.renderer_for(_variant("lighting: a trivial one"), scene)
+    _, again = bisect.renderer_for(bisect.Variant("as it is"), scene)
+    assert shipped[..., :3].max() > 0 and shipped[..., :3].min() < 255  # a picture, not a blank
+    assert np.abs(trivial.astype(int) - shipped.astype(int)).max() > 16  # the patch took effect
+    assert np.array_equal(again, shipped)  # and did not outlive its variant
+
+
+def test_a_bisect_fallback_variant_draws_the_same_bits():
+    scene = layers(4, 0.5, 48, "exact")
+    _, shipped = bisect.renderer_for(bisect.Variant("as it is"), scene)
+    _, fallback = bisect.renderer_for(_variant("collect: both fallbacks"), scene)
+    assert np.array_equal(fallback, shipped)
+
+
+def test_frame_stats_counts_ours_and_the_floors_invocations_alike(monkeypatch):
+    monkeypatch.setattr(gpu_renderer, "OPTIONAL_FEATURES",
+                        gpu_renderer.OPTIONAL_FEATURES + ("pipeline-statistics-query",))
+    renderer = gpu_renderer.Renderer()
+    probe = frame_stats.Probe(renderer.device)
+    ours = frame_stats.ours(renderer, probe, floor_minimal.scene("back"))
+    floor = frame_stats.floor(floor_minimal.FloorMinimal(renderer.device, "back"), probe)
+    assert ours["fragment-shader-invocations"] > 100_000
+    assert ours == floor
