@@ -13,6 +13,7 @@ done and less noisy on a loaded machine.
 
     PYTHONPATH=. python benchmarks/transparency_bisect.py                 # both modes
     LP_NUM_THREADS=1 PYTHONPATH=. python benchmarks/transparency_bisect.py --frames 30
+    LP_NUM_THREADS=1 PYTHONPATH=. python benchmarks/transparency_bisect.py --modes exact-tried
 """
 
 from __future__ import annotations
@@ -90,6 +91,105 @@ VARIANTS = {
     ],
 }
 
+# The resolve's insertion sort and the bit-identical alternatives to it that were tried (each
+# draws the same bits: max LSB 0).  Mode "exact"; --modes exact-tried.
+GATHER = """    var depths: array<f32, MAX_SORTED>;
+    var order: array<u32, MAX_SORTED>;
+    var n = 0u;
+    for (var i = head; i != 0u; i = node_next(i - 1u, words)) {
+        if (n < MAX_SORTED) {
+            let d = node_depth(i - 1u, words);
+            var j = n;
+            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
+                depths[j] = depths[j - 1u];
+                order[j] = order[j - 1u];
+                j--;
+            }
+            depths[j] = d;
+            order[j] = i - 1u;
+        }
+        n++;
+    }
+"""
+COMPOSITE_SORTED = "            let f = node_color(order[i], full);\n"
+
+
+def _sub(text: str, *pairs: tuple[str, str]) -> str:
+    for old, new in pairs:
+        if old not in text:
+            raise SystemExit(f"variant text does not apply: {old!r}")
+        text = text.replace(old, new)
+    return text
+
+
+U64_KEYS = _sub(GATHER, (
+    "    var depths: array<f32, MAX_SORTED>;\n    var order: array<u32, MAX_SORTED>;\n",
+    "    var keys: array<u64, MAX_SORTED>;  // depth bits above the node\n"), (
+    """            var j = n;
+            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
+                depths[j] = depths[j - 1u];
+                order[j] = order[j - 1u];
+                j--;
+            }
+            depths[j] = d;
+            order[j] = i - 1u;
+""", """            var j = n;
+            while (j > 0u) {
+                let kb = keys[j - 1u];
+                if (!before_at(d, i - 1u, bitcast<f32>(u32(kb >> 32u)), u32(kb), words)) {
+                    break;
+                }
+                keys[j] = kb;
+                j--;
+            }
+            keys[j] = (u64(bitcast<u32>(d)) << 32u) | u64(i - 1u);
+"""))
+COLORS_IN_ARRAYS = _sub(GATHER, (
+    "    var n = 0u;\n", "    var colors: array<vec2<u32>, MAX_SORTED>;\n    var n = 0u;\n"), (
+    "                order[j] = order[j - 1u];\n",
+    "                order[j] = order[j - 1u];\n                colors[j] = colors[j - 1u];\n"), (
+    "            order[j] = i - 1u;\n",
+    "            order[j] = i - 1u;\n            let at = (i - 1u) * words + NODE_COLOR;\n"
+    "            colors[j] = vec2<u32>(list_nodes[at], list_nodes[at + 1u]);\n"))
+IN_ORDER_FIRST = """    {  // composite as walked while the walk is in order, else on to the sort
+        var c = vec3<f32>(0.0);
+        var t = 1.0;
+        var in_order = true;
+        var last_depth = 0.0;
+        var last = 0u;
+        for (var i = head; i != 0u; i = node_next(i - 1u, words)) {
+            let d = node_depth(i - 1u, words);
+            if (i != head && before_at(d, i - 1u, last_depth, last, words)) {
+                in_order = false;
+                break;
+            }
+            let f = node_color(i - 1u, full);
+            c += t * f.a * f.rgb;
+            t *= 1.0 - f.a;
+            last_depth = d;
+            last = i - 1u;
+        }
+        if (in_order) {
+            return vec4<f32>(c, 1.0 - t);
+        }
+    }
+"""
+VARIANTS["exact-tried"] = [
+    Variant("as it is"),
+    Variant("sort keys in one u64 array (depth bits, node)", (
+        ("composite.wgsl", GATHER, U64_KEYS),
+        ("composite.wgsl", COMPOSITE_SORTED,
+         "            let f = node_color(u32(keys[i]), full);\n"))),
+    Variant("MAX_SORTED 16 instead of 64 (layers(16) lists are at most 14 long)", (
+        ("composite.wgsl", "const MAX_SORTED: u32 = 64u;", "const MAX_SORTED: u32 = 16u;"),)),
+    Variant("composite as walked while in order (80 % of 4x4 blocks), else sort", (
+        ("composite.wgsl", RESOLVE_HEAD, IN_ORDER_FIRST + RESOLVE_HEAD),)),
+    Variant("colours gathered into the arrays in the one walk (half nodes)", (
+        ("composite.wgsl", GATHER, COLORS_IN_ARRAYS),
+        ("composite.wgsl", COMPOSITE_SORTED, "            let f = vec4<f32>(unpack2x16float("
+         "colors[i].x), unpack2x16float(colors[i].y));\n"))),
+]
+
 
 def shader_copy(patches: tuple[tuple[str, str, str], ...]) -> Path:
     d = Path(tempfile.mkdtemp(prefix="wgsl_bisect_")) / "wgsl"
@@ -119,15 +219,16 @@ def renderer_for(v: Variant, scene: dict) -> tuple[Renderer, np.ndarray]:
     return r, img.color
 
 
-def bisect(mode: str, frames: int, warmup: int, block: int) -> list[str]:
+def bisect(name: str, frames: int, warmup: int, block: int) -> list[str]:
+    mode = name.split("-")[0]
     scene = layers(LAYERS, ALPHA, SIZE, mode)
     fns, images = {}, {}
-    for v in VARIANTS[mode]:
+    for v in VARIANTS[name]:
         r, images[v.name] = renderer_for(v, scene)
         fns[v.name] = lambda r=r: r.render(scene)
     wall, cpu = interleaved(fns, frames, warmup, block)
-    base = VARIANTS[mode][0].name
-    out = [f"### `{mode}`", "",
+    base = VARIANTS[name][0].name
+    out = [f"### `{name}`", "",
            "| variant | ms | min ms | CPU ms | min CPU ms | CPU − as it is | max LSB |",
            "|---|---:|---:|---:|---:|---:|---:|"]
     for name in fns:
@@ -141,7 +242,7 @@ def bisect(mode: str, frames: int, warmup: int, block: int) -> list[str]:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--modes", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--modes", nargs="+", default=["weighted", "exact"], choices=list(VARIANTS))
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=2)
     ap.add_argument("--block", type=int, default=3)
