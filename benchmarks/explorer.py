@@ -72,7 +72,7 @@ def main() -> None:
 
 
 def run(url: str, repeats: int) -> None:
-    c = httpx.Client(base_url=url, timeout=120)
+    c = httpx.Client(base_url=url, timeout=120, headers={"X-Wgpu-Shade": "1"})  # as the page
     doc = c.get("/figures").json()
     figs = {f["id"]: f for f in doc["figures"] if f["id"] in FIGURES}
     files = {n: c.get(f"/figures/files/{n}").content for f in figs.values() for n in f["files"]}

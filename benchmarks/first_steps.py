@@ -45,7 +45,7 @@ def bounds_cost(folder: Path, triangles: int, repeats: int) -> None:
     expand(bare), expand(written)  # the file loaded once (the loaders' caches) before timing
     a, b, c = [], [], []
     for _ in range(repeats):  # interleaved: the machine's load hits both alike
-        framing._file_box.cache_clear()
+        framing._file_points.cache_clear()
         c.append(_median_ms(lambda: expand(bare), 1))  # the file's box computed
         a.append(_median_ms(lambda: expand(bare), 1))  # the box kept
         b.append(_median_ms(lambda: expand(written), 1))
