@@ -1,11 +1,18 @@
-"""The benchmarks' measuring tools measure what they say.  Two broke silently: the transparency
-bisect's shader variants all compiled the shipped shaders once the renderer read its sources
-once a process (every variant then timed the same frame, 0 LSB apart), and frame_stats called a
-Renderer method that had moved.  Each is run here on a small frame, on lavapipe."""
+"""The benchmarks' measuring tools measure what they say.  Four had broken unseen: the
+transparency bisect's shader variants all compiled the shipped shaders once the renderer read
+its sources once a process (every variant then timed the same frame, 0 LSB apart); frame_stats
+and first_steps called internals that had moved; explorer's client lacked the header the
+service came to require.  Each is run here for real, briefly, on lavapipe."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 import wgpu_shade.gpu.renderer as gpu_renderer
 from benchmarks import floor_minimal, frame_stats
@@ -43,3 +50,26 @@ def test_frame_stats_counts_ours_and_the_floors_invocations_alike(monkeypatch):
     floor = frame_stats.floor(floor_minimal.FloorMinimal(renderer.device, "back"), probe)
     assert ours["fragment-shader-invocations"] > 100_000
     assert ours == floor
+
+
+ROOT = Path(__file__).resolve().parent.parent
+# scripts that read the package's internals or its service, in modes that write nothing
+SMOKE_RUNS = {
+    "core": ["--quick", "--headline-only", "--no-peers"],
+    "values_bisect": ["--blocks", "1", "--frames", "1"],
+    "meshes": ["--quick", "--counts", "10"],
+    "memory_soak": ["--frames", "10", "--every", "5", "--quick"],
+    "first_steps": ["--repeats", "1", "--triangles", "1000"],
+    "startup": ["--quick"],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", sorted(SMOKE_RUNS))
+def test_a_benchmark_script_still_runs(script):
+    """Each of these had, or could get, a call into an internal that a refactor moved: run it
+    for real, briefly, in its own process."""
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / f"{script}.py"),
+                          *SMOKE_RUNS[script]], cwd=ROOT, capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
