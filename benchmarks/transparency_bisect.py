@@ -96,9 +96,12 @@ VARIANTS = {
 GATHER = """    var depths: array<f32, MAX_SORTED>;
     var order: array<u32, MAX_SORTED>;
     var n = 0u;
-    for (var i = head; i != 0u; i = node_next(i - 1u, words)) {
+    var next = 0u;
+    for (var i = head; i != 0u; i = next) {
+        let h = node_head(i - 1u, words);  // depth and next: one load
+        next = h.y;
         if (n < MAX_SORTED) {
-            let d = node_depth(i - 1u, words);
+            let d = bitcast<f32>(h.x);
             var j = n;
             while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
                 depths[j] = depths[j - 1u];
@@ -149,8 +152,8 @@ COLORS_IN_ARRAYS = _sub(GATHER, (
     "                order[j] = order[j - 1u];\n",
     "                order[j] = order[j - 1u];\n                colors[j] = colors[j - 1u];\n"), (
     "            order[j] = i - 1u;\n",
-    "            order[j] = i - 1u;\n            let at = (i - 1u) * words + NODE_COLOR;\n"
-    "            colors[j] = vec2<u32>(list_nodes[at], list_nodes[at + 1u]);\n"))
+    "            order[j] = i - 1u;\n"
+    "            colors[j] = node_pair(i - 1u, NODE_COLOR_PAIR, words);\n"))
 IN_ORDER_FIRST = """    {  // composite as walked while the walk is in order, else on to the sort
         var c = vec3<f32>(0.0);
         var t = 1.0;
@@ -210,7 +213,7 @@ def renderer_for(v: Variant, scene: dict) -> tuple[Renderer, np.ndarray]:
     shaders.wgsl_source.cache_clear()  # the sources are read once a process: read the copy's
     try:
         r = Renderer()
-        r.features = r.features - v.without
+        r.drop_features(v.without)
         img = r.render(scene)
         r.render(scene)
     finally:

@@ -1,6 +1,7 @@
 """The benchmarks' measuring tools measure what they say.  Four had broken unseen: the
 transparency bisect's shader variants all compiled the shipped shaders once the renderer read
-its sources once a process (every variant then timed the same frame, 0 LSB apart); frame_stats
+its sources once a process (every variant then timed the same frame, 0 LSB apart), and its
+fallback variants narrowed a feature set the renderer no longer read after it started; frame_stats
 and first_steps called internals that had moved; explorer's client lacked the header the
 service came to require.  Each is run here for real, briefly, on lavapipe."""
 
@@ -18,6 +19,7 @@ import wgpu_shade.gpu.renderer as gpu_renderer
 from benchmarks import floor_minimal, frame_stats
 from benchmarks import transparency_bisect as bisect
 from tests.oit_scenes import layers
+from wgpu_shade.gpu import shaders
 
 
 def _variant(name: str) -> bisect.Variant:
@@ -34,10 +36,13 @@ def test_a_bisect_variant_renders_its_own_shaders_and_the_next_the_shipped_ones(
     assert np.array_equal(again, shipped)  # and did not outlive its variant
 
 
-def test_a_bisect_fallback_variant_draws_the_same_bits():
+def test_a_bisect_fallback_variant_takes_the_fallback_and_draws_the_same_bits():
     scene = layers(4, 0.5, 48, "exact")
-    _, shipped = bisect.renderer_for(bisect.Variant("as it is"), scene)
-    _, fallback = bisect.renderer_for(_variant("collect: both fallbacks"), scene)
+    fast, shipped = bisect.renderer_for(bisect.Variant("as it is"), scene)
+    plain, fallback = bisect.renderer_for(_variant("collect: both fallbacks"), scene)
+    for r, wide in ((fast, True), (plain, False)):
+        src = shaders.mesh_source("f32", False, r.draws.shader_parts)
+        assert ("subgroupExclusiveAdd" in src) == ("nodes: array<u64>" in src) == wide
     assert np.array_equal(fallback, shipped)
 
 

@@ -10,7 +10,8 @@ fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
 }
 
 // Group 0 (accum_tex, reveal_tex, list_heads, list_nodes, resolve) is declared by
-// wgpu_shade/gpu/bindings.py (COMPOSITE); each entry point below uses a part of it.
+// wgpu_shade/gpu/bindings.py (COMPOSITE, or COMPOSITE_64 where list_nodes is read in 64-bit
+// words: oit_exact_read_*.wgsl); each entry point below uses a part of it.
 
 // weighted: C = T_total-weighted average colour · (1 − revealage)
 @fragment
@@ -42,25 +43,30 @@ struct Resolve {
     _pad2: u32,
 }
 
-fn node_depth(i: u32, words: u32) -> f32 {
-    return bitcast<f32>(list_nodes[i * words]);
+// node i's fields (layout: structs.wgsl), from node_pair (oit_exact_read_*.wgsl)
+fn node_head(i: u32, words: u32) -> vec2<u32> {  // (depth bits, next): what the walk reads
+    return node_pair(i, 0u, words);
 }
 
-fn node_order(i: u32, words: u32) -> u32 {
-    return list_nodes[i * words + 1u];
+fn node_depth(i: u32, words: u32) -> f32 {
+    return bitcast<f32>(node_head(i, words).x);
 }
 
 fn node_next(i: u32, words: u32) -> u32 {
-    return list_nodes[i * words + 2u];
+    return node_head(i, words).y;
+}
+
+fn node_order(i: u32, words: u32) -> u32 {
+    return node_pair(i, words / 2u - 1u, words).x;
 }
 
 fn node_color(i: u32, full: bool) -> vec4<f32> {
-    let at = i * node_words(full) + NODE_COLOR;
+    let words = node_words(full);
+    let a = node_pair(i, NODE_COLOR_PAIR, words);
     if (full) {
-        return bitcast<vec4<f32>>(vec4<u32>(list_nodes[at], list_nodes[at + 1u],
-                                            list_nodes[at + 2u], list_nodes[at + 3u]));
+        return bitcast<vec4<f32>>(vec4<u32>(a, node_pair(i, NODE_COLOR_PAIR + 1u, words)));
     }
-    return vec4<f32>(unpack2x16float(list_nodes[at]), unpack2x16float(list_nodes[at + 1u]));
+    return vec4<f32>(unpack2x16float(a.x), unpack2x16float(a.y));
 }
 
 // fragment (da, oa) before (db, ob): nearer, or at equal depth submitted first
@@ -86,9 +92,12 @@ fn resolve_list(pos: vec4<f32>, full: bool) -> vec4<f32> {
     var depths: array<f32, MAX_SORTED>;
     var order: array<u32, MAX_SORTED>;
     var n = 0u;
-    for (var i = head; i != 0u; i = node_next(i - 1u, words)) {
+    var next = 0u;
+    for (var i = head; i != 0u; i = next) {
+        let h = node_head(i - 1u, words);  // depth and next: one load
+        next = h.y;
         if (n < MAX_SORTED) {
-            let d = node_depth(i - 1u, words);
+            let d = bitcast<f32>(h.x);
             var j = n;
             while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
                 depths[j] = depths[j - 1u];

@@ -26,16 +26,15 @@ fn collect(c: vec4<f32>, pos: vec4<f32>, primitive: u32, full: bool) {
     if (k < node_capacity(words)) {
         let pixel = u32(pos.y) * frame.viewport.x + u32(pos.x);
         let at = k * words;
-        put_pair(at, bitcast<u32>(pos.z), first_triangle() + primitive);
         let next = atomicExchange(&heads[pixel], k + 1u);
+        put_pair(at, bitcast<u32>(pos.z), next);
         if (full) {
-            put_pair(at + 2u, next, bitcast<u32>(c.r));
-            put_pair(at + 4u, bitcast<u32>(c.g), bitcast<u32>(c.b));
-            put_pair(at + 6u, bitcast<u32>(c.a), 0u);
+            put_pair(at + 2u, bitcast<u32>(c.r), bitcast<u32>(c.g));
+            put_pair(at + 4u, bitcast<u32>(c.b), bitcast<u32>(c.a));
         } else {
             let h = min(c, vec4<f32>(F16_MAX));  // finite in fp16 (8-bit output clamps anyway)
-            put_pair(at + 2u, next, pack2x16float(h.rg));
-            put_pair(at + 4u, pack2x16float(h.ba), 0u);
+            put_pair(at + 2u, pack2x16float(h.rg), pack2x16float(h.ba));
         }
+        put_pair(at + words - 2u, first_triangle() + primitive, 0u);
     }
 }

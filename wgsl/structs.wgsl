@@ -95,21 +95,24 @@ struct Draw {
 }
 
 // One transparent fragment in a per-pixel linked list (transparency = exact), in u32 words of
-// the node pool, written in pairs (one 64-bit store each where the device has shader-int64:
-// lavapipe stores storage-buffer words lane by lane, one loop per scalar; oit_exact_store_*.wgsl),
-// so a node is an even number of words: as few as exactness allows, rounded up.
-//   [0] depth   window depth (reversed with REVERSED_Z), bitcast
-//   [1] order   Draw.first_triangle + primitive index: the submission order of the
-//               fragment's triangle, so (depth, order) orders fragments as the reference's
-//               (depth, draw, primitive)
-//   [2] next    1 + index of the next node; 0 ends the list
+// the node pool, written and read in pairs (one 64-bit store or load each where the device has
+// shader-int64: lavapipe stores and loads storage-buffer words lane by lane, one loop per
+// scalar; oit_exact_store_*.wgsl, oit_exact_read_*.wgsl), so a node is an even number of words:
+// as few as exactness allows, rounded up.  The pairs are grouped as the resolve reads them: the
+// walk reads pair 0, the composite the colour, a tie the order.
+//   pair 0:  depth   window depth (reversed with REVERSED_Z), bitcast
+//            next    1 + index of the next node; 0 ends the list
 //   then the lit colour, straight (not premultiplied) alpha:
-//     half nodes (8-bit targets): pack2x16float(r, g), pack2x16float(b, a): fp16 keeps it to
-//       2^-11 relative, far below an 8-bit LSB; then one unused word
-//     full nodes (float targets): r, g, b, a in f32; then one unused word
+//     half nodes (8-bit targets), pair 1: pack2x16float(r, g), pack2x16float(b, a): fp16 keeps
+//       it to 2^-11 relative, far below an 8-bit LSB
+//     full nodes (float targets), pairs 1, 2: r, g, b, a in f32
+//   last pair: order   Draw.first_triangle + primitive index: the submission order of the
+//                      fragment's triangle, so (depth, order) orders fragments as the
+//                      reference's (depth, draw, primitive)
+//              (one unused word)
 const NODE_WORDS_HALF: u32 = 6u;
 const NODE_WORDS_FULL: u32 = 8u;
-const NODE_COLOR: u32 = 3u;  // the colour's first word
+const NODE_COLOR_PAIR: u32 = 1u;  // the colour's first pair
 
 fn node_words(full: bool) -> u32 {
     return select(NODE_WORDS_HALF, NODE_WORDS_FULL, full);

@@ -1,8 +1,9 @@
 """transparency = exact hands out its list nodes a subgroup at a time where the device has
 subgroups (oit_exact_alloc_subgroup.wgsl) and one fragment at a time where it has not
-(oit_exact_alloc_atomic.wgsl), and writes them in 64-bit words where it has shader-int64
-(oit_exact_store_64.wgsl) or in 32-bit ones (oit_exact_store_32.wgsl): every combination
-gives the same image, bit for bit, and the same fragment count, also when the pool overflows."""
+(oit_exact_alloc_atomic.wgsl), and writes and reads them in 64-bit words where it has
+shader-int64 (oit_exact_store_64.wgsl, oit_exact_read_64.wgsl) or in 32-bit ones
+(oit_exact_store_32.wgsl, oit_exact_read_32.wgsl): every combination gives the same image, bit
+for bit, and the same fragment count, also when the pool overflows."""
 
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ import pytest
 
 from wgpu_shade import Renderer
 from wgpu_shade.gpu import shaders
-from wgpu_shade.gpu.renderer import shader_parts
 
 from .. import oit_scenes as S
 from ..conftest import ADAPTER
@@ -25,8 +25,7 @@ def mesh_source(r: Renderer) -> str:
 
 def lacking(r: Renderer, without: set[str]) -> Renderer:
     """``r`` made to build its modules as on a device without the features ``without``."""
-    r.features = r.draws.features = r.features - without
-    r.draws.shader_parts = shader_parts(r.features)
+    r.drop_features(without)
     return r
 
 
@@ -38,6 +37,8 @@ def test_fast_and_plain_node_paths_agree(renderer, without):
     assert "subgroupExclusiveAdd" in fast_src and "nodes: array<u64>" in fast_src
     assert ("subgroupExclusiveAdd" in plain_src) == ("subgroup" not in without)
     assert ("nodes: array<u64>" in plain_src) == ("shader-int64" not in without)
+    wide = "shader-int64" in plain.draws.features
+    assert ("list_nodes: array<u64>" in shaders.composite_source(wide)) == wide
     for scene in (S.layers(8, size=SIZE), S.cyclic(size=SIZE), S.occluded(size=SIZE),
                   S.layers(8, size=SIZE, output="srgb", hdr=True)):
         a, b = renderer.render(scene), plain.render(scene)

@@ -76,7 +76,7 @@ def test_precision_variants_are_cached_separately(renderer):
 
 def test_missing_feature_is_a_clear_error():
     r = Renderer(adapter=ADAPTER)
-    r.features = r.features - {"shader-f16"}
+    r.drop_features({"shader-f16"})
     with pytest.raises(SceneError, match=r"render\.precision: 'f16' needs the device feature "
                                          r"shader-f16"):
         r.render(with_precision("spot", "f16"))

@@ -55,8 +55,9 @@ def test_keys_never_hold_an_id():
     """A descriptor names device objects by wgpu's never-reused uid; anything else that is not
     content is refused, not keyed by id()."""
     r = Renderer(adapter=ADAPTER)
-    key = descriptor_key({"module": r.draws.composite_module, "n": 1})
-    assert ("gpu", r.draws.composite_module.uid) in [v for _, v in key]
+    module = r.draws.composite_module()
+    key = descriptor_key({"module": module, "n": 1})
+    assert ("gpu", module.uid) in [v for _, v in key]
     with pytest.raises(TypeError, match="lasting identity"):
         descriptor_key({"module": object()})
 

@@ -162,6 +162,9 @@ COMPOSITE = Group("composite", 0, (
     Binding(3, "list_nodes", "read-only-storage", "array<u32>"),  # layout: structs.wgsl
     Binding(4, "resolve", "uniform", "Resolve"),
 ))
+COMPOSITE_64 = Group("composite_64", 0, tuple(  # the pool read in pairs: oit_exact_read_64
+    replace(b, wgsl_type="array<u64>") if b.name == "list_nodes" else b
+    for b in COMPOSITE.bindings))
 WEIGHTED_COMPOSITE = COMPOSITE.subset("weighted", "accum_tex", "reveal_tex")  # fs_weighted
 PREMULTIPLIED_COMPOSITE = COMPOSITE.subset("premultiplied", "accum_tex")  # fs_premultiplied
 RESOLVE = COMPOSITE.subset("resolve", "list_heads", "list_nodes", "resolve")  # fs_exact[_full]

@@ -49,7 +49,7 @@ class Draws:
         self.values = LruCache("specialized_values", None, max_specialized_modules)
         self.specialized = LruCache("specialized_modules", None, max_specialized_modules,
                                     on_evict=lambda _, module: self.pipelines.forget(module))
-        self.composite_module = device.create_shader_module(code=shaders.composite_source())
+        self._composite_modules: dict[bool, object] = {}  # by 64-bit node reads
         self.shadow_module = None  # made when a scene first has shadows
 
     def mesh_module(self, precision: str, textured: bool = False,
@@ -104,13 +104,23 @@ class Draws:
                                       filled, PIPELINE_BYTES)
         return pipe
 
+    def composite_module(self):
+        """The full-screen composites' module, its node reads 64 bits wide where the device has
+        shader-int64 (shaders.composite_source)."""
+        wide = "shader-int64" in self.features
+        if wide not in self._composite_modules:
+            self._composite_modules[wide] = self.device.create_shader_module(
+                code=shaders.composite_source(wide))
+        return self._composite_modules[wide]
+
     def composite_pipeline(self, cv: CompositeVariant) -> Pipeline:
         """A full-screen pass of composite.wgsl."""
-        pipe = self.pipelines.get(cv)
+        key = (cv, "shader-int64" in self.features)
+        pipe = self.pipelines.get(key)
         if pipe is None:
             layout, filled = self.layouts.pipeline((cv.group,))
-            pipe = self.pipelines.put(cv, composite_descriptor(cv, self.composite_module,
-                                                               layout), filled, PIPELINE_BYTES)
+            pipe = self.pipelines.put(key, composite_descriptor(cv, self.composite_module(),
+                                                                layout), filled, PIPELINE_BYTES)
         return pipe
 
     def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,

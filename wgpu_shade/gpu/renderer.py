@@ -118,6 +118,13 @@ class Renderer:
         self.memory.track(self.meshes.cache, self.textures.cache, self.targets.cache,
                           self.pipelines.cache, self.draws.specialized)
 
+    def drop_features(self, features: set[str]) -> None:
+        """Build this renderer's shaders from now on as for a device without ``features``: the
+        fallback paths other devices take (tests and benchmarks set them beside the fast ones).
+        Before the first render: what was built keeps its paths."""
+        self.features = self.draws.features = self.features - set(features)
+        self.draws.shader_parts = shader_parts(self.features)
+
     @contextlib.contextmanager
     def stopping(self, timeout_s: float | None = None, cancel: threading.Event | None = None,
                  chunk_s: float = CHUNK_S) -> Iterator[None]:

@@ -243,7 +243,9 @@ def shadow_source() -> str:
             + bindings.declarations((bindings.SHADOW_PASS, bindings.DRAW)))
 
 
-def composite_source() -> str:
-    """The full-screen composites' module."""
-    return (wgsl_source("structs", "composite") + "\n"
-            + bindings.declarations((bindings.COMPOSITE,)))
+def composite_source(wide: bool) -> str:
+    """The full-screen composites' module; ``wide``: the exact resolve reads the node pool in
+    64-bit words (a device with shader-int64: oit_exact_read_64.wgsl), else in 32-bit ones."""
+    reads, group = ("64", bindings.COMPOSITE_64) if wide else ("32", bindings.COMPOSITE)
+    return (wgsl_source("structs", "oit_exact_read_" + reads, "composite") + "\n"
+            + bindings.declarations((group,)))
