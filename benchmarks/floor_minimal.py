@@ -44,6 +44,34 @@ def light_positions() -> list[list[float]]:
     return [[3 * float(np.cos(i)), 3 * float(np.sin(i)), 3.0] for i in range(4)]
 
 
+FORMAT = wgpu.TextureFormat.rgba8unorm
+
+
+def uniform_data() -> np.ndarray:
+    """struct U's floats: the mvp and view matrices (column-major), then the 8 lights."""
+    view = np.eye(4, dtype=np.float32)
+    view[2, 3] = -EYE_Z
+    mvp = _persp(np.radians(45), 1, 0.1, 100) @ view
+    lights = np.zeros((8, 8), np.float32)
+    for i, p in enumerate(light_positions()):
+        lights[i, :4] = [*p, 1]
+        lights[i, 4:] = [1, 1, 1, 0]
+    return np.concatenate([mvp.T.ravel(), view.T.ravel(), lights.ravel()]).astype(np.float32)
+
+
+def pipeline(device: wgpu.GPUDevice, module, layout, cull: str):
+    """floor_minimal.py's render pipeline of ``module`` (entry points vs, fs)."""
+    return device.create_render_pipeline(
+        layout=layout,
+        vertex={"module": module, "entry_point": "vs", "buffers": [{"array_stride": 24,
+                "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0},
+                               {"format": "float32x3", "offset": 12, "shader_location": 1}]}]},
+        fragment={"module": module, "entry_point": "fs", "targets": [{"format": FORMAT}]},
+        primitive={"topology": "triangle-list", "cull_mode": cull},
+        depth_stencil={"format": "depth32float", "depth_write_enabled": True,
+                       "depth_compare": "less"})
+
+
 def scene(cull: str) -> dict:
     """The same scene for wgpu-shade: camera at (0, 0, 4), fovy 45, near 0.1, far 100; ambient
     0.2 x (1, 0.5, 0.2); white lights; Phong specular (R·V), local viewer; linear output on
@@ -74,7 +102,10 @@ def _persp(fovy, aspect, near, far):
 class FloorMinimal:
     """floor_minimal.py's objects, made once; ``frame()`` is its frame (an RGBA uint8 image)."""
 
-    def __init__(self, device: wgpu.GPUDevice, cull: str = "back") -> None:
+    def __init__(self, device: wgpu.GPUDevice, cull: str = "back", code: str = WGSL,
+                 layout="auto", uniforms: np.ndarray | None = None) -> None:
+        """``code``, ``layout``, ``uniforms``: floor_minimal's shader, its layout and its
+        uniform data unless given (benchmarks/uniform_sources.py varies them)."""
         self.device = device
         m = trimesh.creation.icosphere(subdivisions=5)
         v = m.vertices.astype(np.float32)
@@ -84,47 +115,30 @@ class FloorMinimal:
         self.vb = device.create_buffer_with_data(
             data=np.hstack([v, n]).astype(np.float32).tobytes(), usage=wgpu.BufferUsage.VERTEX)
         self.ib = device.create_buffer_with_data(data=f.tobytes(), usage=wgpu.BufferUsage.INDEX)
-        view = np.eye(4, dtype=np.float32)
-        view[2, 3] = -EYE_Z
-        mvp = _persp(np.radians(45), 1, 0.1, 100) @ view
-        lights = np.zeros((8, 8), np.float32)
-        for i, p in enumerate(light_positions()):
-            lights[i, :4] = [*p, 1]
-            lights[i, 4:] = [1, 1, 1, 0]
-        ub = device.create_buffer_with_data(
-            data=np.concatenate([mvp.T.ravel(), view.T.ravel(), lights.ravel()]).astype(
-                np.float32).tobytes(), usage=wgpu.BufferUsage.UNIFORM)
-        sh = device.create_shader_module(code=WGSL)
-        fmt = wgpu.TextureFormat.rgba8unorm
+        data = uniform_data() if uniforms is None else uniforms
+        ub = device.create_buffer_with_data(data=data.tobytes(), usage=wgpu.BufferUsage.UNIFORM)
+        sh = device.create_shader_module(code=code)
         self.tex = device.create_texture(
-            size=(W, H, 1), format=fmt,
+            size=(W, H, 1), format=FORMAT,
             usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
         self.dep = device.create_texture(size=(W, H, 1), format=wgpu.TextureFormat.depth32float,
                                          usage=wgpu.TextureUsage.RENDER_ATTACHMENT)
-        self.pl = device.create_render_pipeline(
-            layout="auto",
-            vertex={"module": sh, "entry_point": "vs", "buffers": [{"array_stride": 24,
-                    "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0},
-                                   {"format": "float32x3", "offset": 12,
-                                    "shader_location": 1}]}]},
-            fragment={"module": sh, "entry_point": "fs", "targets": [{"format": fmt}]},
-            primitive={"topology": "triangle-list", "cull_mode": cull},
-            depth_stencil={"format": "depth32float", "depth_write_enabled": True,
-                           "depth_compare": "less"})
+        self.pl = pipeline(device, sh, layout, cull)
         self.bg = device.create_bind_group(layout=self.pl.get_bind_group_layout(0),
                                            entries=[{"binding": 0, "resource": {"buffer": ub}}])
 
     def encode(self, enc, around=None) -> None:
         """floor_minimal.py's render pass into ``enc``; ``around(rp)``, a context manager, is
-        entered just around the draw (benchmarks/frame_stats.py puts its query there)."""
+        entered just around the draw, its pipeline bound (benchmarks/frame_stats.py puts its
+        query there, benchmarks/uniform_sources.py its immediates)."""
         rp = enc.begin_render_pass(
             color_attachments=[{"view": self.tex.create_view(), "load_op": "clear",
                                 "store_op": "store", "clear_value": (1, 1, 1, 1)}],
             depth_stencil_attachment={"view": self.dep.create_view(), "depth_load_op": "clear",
                                       "depth_store_op": "store", "depth_clear_value": 1.0})
+        rp.set_pipeline(self.pl)
+        rp.set_bind_group(0, self.bg)
         with around(rp) if around else contextlib.nullcontext():
-            rp.set_pipeline(self.pl)
-            rp.set_bind_group(0, self.bg)
             rp.set_vertex_buffer(0, self.vb)
             rp.set_index_buffer(self.ib, "uint32")
             rp.draw_indexed(self.count)

@@ -92,28 +92,17 @@ VARIANTS = {
 }
 
 # The resolve's insertion sort and the bit-identical alternatives to it that were tried (each
-# draws the same bits: max LSB 0).  Mode "exact"; --modes exact-tried.
-GATHER = """    var depths: array<f32, MAX_SORTED>;
-    var order: array<u32, MAX_SORTED>;
-    var n = 0u;
-    var next = 0u;
-    for (var i = head; i != 0u; i = next) {
-        let h = node_head(i - 1u, words);  // depth and next: one load
-        next = h.y;
-        if (n < MAX_SORTED) {
-            let d = bitcast<f32>(h.x);
-            var j = n;
-            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
-                depths[j] = depths[j - 1u];
-                order[j] = order[j - 1u];
-                j--;
-            }
-            depths[j] = d;
-            order[j] = i - 1u;
-        }
-        n++;
-    }
-"""
+# draws the same bits: max LSB 0).  Mode "exact"; --modes exact-tried.  GATHER and INSERTION
+# are cut from the shipped composite.wgsl, so the variants patch what ships.
+def _cut(text: str, start: str, end: str) -> str:
+    """``text`` from the line that begins with ``start`` up to the one that begins with ``end``."""
+    a = text.index(start)
+    return text[a:text.index(end, a)]
+
+
+_RESOLVE = (structs.wgsl_dir() / "composite.wgsl").read_text()
+GATHER = _cut(_RESOLVE, "    var depths: array<f32, MAX_SORTED>;", "    var c = vec3<f32>(0.0);")
+INSERTION = _cut(GATHER, "            var j = n;", "        }\n        n++;")
 COMPOSITE_SORTED = "            let f = node_color(order[i], full);\n"
 
 
@@ -127,16 +116,8 @@ def _sub(text: str, *pairs: tuple[str, str]) -> str:
 
 U64_KEYS = _sub(GATHER, (
     "    var depths: array<f32, MAX_SORTED>;\n    var order: array<u32, MAX_SORTED>;\n",
-    "    var keys: array<u64, MAX_SORTED>;  // depth bits above the node\n"), (
-    """            var j = n;
-            while (j > 0u && before_at(d, i - 1u, depths[j - 1u], order[j - 1u], words)) {
-                depths[j] = depths[j - 1u];
-                order[j] = order[j - 1u];
-                j--;
-            }
-            depths[j] = d;
-            order[j] = i - 1u;
-""", """            var j = n;
+    "    var keys: array<u64, MAX_SORTED>;  // depth bits above the node\n"), (INSERTION, """\
+            var j = n;
             while (j > 0u) {
                 let kb = keys[j - 1u];
                 if (!before_at(d, i - 1u, bitcast<f32>(u32(kb >> 32u)), u32(kb), words)) {

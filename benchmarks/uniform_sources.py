@@ -17,6 +17,7 @@ The three images are the same bits (printed).  Timed in one process, blocks alte
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import sys
 from pathlib import Path
@@ -54,62 +55,27 @@ class Variant(fm.FloorMinimal):
     """floor_minimal with its fragment constants from ``source``."""
 
     def __init__(self, device: wgpu.GPUDevice, cull: str, source: str) -> None:
-        super().__init__(device, cull)
         code = WGSL
         for name, text in SOURCES[source].items():
             code = code.replace(name, text)
-        if source == "immediates":
-            code = "var<immediate> pc: X;\n" + code
         self.immediates = source == "immediates"
-        u = np.concatenate([self._matrices(), self._lights(), VALUES])  # struct U's order
-        ub = device.create_buffer_with_data(data=u.tobytes(), usage=wgpu.BufferUsage.UNIFORM)
+        if self.immediates:
+            code = "var<immediate> pc: X;\n" + code
         bgl = device.create_bind_group_layout(entries=[{
             "binding": 0, "visibility": wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT,
             "buffer": {"type": "uniform"}}])
         layout = device.create_pipeline_layout(bind_group_layouts=[bgl],
                                                immediate_size=VALUES.nbytes * self.immediates)
-        sh = device.create_shader_module(code=code)
-        self.pl = device.create_render_pipeline(
-            layout=layout,
-            vertex={"module": sh, "entry_point": "vs", "buffers": [{"array_stride": 24,
-                    "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0},
-                                   {"format": "float32x3", "offset": 12,
-                                    "shader_location": 1}]}]},
-            fragment={"module": sh, "entry_point": "fs", "targets": [{"format": "rgba8unorm"}]},
-            primitive={"topology": "triangle-list", "cull_mode": cull},
-            depth_stencil={"format": "depth32float", "depth_write_enabled": True,
-                           "depth_compare": "less"})
-        self.bg = device.create_bind_group(layout=bgl,
-                                           entries=[{"binding": 0, "resource": {"buffer": ub}}])
+        super().__init__(device, cull, code, layout,
+                         np.concatenate([fm.uniform_data(), VALUES]))  # struct U's order
 
-    def _matrices(self) -> np.ndarray:
-        view = np.eye(4, dtype=np.float32)
-        view[2, 3] = -fm.EYE_Z
-        mvp = fm._persp(np.radians(45), 1, 0.1, 100) @ view
-        return np.concatenate([mvp.T.ravel(), view.T.ravel()])
-
-    def _lights(self) -> np.ndarray:
-        lights = np.zeros((8, 8), np.float32)
-        for i, p in enumerate(fm.light_positions()):
-            lights[i, :4] = [*p, 1]
-            lights[i, 4:] = [1, 1, 1, 0]
-        return lights.ravel()
+    @contextlib.contextmanager
+    def _set_immediates(self, rp):
+        rp.set_immediates(0, VALUES, 0, VALUES.nbytes)
+        yield
 
     def encode(self, enc, around=None) -> None:
-        if not self.immediates:
-            return super().encode(enc, around)
-        rp = enc.begin_render_pass(
-            color_attachments=[{"view": self.tex.create_view(), "load_op": "clear",
-                                "store_op": "store", "clear_value": (1, 1, 1, 1)}],
-            depth_stencil_attachment={"view": self.dep.create_view(), "depth_load_op": "clear",
-                                      "depth_store_op": "store", "depth_clear_value": 1.0})
-        rp.set_pipeline(self.pl)
-        rp.set_bind_group(0, self.bg)
-        rp.set_immediates(0, VALUES, 0, VALUES.nbytes)
-        rp.set_vertex_buffer(0, self.vb)
-        rp.set_index_buffer(self.ib, "uint32")
-        rp.draw_indexed(self.count)
-        rp.end()
+        super().encode(enc, self._set_immediates if self.immediates else around)
 
 
 def main(argv: list[str] | None = None) -> None:
