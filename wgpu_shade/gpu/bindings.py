@@ -144,6 +144,9 @@ EXACT = Group("exact", 2, (  # oit_exact.wgsl: the per-pixel lists
     Binding(2, "fragment_count", "storage", "atomic<u32>"),
     Binding(3, "opaque_depth_exact", "depth", "texture_depth_2d"),
 ))
+# the device feature with which the exact pass's node pool is written and read in 64-bit words
+# (EXACT, COMPOSITE_64), else in 32-bit ones (EXACT_32, COMPOSITE)
+NODES_64 = "shader-int64"
 EXACT_32 = Group("exact_32", 2, tuple(  # the same layout, u32 words: devices without shader-int64
     replace(b, wgsl_type="array<u32>") if b.name == "nodes" else b for b in EXACT.bindings))
 SHADOW_PASS = Group("shadow_pass", 0, (  # shadow_depth.wgsl: the layer drawn

@@ -104,10 +104,11 @@ class Draws:
                                       filled, PIPELINE_BYTES)
         return pipe
 
-    def composite_module(self):
-        """The full-screen composites' module, its node reads 64 bits wide where the device has
-        shader-int64 (shaders.composite_source)."""
-        wide = "shader-int64" in self.features
+    def composite_module(self, wide: bool | None = None):
+        """The full-screen composites' module, its node reads 64 bits wide (``wide``; by
+        default where the device has bindings.NODES_64: shaders.composite_source)."""
+        if wide is None:
+            wide = bindings.NODES_64 in self.features
         if wide not in self._composite_modules:
             self._composite_modules[wide] = self.device.create_shader_module(
                 code=shaders.composite_source(wide))
@@ -115,12 +116,13 @@ class Draws:
 
     def composite_pipeline(self, cv: CompositeVariant) -> Pipeline:
         """A full-screen pass of composite.wgsl."""
-        key = (cv, "shader-int64" in self.features)
-        pipe = self.pipelines.get(key)
+        wide = bindings.NODES_64 in self.features
+        pipe = self.pipelines.get((cv, wide))
         if pipe is None:
             layout, filled = self.layouts.pipeline((cv.group,))
-            pipe = self.pipelines.put(key, composite_descriptor(cv, self.composite_module(),
-                                                                layout), filled, PIPELINE_BYTES)
+            pipe = self.pipelines.put((cv, wide),
+                                      composite_descriptor(cv, self.composite_module(wide),
+                                                           layout), filled, PIPELINE_BYTES)
         return pipe
 
     def draw_meshes(self, pass_, frame: Frame, which: list[int], pv: PassVariant,

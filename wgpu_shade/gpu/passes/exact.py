@@ -18,7 +18,7 @@ import wgpu
 
 from ...plan.structs import wgsl_source
 from ...scene import SceneError
-from ..bindings import EXACT, EXACT_32, RESOLVE
+from ..bindings import EXACT, EXACT_32, NODES_64, RESOLVE
 from ..chunks import WHOLE, Part
 from ..frame import Frame, back_to_front
 from ..pipelines import PassVariant
@@ -68,7 +68,7 @@ class ExactPass(TransparencyPass):
     @classmethod
     def shader_for(cls, features: set[str]) -> ShaderPart:
         """Per device: with subgroups and 64-bit words, or without."""
-        return SHADERS["subgroup" in features, "shader-int64" in features]
+        return SHADERS["subgroup" in features, NODES_64 in features]
 
     def _capacity_limit(self, frame: Frame) -> int:
         node = NODE_BYTES[full_nodes(frame)]
